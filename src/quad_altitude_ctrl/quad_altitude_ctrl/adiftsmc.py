@@ -1,0 +1,87 @@
+"""ADIFTSMC: adaptive double-loop integral fast terminal sliding mode altitude control (eqs 12-17).
+
+Corrected reading (default; see docs/paper-notes.md, "Altitude"):
+
+    sigma' = e' + beta sig^{q/r}(e),  sigma(0) = 0,  0 < q < r          (12, integral surface)
+    S      = e' + lambda sigma                                          (12)
+    Vz     = z_d'' - lambda (e' + beta sig^{q/r}(e))                    (14)
+             - b3 z'                                                    (15)
+             - (a0 + a1 |e| + a2 e'^2) sat(S / phi)                      (16)
+    a_i'   = gamma_i (|S| w_i - tau a_i),  w = (1, |e|, e'^2)           (17), i = 0, 1, 2
+
+On S = 0 the error obeys e'' = -lambda e' - lambda beta sig^{q/r}(e): damped and non-singular.
+
+The printed reading (``surface_reading="printed"``) integrates sigma' = e + beta sig^{q/r}(e) and uses
+Vz0 = z_d'' - lambda (e + beta sig^{q/r}(e)); on S = 0 it leaves e'' = -lambda (e + beta sig^{q/r}(e)),
+an undamped oscillator, which is why it is not the default (a test shows it does not converge).
+
+Additions the paper does not state: a boundary layer ``phi`` on sgn(S) (0 restores the pure sign), and an
+upper bound on each adaptive gain (projection): with leakage alone, a2's e'^2 regressor can wind up
+during a large transient.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from quad_common.mathops import SCALAR
+
+SURFACE_READINGS = ("corrected", "printed")
+
+
+@dataclass(frozen=True)
+class ADIFTSMCGains:
+    lambda_z: float = 50.0  # Table 1
+    beta_z: float = 0.1  # Table 1
+    exponent_q: float = 3.0  # q/r = 3/5: not stated, 0 < q < r
+    exponent_r: float = 5.0
+    adaptation_rates: tuple[float, float, float] = (0.05, 0.02, 0.02)  # gamma_0..2, Table 1
+    leakage: float = 0.01  # tau: not stated
+    gain_limits: tuple[float, float, float] = (20.0, 20.0, 5.0)  # projection bounds: not in the paper
+    initial_gains: tuple[float, float, float] = (0.0, 0.0, 0.0)  # a_i(0): not stated
+    boundary_layer: float = 0.05  # phi of sat(S/phi): not in the paper (chattering)
+    surface_reading: str = "corrected"
+
+    def __post_init__(self):
+        if not 0.0 < self.exponent_q < self.exponent_r:
+            raise ValueError(f"ADIFTSMC needs 0 < q < r, got q={self.exponent_q}, r={self.exponent_r}")
+        if self.surface_reading not in SURFACE_READINGS:
+            raise ValueError(f"surface_reading must be one of {SURFACE_READINGS}")
+
+
+class AltitudeADIFTSMC:
+    """The altitude law. ``update`` is called once per outer-loop sample and returns Vz [m/s^2]."""
+
+    def __init__(self, gains: ADIFTSMCGains, drag_coefficient_b3: float, ops=SCALAR):
+        self.gains = gains
+        self.b3 = drag_coefficient_b3
+        self.ops = ops
+        self.reset()
+
+    def reset(self) -> None:
+        self.sigma = 0.0
+        self.adaptive_gains = tuple(self.gains.initial_gains)
+        self.surface = 0.0
+
+    def update(self, z, z_dot, z_d, z_d_dot, z_d_ddot, dt):
+        g, ops = self.gains, self.ops
+        e = z - z_d
+        e_dot = z_dot - z_d_dot
+        shaped = g.beta_z * ops.sig(e, g.exponent_q / g.exponent_r)
+        sigma_rate = (e_dot if g.surface_reading == "corrected" else e) + shaped
+        surface = e_dot + g.lambda_z * self.sigma  # eq (12)
+        a0, a1, a2 = self.adaptive_gains
+        regressors = (1.0, abs(e), e_dot * e_dot)
+        switching = a0 + a1 * regressors[1] + a2 * regressors[2]
+        direction = ops.sat(surface / g.boundary_layer) if g.boundary_layer > 0.0 else ops.sign(surface)
+        vz = z_d_ddot - g.lambda_z * sigma_rate - self.b3 * z_dot - switching * direction  # eqs (13)-(16)
+
+        # Forward-Euler updates of the integral surface and the adaptive gains (eq 17), after use.
+        self.sigma = self.sigma + dt * sigma_rate
+        abs_s = abs(surface)
+        self.adaptive_gains = tuple(
+            ops.clip(a + dt * rate * (abs_s * w - g.leakage * a), 0.0, limit)
+            for a, rate, w, limit in zip(self.adaptive_gains, g.adaptation_rates, regressors, g.gain_limits)
+        )
+        self.surface = surface
+        return vz

@@ -1,0 +1,60 @@
+"""Parameters of the attitude controller node: the NFTSMC law (prefix ``nftsmc.``), the thrust and
+desired-angle mapping (``mapping.``) and the command filter (``command_filter.``)."""
+
+from quad_attitude_ctrl.command_filter import CommandFilterGains
+from quad_attitude_ctrl.inner_loop import InnerLoop
+from quad_attitude_ctrl.mapping import MappingLimits
+from quad_attitude_ctrl.nftsmc import COMPENSATIONS, AttitudeNFTSMC, NFTSMCGains
+from quad_common.mathops import SCALAR
+from quad_common.model import coefficients
+from quad_common.params import Param, ParamSchema, build, exponent_rule
+from quad_common.shared_params import model_from_params, timing_from_params
+
+P = "nftsmc"
+NFTSMC_SCHEMA = ParamSchema(
+    (
+        Param(f"{P}.rho", list, "rho (phi, theta, psi), Table 1", low=0.0, low_open=True, length=3),
+        Param(f"{P}.lam", list, "Lambda (phi, theta, psi), Table 1", low=0.0, low_open=True, length=3),
+        Param(f"{P}.exponent_q", float, "q of eq (43): q > r", low=0.0, low_open=True),
+        Param(f"{P}.exponent_r", float, "r of eq (43): 1 < r < 2", low=1.0, high=2.0, low_open=True,
+              high_open=True),
+        Param(f"{P}.reaching_gain", list, "K of eq (47)", low=0.0, low_open=True, length=3),
+        Param(f"{P}.terminal_gain", list, "Upsilon of eq (47)", low=0.0, length=3),
+        Param(f"{P}.compensation", str, "observer compensation: corrected (one -mu1) or printed (cancels)",
+              choices=COMPENSATIONS),
+        Param(f"{P}.singular_term_epsilon", float, "0 drops (45)'s singular term; > 0 regularises it",
+              low=0.0),
+    ),
+    (exponent_rule(P, lambda q, r: 1.0 < r < 2.0 and q > r, "NFTSM needs 1 < r < 2 and q > r"),),
+)
+
+MAPPING_SCHEMA = ParamSchema(
+    (
+        Param("mapping.vz_min", float, "lower clip of Vz [m/s^2] (must exceed -g)"),
+        Param("mapping.vz_max", float, "upper clip of Vz [m/s^2]"),
+        Param("mapping.max_tilt", float, "tilt limit of the desired attitude [rad]", low=0.0, high=1.5,
+              low_open=True),
+        Param("command_filter.natural_frequency", float, "w_n of the desired-angle filter [rad/s]", low=0.0,
+              low_open=True),
+        Param("command_filter.damping", float, "zeta of the desired-angle filter", low=0.0, low_open=True),
+        Param("use_observer", bool, "compensate the observer's disturbance estimate"),
+    ),
+    (
+        lambda v: None if v["mapping.vz_min"] > -v["model.gravity"] else
+        ("mapping.vz_min", f"must exceed -g = {-v['model.gravity']!r} so that Vz + g > 0 (eqs 10-11)"),
+        lambda v: None if v["mapping.vz_max"] > v["mapping.vz_min"] else
+        ("mapping.vz_max", "must exceed mapping.vz_min"),
+    ),
+)
+
+ATTITUDE_SCHEMA = NFTSMC_SCHEMA + MAPPING_SCHEMA
+
+
+def inner_loop_from_params(values, ops=SCALAR) -> InnerLoop:
+    """The inner loop (mapping, command filter, NFTSMC) from the node's validated parameters."""
+    model = model_from_params(values)
+    law = AttitudeNFTSMC(build(NFTSMCGains, values, P), coefficients(model), ops)
+    limits = build(MappingLimits, values, "mapping")
+    filter_gains = build(CommandFilterGains, values, "command_filter")
+    return InnerLoop(model, limits, filter_gains, law, timing_from_params(values).dt, ops,
+                     use_observer=values["use_observer"])

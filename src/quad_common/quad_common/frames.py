@@ -1,0 +1,151 @@
+"""Exact conversions between the paper's Euler-angle state and what standard messages carry.
+
+The paper's states are ZYX Euler angles (roll phi, pitch theta, yaw psi) and their rates, with velocity in
+the world frame. nav_msgs/Odometry carries a quaternion, body-frame (FLU) velocity and body rates
+(REP-103). Every conversion between the two lives here, and the in-process oracle applies the same
+round trip as the graph so that a lockstep run reproduces it exactly (see quad_bringup.simulator).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+
+class VehicleState(NamedTuple):
+    """The paper's 12 states: world position and velocity, Euler angles and Euler-angle rates."""
+
+    x: float
+    y: float
+    z: float
+    vx: float
+    vy: float
+    vz: float
+    phi: float
+    theta: float
+    psi: float
+    phi_dot: float
+    theta_dot: float
+    psi_dot: float
+
+
+class OdometryFields(NamedTuple):
+    """What nav_msgs/Odometry carries: pose in ``world``, twist in ``base_link``."""
+
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]  # (x, y, z, w)
+    linear_body: tuple[float, float, float]
+    angular_body: tuple[float, float, float]  # (p, q, r)
+
+
+def euler_to_quaternion(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    """ZYX Euler angles to a unit quaternion (x, y, z, w): R = Rz(psi) Ry(theta) Rx(phi)."""
+    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
+    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
+    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
+    return (
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    )
+
+
+def quaternion_to_euler(qx: float, qy: float, qz: float, qw: float) -> tuple[float, float, float]:
+    """Unit quaternion (x, y, z, w) to ZYX Euler angles; yaw in (-pi, pi], pitch in [-pi/2, pi/2]."""
+    phi = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    s = 2.0 * (qw * qy - qz * qx)
+    theta = math.asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
+    psi = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    return phi, theta, psi
+
+
+def euler_rates_to_body_rates(phi, theta, phi_dot, theta_dot, psi_dot):
+    """Body rates (p, q, r) from Euler-angle rates: omega_body = W(phi, theta) eta_dot."""
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    stheta, ctheta = math.sin(theta), math.cos(theta)
+    p = phi_dot - psi_dot * stheta
+    q = theta_dot * cphi + psi_dot * sphi * ctheta
+    r = -theta_dot * sphi + psi_dot * cphi * ctheta
+    return p, q, r
+
+
+def body_rates_to_euler_rates(phi, theta, p, q, r):
+    """Euler-angle rates from body rates: the inverse of W, singular at theta = +-pi/2."""
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    ctheta = math.cos(theta)
+    ttheta = math.tan(theta)
+    qs_rc = q * sphi + r * cphi
+    return p + qs_rc * ttheta, q * cphi - r * sphi, qs_rc / ctheta
+
+
+def rotation_matrix(phi, theta, psi):
+    """Body-to-world rotation R = Rz(psi) Ry(theta) Rx(phi), as three rows."""
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    stheta, ctheta = math.sin(theta), math.cos(theta)
+    spsi, cpsi = math.sin(psi), math.cos(psi)
+    return (
+        (cpsi * ctheta, cpsi * stheta * sphi - spsi * cphi, cpsi * stheta * cphi + spsi * sphi),
+        (spsi * ctheta, spsi * stheta * sphi + cpsi * cphi, spsi * stheta * cphi - cpsi * sphi),
+        (-stheta, ctheta * sphi, ctheta * cphi),
+    )
+
+
+def world_to_body(rot, vx, vy, vz):
+    """v_body = R^T v_world."""
+    return (
+        rot[0][0] * vx + rot[1][0] * vy + rot[2][0] * vz,
+        rot[0][1] * vx + rot[1][1] * vy + rot[2][1] * vz,
+        rot[0][2] * vx + rot[1][2] * vy + rot[2][2] * vz,
+    )
+
+
+def body_to_world(rot, bx, by, bz):
+    """v_world = R v_body."""
+    return (
+        rot[0][0] * bx + rot[0][1] * by + rot[0][2] * bz,
+        rot[1][0] * bx + rot[1][1] * by + rot[1][2] * bz,
+        rot[2][0] * bx + rot[2][1] * by + rot[2][2] * bz,
+    )
+
+
+def state_to_odometry(s: VehicleState) -> OdometryFields:
+    rot = rotation_matrix(s.phi, s.theta, s.psi)
+    return OdometryFields(
+        (s.x, s.y, s.z),
+        euler_to_quaternion(s.phi, s.theta, s.psi),
+        world_to_body(rot, s.vx, s.vy, s.vz),
+        euler_rates_to_body_rates(s.phi, s.theta, s.phi_dot, s.theta_dot, s.psi_dot),
+    )
+
+
+def odometry_to_state(o: OdometryFields) -> VehicleState:
+    phi, theta, psi = quaternion_to_euler(*o.orientation)
+    rot = rotation_matrix(phi, theta, psi)
+    vx, vy, vz = body_to_world(rot, *o.linear_body)
+    phi_dot, theta_dot, psi_dot = body_rates_to_euler_rates(phi, theta, *o.angular_body)
+    return VehicleState(*o.position, vx, vy, vz, phi, theta, psi, phi_dot, theta_dot, psi_dot)
+
+
+def measured(s: VehicleState) -> VehicleState:
+    """What a controller sees of the true state after the odometry round trip (round-off only)."""
+    return odometry_to_state(state_to_odometry(s))
+
+
+class Wrench(NamedTuple):
+    """What geometry_msgs/Wrench carries for the commands: force.z = u1, torque = (l u2, l u3, u4)."""
+
+    force_z: float
+    torque_x: float
+    torque_y: float
+    torque_z: float
+
+
+def inputs_to_wrench(arm_length: float, u1, u2, u3, u4) -> Wrench:
+    """The paper's inputs (u2, u3 are rotor force differences) to body force and torques."""
+    return Wrench(u1, arm_length * u2, arm_length * u3, u4)
+
+
+def wrench_to_inputs(arm_length: float, w: Wrench):
+    """Inverse of :func:`inputs_to_wrench`."""
+    return w.force_z, w.torque_x / arm_length, w.torque_y / arm_length, w.torque_z

@@ -1,0 +1,113 @@
+"""Elementwise math backends shared by every law and model.
+
+Every law in this project is written once, component by component (``phi``, ``theta``, ``psi`` as
+separate values), using Python's arithmetic operators plus the functions of one backend object:
+
+* ``SCALAR`` works on plain floats with the ``math`` module. A single simulation or a ROS node uses it:
+  on one value, ``math`` is about ten times faster than NumPy.
+* ``ARRAY`` works on NumPy arrays of any shape, so the same law code steps a whole Monte Carlo batch at
+  once (every value carries a trailing batch axis).
+
+Keeping one law source for both paths is the point: the node, the oracle simulator and the batch
+simulator cannot drift apart.
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+
+
+def _sign_scalar(v: float) -> float:
+    # sgn(0) = 0, as in the paper's sig^a(v) = |v|^a sgn(v); math.copysign would give +-1 at 0.
+    return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+
+
+def _clip_scalar(v: float, lo: float, hi: float) -> float:
+    return lo if v < lo else (hi if v > hi else v)
+
+
+def _where_scalar(cond: bool, a: float, b: float) -> float:
+    return a if cond else b
+
+
+def _sig_scalar(v: float, a: float) -> float:
+    """sig^a(v) = |v|^a sgn(v)."""
+    if v > 0.0:
+        return v**a
+    if v < 0.0:
+        return -((-v) ** a)
+    return 0.0
+
+
+def _sat_scalar(v: float) -> float:
+    return 1.0 if v > 1.0 else (-1.0 if v < -1.0 else v)
+
+
+def _wrap_scalar(a: float) -> float:
+    """Angle wrapped to [-pi, pi]."""
+    return math.remainder(a, 2.0 * math.pi)
+
+
+def _wrap_array(a):
+    return np.remainder(a + np.pi, 2.0 * np.pi) - np.pi
+
+
+def _sig_array(v, a):
+    return np.abs(v) ** a * np.sign(v)
+
+
+SCALAR = SimpleNamespace(
+    name="scalar",
+    sqrt=math.sqrt,
+    sin=math.sin,
+    cos=math.cos,
+    tan=math.tan,
+    atan=math.atan,
+    atan2=math.atan2,
+    exp=math.exp,
+    tanh=math.tanh,
+    hypot=math.hypot,
+    sign=_sign_scalar,
+    clip=_clip_scalar,
+    where=_where_scalar,
+    minimum=min,
+    maximum=max,
+    sig=_sig_scalar,
+    sat=_sat_scalar,
+    wrap=_wrap_scalar,
+    isfinite=math.isfinite,
+)
+
+ARRAY = SimpleNamespace(
+    name="array",
+    sqrt=np.sqrt,
+    sin=np.sin,
+    cos=np.cos,
+    tan=np.tan,
+    atan=np.arctan,
+    atan2=np.arctan2,
+    exp=np.exp,
+    tanh=np.tanh,
+    hypot=np.hypot,
+    sign=np.sign,
+    clip=np.clip,
+    where=np.where,
+    minimum=np.minimum,
+    maximum=np.maximum,
+    sig=_sig_array,
+    sat=lambda v: np.clip(v, -1.0, 1.0),
+    wrap=_wrap_array,
+    isfinite=np.isfinite,
+)
+
+
+def backend(name: str) -> SimpleNamespace:
+    """Return the backend called ``name`` ("scalar" or "array")."""
+    if name == "scalar":
+        return SCALAR
+    if name == "array":
+        return ARRAY
+    raise ValueError(f"unknown math backend {name!r}: expected 'scalar' or 'array'")

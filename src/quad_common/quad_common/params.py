@@ -1,0 +1,299 @@
+"""Typed, range-checked parameters read from ROS 2 parameter YAML files.
+
+Every node's parameters are declared once, as a :class:`ParamSchema`. The same schema
+* validates a ROS parameter file at load time (the bring-up and the in-process simulator),
+* declares the node's ROS parameters with descriptors (type, range, description),
+* validates runtime changes (``set_parameters`` callbacks).
+
+A file is ROS's format: ``node_name: {ros__parameters: {...}}`` with nested mappings flattened to dotted
+names, and an optional ``/**`` section that applies to every node. Every declared parameter must be
+present: a missing value is an error, so a run's ``params.yaml`` always states every value it used.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping
+
+import yaml
+
+WILDCARD_NODE = "/**"
+
+
+class ParameterError(ValueError):
+    """A parameter value breaks a rule. The message names the file, node, parameter and rule."""
+
+    def __init__(self, param: str, rule: str, *, node: str | None = None, source: str | None = None):
+        self.param, self.rule, self.node, self.source = param, rule, node, source
+        where = []
+        if source:
+            where.append(f"file {source}")
+        if node:
+            where.append(f"node {node}")
+        prefix = (", ".join(where) + ": ") if where else ""
+        super().__init__(f"{prefix}parameter '{param}': {rule}")
+
+
+@dataclass(frozen=True)
+class Param:
+    """One declared parameter.
+
+    ``kind`` is float, int, bool, str, or list (a list of floats). ``low``/``high`` bound numbers (and
+    each element of a list); ``low_open``/``high_open`` make a bound strict. ``choices`` restricts
+    strings. ``length`` fixes a list's length."""
+
+    name: str
+    kind: type
+    description: str
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple[str, ...] | None = None
+    length: int | None = None
+
+    def rule(self) -> str:
+        """The constraint in words, for descriptors and error messages."""
+        parts = [self.kind.__name__ if self.kind is not list else "list of floats"]
+        if self.length is not None:
+            parts.append(f"of length {self.length}")
+        if self.low is not None or self.high is not None:
+            lo = "-inf" if self.low is None else repr(self.low)
+            hi = "inf" if self.high is None else repr(self.high)
+            parts.append(f"in {'(' if self.low_open else '['}{lo}, {hi}{')' if self.high_open else ']'}")
+        if self.choices:
+            parts.append("one of " + ", ".join(self.choices))
+        return " ".join(parts)
+
+    def check(self, value: Any) -> Any:
+        """Return the value converted to its kind, or raise ParameterError."""
+        if self.kind is bool:
+            if not isinstance(value, bool):
+                raise ParameterError(self.name, f"must be a bool, got {value!r}")
+            return value
+        if self.kind is str:
+            if not isinstance(value, str):
+                raise ParameterError(self.name, f"must be a string, got {value!r}")
+            if self.choices and value not in self.choices:
+                raise ParameterError(self.name, f"must be one of {', '.join(self.choices)}, got {value!r}")
+            return value
+        if self.kind is int:
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ParameterError(self.name, f"must be an integer, got {value!r}")
+            self._check_range(value)
+            return value
+        if self.kind is float:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(self.name, f"must be a number, got {value!r}")
+            value = float(value)
+            self._check_range(value)
+            return value
+        if self.kind is list:
+            if not isinstance(value, (list, tuple)):
+                raise ParameterError(self.name, f"must be a list of numbers, got {value!r}")
+            if self.length is not None and len(value) != self.length:
+                raise ParameterError(self.name, f"must have {self.length} elements, got {len(value)}")
+            out = []
+            for item in value:
+                if isinstance(item, bool) or not isinstance(item, (int, float)):
+                    raise ParameterError(self.name, f"must be a list of numbers, got element {item!r}")
+                item = float(item)
+                self._check_range(item)
+                out.append(item)
+            return out
+        raise TypeError(f"unsupported parameter kind {self.kind!r}")  # pragma: no cover - schema bug
+
+    def _check_range(self, value: float) -> None:
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ParameterError(self.name, f"must be finite, got {value!r}")
+        lo_bad = self.low is not None and (value <= self.low if self.low_open else value < self.low)
+        hi_bad = self.high is not None and (value >= self.high if self.high_open else value > self.high)
+        if lo_bad or hi_bad:
+            raise ParameterError(self.name, f"must be {self.rule()}, got {value!r}")
+
+
+# A cross-parameter rule: takes the full value dict, returns None or (parameter name, rule broken).
+CrossCheck = Callable[[Mapping[str, Any]], "tuple[str, str] | None"]
+
+
+@dataclass(frozen=True)
+class ParamSchema:
+    params: tuple[Param, ...]
+    checks: tuple[CrossCheck, ...] = field(default=())
+
+    def __post_init__(self):
+        names = [p.name for p in self.params]
+        if len(set(names)) != len(names):
+            raise ValueError(f"duplicate parameter names in schema: {names}")
+
+    def __add__(self, other: "ParamSchema") -> "ParamSchema":
+        return ParamSchema(self.params + other.params, self.checks + other.checks)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.params)
+
+    def get(self, name: str) -> Param:
+        for p in self.params:
+            if p.name == name:
+                return p
+        raise KeyError(name)
+
+    def validate(self, values: Mapping[str, Any], *, node: str | None = None, source: str | None = None,
+                 allow_unknown: Iterable[str] = ()) -> dict[str, Any]:
+        """Check a complete set of values; return them converted. Raises ParameterError."""
+        allowed_extra = set(allow_unknown)
+        out: dict[str, Any] = {}
+        try:
+            for p in self.params:
+                if p.name not in values:
+                    raise ParameterError(p.name, f"is missing (expected {p.rule()}: {p.description})")
+                out[p.name] = p.check(values[p.name])
+            unknown = sorted(set(values) - set(out) - allowed_extra)
+            if unknown:
+                raise ParameterError(unknown[0], "is not a parameter of this node "
+                                     f"(known: {', '.join(self.names)})")
+            for check in self.checks:
+                broken = check(out)
+                if broken is not None:
+                    raise ParameterError(*broken)
+        except ParameterError as err:
+            raise ParameterError(err.param, err.rule, node=node, source=source) from None
+        return out
+
+    def validate_change(self, current: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[str, Any]:
+        """Validate a runtime change of some parameters against the current full set."""
+        merged = dict(current)
+        merged.update(changes)
+        return self.validate(merged)
+
+
+def flatten(mapping: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested mappings to dotted names, as ROS 2 does for parameter files."""
+    out: dict[str, Any] = {}
+    for key, value in mapping.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def nest(values: Mapping[str, Any]) -> dict[str, Any]:
+    """Dotted names back to nested mappings (the inverse of :func:`flatten`)."""
+    out: dict[str, Any] = {}
+    for name, value in values.items():
+        node = out
+        *parents, leaf = name.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = value
+    return out
+
+
+def read_parameter_file(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Read a ROS 2 parameter YAML: node name -> flat parameter dict. Raises ParameterError."""
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise ParameterError("<file>", f"cannot be read: {err.strerror}", source=source) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ParameterError("<file>", f"is not valid YAML: {err}", source=source) from None
+    if not isinstance(data, Mapping) or not data:
+        raise ParameterError("<file>", "must be a mapping of node names to {ros__parameters: ...}",
+                             source=source)
+    nodes: dict[str, dict[str, Any]] = {}
+    for node, body in data.items():
+        if not isinstance(body, Mapping) or "ros__parameters" not in body:
+            raise ParameterError("<file>", f"section {node!r} has no 'ros__parameters' mapping", source=source)
+        params = body["ros__parameters"]
+        if not isinstance(params, Mapping):
+            raise ParameterError("<file>", f"section {node!r}: 'ros__parameters' must be a mapping",
+                                 source=source)
+        nodes[str(node).lstrip("/") if node != WILDCARD_NODE else WILDCARD_NODE] = flatten(params)
+    return nodes
+
+
+def parameters_for_node(files: Iterable[str | Path], node: str) -> tuple[dict[str, Any], dict[str, str]]:
+    """Merge the ``/**`` and ``node`` sections of several files, later files winning (as ROS does).
+
+    Returns the values and, for each value, the file it came from (for error messages)."""
+    values: dict[str, Any] = {}
+    origin: dict[str, str] = {}
+    for path in files:
+        sections = read_parameter_file(path)
+        for section in (WILDCARD_NODE, node):
+            for name, value in sections.get(section, {}).items():
+                values[name] = value
+                origin[name] = str(path)
+    return values, origin
+
+
+def load_node_parameters(files: Iterable[str | Path], node: str, schema: ParamSchema) -> dict[str, Any]:
+    """Read, merge and validate the parameters of ``node``. Raises ParameterError naming the file."""
+    files = list(files)
+    values, origin = parameters_for_node(files, node)
+    # Wildcard sections carry shared values (model, timing) that not every node declares.
+    shared = set()
+    for path in files:
+        shared |= set(read_parameter_file(path).get(WILDCARD_NODE, {}))
+    try:
+        return schema.validate(values, node=node, allow_unknown=shared - set(schema.names))
+    except ParameterError as err:
+        source = origin.get(err.param) or ", ".join(str(f) for f in files)
+        raise ParameterError(err.param, err.rule, node=node, source=source) from None
+
+
+def dump_parameter_file(sections: Mapping[str, Mapping[str, Any]]) -> str:
+    """Write node name -> flat values as a ROS 2 parameter YAML."""
+    doc = {node: {"ros__parameters": nest(values)} for node, values in sections.items()}
+    return yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
+
+
+# Reusable cross checks -------------------------------------------------------------------------------
+
+def less_than(small: str, large: str) -> CrossCheck:
+    def check(v):
+        if not v[small] < v[large]:
+            return small, f"must be less than '{large}' ({v[small]!r} >= {v[large]!r})"
+        return None
+    return check
+
+
+def divides(rate_name: str, base_name: str) -> CrossCheck:
+    """``base / rate`` must be a whole number (a loop rate must divide the tick rate)."""
+    def check(v):
+        ratio = v[base_name] / v[rate_name]
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            return rate_name, (f"must divide '{base_name}' ({v[base_name]!r} Hz / {v[rate_name]!r} Hz = "
+                               f"{ratio:g} is not a whole number)")
+        return None
+    return check
+
+
+def build(cls, values: Mapping[str, Any], prefix: str):
+    """Construct dataclass ``cls`` from the parameters ``prefix.<field>`` (lists become tuples)."""
+    import dataclasses
+
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        value = values[f"{prefix}.{f.name}"]
+        kwargs[f.name] = tuple(value) if isinstance(value, list) else value
+    return cls(**kwargs)
+
+
+def exponent_rule(prefix: str, rule: Callable[[float, float], bool], text: str) -> CrossCheck:
+    """A rule on the pair (``prefix.exponent_q``, ``prefix.exponent_r``)."""
+    def check(v):
+        q, r = v[f"{prefix}.exponent_q"], v[f"{prefix}.exponent_r"]
+        if not rule(q, r):
+            return f"{prefix}.exponent_q", f"{text} (q={q!r}, r={r!r})"
+        return None
+    return check

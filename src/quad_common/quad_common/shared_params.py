@@ -1,0 +1,87 @@
+"""Parameters every node shares: the nominal vehicle model and the cascade timing.
+
+They live in the ``/**`` section of ``config/common.yaml`` so one value serves every node (ROS applies
+``/**`` to all nodes). The plant scales the nominal model by its own ``uncertainty.*`` factors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+from quad_common.model import DRAG_FORMS, QuadrotorParams
+from quad_common.params import Param, ParamSchema, divides
+
+_MODEL_DOC = {
+    "mass": "vehicle mass m [kg]",
+    "gravity": "gravitational acceleration g [m/s^2]",
+    "arm_length": "arm length l [m]",
+    "inertia_x": "moment of inertia Ix [kg m^2]",
+    "inertia_y": "moment of inertia Iy [kg m^2]",
+    "inertia_z": "moment of inertia Iz [kg m^2]",
+    "rotor_inertia": "rotor inertia Jr [kg m^2]",
+    "thrust_factor": "rotor thrust factor Kp [N s^2]",
+    "drag_torque_factor": "rotor drag-torque factor Cd [N m s^2]",
+    "drag_x": "translational drag K_ax [N s/m]",
+    "drag_y": "translational drag K_ay [N s/m]",
+    "drag_z": "translational drag K_az [N s/m]",
+    "drag_roll": "rotational drag K_aphi [N m s^2]",
+    "drag_pitch": "rotational drag K_atheta [N m s^2]",
+    "drag_yaw": "rotational drag K_apsi [N m s^2]",
+}
+_NONNEGATIVE = {"drag_x", "drag_y", "drag_z", "drag_roll", "drag_pitch", "drag_yaw", "rotor_inertia"}
+
+MODEL_SCHEMA = ParamSchema(
+    tuple(
+        Param(f"model.{name}", float, doc, low=0.0, low_open=name not in _NONNEGATIVE)
+        for name, doc in _MODEL_DOC.items()
+    )
+    + (Param("model.drag_form", str, "quadratic rotational drag: 'signed' (w|w|) or 'printed' (w^2)",
+             choices=DRAG_FORMS),)
+)
+
+TIMING_SCHEMA = ParamSchema(
+    (
+        Param("timing.inner_rate_hz", float, "inner loop (observer, attitude) and plant tick rate [Hz]",
+              low=1.0, high=100000.0),
+        Param("timing.outer_rate_hz", float, "outer loop (reference, altitude, position) rate [Hz]",
+              low=0.1, high=100000.0),
+    ),
+    (divides("timing.outer_rate_hz", "timing.inner_rate_hz"),),
+)
+
+SHARED_SCHEMA = MODEL_SCHEMA + TIMING_SCHEMA
+
+
+def model_from_params(values) -> QuadrotorParams:
+    return QuadrotorParams(**{f.name: values[f"model.{f.name}"] for f in fields(QuadrotorParams)})
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Cascade timing (Fig. 2): the plant ticks at ``inner_rate_hz``; the outer loop every
+    ``outer_every`` ticks."""
+
+    inner_rate_hz: float
+    outer_rate_hz: float
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.inner_rate_hz
+
+    @property
+    def outer_every(self) -> int:
+        return int(round(self.inner_rate_hz / self.outer_rate_hz))
+
+    def is_outer_tick(self, tick: int) -> bool:
+        return tick % self.outer_every == 0
+
+    def tick_time(self, tick: int) -> float:
+        """Simulation time of a tick, computed from the integer tick to avoid accumulated round-off."""
+        return tick / self.inner_rate_hz
+
+    def tick_time_ns(self, tick: int) -> int:
+        return int(round(tick * 1e9 / self.inner_rate_hz))
+
+
+def timing_from_params(values) -> Timing:
+    return Timing(values["timing.inner_rate_hz"], values["timing.outer_rate_hz"])

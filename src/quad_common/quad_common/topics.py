@@ -1,0 +1,100 @@
+"""The graph's topics: names, standard message types, QoS and rates, in one place.
+
+docs/architecture.md renders this table; nodes, the recorder, replay and tests all read it from here.
+Frames follow REP-103/105: ``world`` is ENU, ``base_link`` is FLU; SI units throughout.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+WORLD_FRAME = "world"
+BODY_FRAME = "base_link"
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    """A QoS profile as plain data (convert with :func:`to_rclpy_qos`)."""
+
+    reliability: str = "reliable"  # or "best_effort"
+    durability: str = "volatile"  # or "transient_local"
+    history: str = "keep_last"  # or "keep_all"
+    depth: int = 100
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str
+    type_name: str  # ROS 2 interface name, e.g. "nav_msgs/msg/Odometry"
+    publisher: str  # node name
+    subscribers: tuple[str, ...]
+    rate: str  # "tick" (inner rate), "outer" (outer rate) or "event"
+    content: str
+    qos: QosSpec = QosSpec()
+
+
+# Lockstep needs every message: reliable, and a history deep enough that a slow subscriber never loses
+# one while the sender runs ahead (the plant never runs more than one tick ahead of its command).
+LOCKSTEP_QOS = QosSpec(depth=100)
+# Latched: late joiners (the recorder, replay tools) still get the last value.
+LATCHED_QOS = QosSpec(durability="transient_local", depth=1)
+
+CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "plant", ("*",), "tick",
+              "simulation time; every node runs on use_sim_time")
+ODOM = Topic("/quad/odom", "nav_msgs/msg/Odometry", "plant",
+             ("disturbance_observer", "attitude_controller", "recorder"), "tick",
+             "pose in world (ENU), twist in base_link (FLU): body velocity and body rates")
+ODOM_OUTER = Topic("/quad/odom_outer", "nav_msgs/msg/Odometry", "plant",
+                   ("altitude_controller", "position_controller"), "outer",
+                   "the same odometry, decimated to the outer-loop ticks so outer nodes sleep in between")
+IMU = Topic("/quad/imu", "sensor_msgs/msg/Imu", "plant", ("recorder",), "tick",
+            "orientation, body rates and specific force (body frame)")
+REFERENCE = Topic("/quad/reference", "trajectory_msgs/msg/MultiDOFJointTrajectory", "reference",
+                  ("altitude_controller", "position_controller", "attitude_controller", "recorder"), "outer",
+                  "x_d, y_d, z_d, psi_d with first and second derivatives, one point per inner tick "
+                  "of the coming outer period")
+ACCEL_Z = Topic("/quad/cmd/accel_z", "geometry_msgs/msg/AccelStamped", "altitude_controller",
+                ("attitude_controller", "recorder"), "outer", "Vz (linear.z) [m/s^2]")
+ACCEL_XY = Topic("/quad/cmd/accel_xy", "geometry_msgs/msg/AccelStamped", "position_controller",
+                 ("attitude_controller", "recorder"), "outer", "Vx, Vy (linear.x, linear.y) [m/s^2]")
+DISTURBANCE_ESTIMATE = Topic("/quad/disturbance_estimate", "geometry_msgs/msg/Vector3Stamped",
+                             "disturbance_observer", ("attitude_controller", "recorder"), "tick",
+                             "estimate mu1 of (D_phi, D_theta, D_psi) [rad/s^2]")
+ATTITUDE_SETPOINT = Topic("/quad/attitude_setpoint", "geometry_msgs/msg/Vector3Stamped",
+                          "attitude_controller", ("recorder",), "tick",
+                          "filtered desired angles (phi_d, theta_d, psi_d) [rad]")
+WRENCH = Topic("/quad/cmd/wrench", "geometry_msgs/msg/WrenchStamped", "attitude_controller",
+               ("plant", "disturbance_observer", "recorder"), "tick",
+               "force.z = u1 [N]; torque = (l u2, l u3, u4) [N m] in base_link")
+DISTURBANCE = Topic("/quad/disturbance", "geometry_msgs/msg/WrenchStamped", "plant", ("recorder",), "tick",
+                    "true disturbance: force = (Dx, Dy, Dz) [m/s^2], torque = (Dphi, Dtheta, Dpsi) [rad/s^2]")
+DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "*", ("recorder",), "event",
+                    "per node: active law, faults, counters")
+
+ALL_TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, ODOM_OUTER, IMU, REFERENCE, ACCEL_Z, ACCEL_XY,
+                                 DISTURBANCE_ESTIMATE, ATTITUDE_SETPOINT, WRENCH, DISTURBANCE, DIAGNOSTICS)
+BY_NAME = {t.name: t for t in ALL_TOPICS}
+
+
+def to_rclpy_qos(spec: QosSpec):
+    """The rclpy QoSProfile for a spec (imports rclpy lazily: laws and tools stay ROS-free)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(
+        reliability=ReliabilityPolicy.RELIABLE if spec.reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT,
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
+                    else DurabilityPolicy.VOLATILE),
+        history=HistoryPolicy.KEEP_ALL if spec.history == "keep_all" else HistoryPolicy.KEEP_LAST,
+        depth=spec.depth,
+    )
+
+
+def markdown_table() -> str:
+    """The topic table for docs/architecture.md."""
+    rows = ["| topic | type | from -> to | rate | QoS | content |", "|---|---|---|---|---|---|"]
+    for t in ALL_TOPICS:
+        q = t.qos
+        qos = f"{q.reliability}, {q.durability}, {q.history}({q.depth})"
+        rows.append(f"| `{t.name}` | {t.type_name} | {t.publisher} -> {', '.join(t.subscribers)} | {t.rate} | "
+                    f"{qos} | {t.content} |")
+    return "\n".join(rows)

@@ -1,0 +1,22 @@
+"""Parameters of the position controller node (prefix ``rbfnnbc.``)."""
+
+from quad_common.mathops import SCALAR
+from quad_common.params import Param, ParamSchema, build
+from quad_position_ctrl.rbfnnbc import PositionRBFNNBC, RBFNNBCGains
+
+P = "rbfnnbc"
+RBFNNBC_SCHEMA = ParamSchema(
+    (
+        Param(f"{P}.virtual_gain", list, "Lambda_chi (x, y), Table 1", low=0.0, low_open=True, length=2),
+        Param(f"{P}.error_gain", list, "K (x, y), Table 1", low=0.0, low_open=True, length=2),
+        Param(f"{P}.learning_rate", list, "gamma (x, y) of eq (34), Table 1", low=0.0, length=2),
+        Param(f"{P}.leakage", float, "leakage tau of eq (34)", low=0.0),
+        Param(f"{P}.centres", list, "RBF centres c_j (Table 1)"),
+        Param(f"{P}.width", float, "RBF width b (Table 1)", low=0.0, low_open=True),
+    ),
+    (lambda v: None if v[f"{P}.centres"] else (f"{P}.centres", "needs at least one centre"),),
+)
+
+
+def position_law_from_params(values, ops=SCALAR):
+    return PositionRBFNNBC(build(RBFNNBCGains, values, P), ops)

@@ -1,0 +1,82 @@
+"""RBFNNBC: radial basis function neural network backstepping control of x and y (eqs 26-34).
+
+Per horizontal axis chi in {x, y}:
+
+    e     = chi - chi_d                                  tracking error
+    alpha = chi_d' - Lambda e                            virtual control (after eq 27)
+    eps   = chi' - alpha                                 (after eq 28)
+    V     = -e - K eps - W^T xi(X)                       (33)
+    W'    = gamma (xi eps - tau W)                       (34)
+    xi_j  = exp(-||X - c_j||^2 / (2 b^2))                (30), Gaussian basis
+
+The network stands in for f(chi) + Delta - alpha' (eq 30), so the law carries no explicit feedforward.
+Unstated choices: the network input X = (e, eps) (the errors the update law is driven by), centres
+c_j = (c_j, c_j) with Table 1's c = 0, 0.1, ..., 0.5 and width b = 2, zero initial weights, leakage
+tau = 0.01. With these centres and width every basis function is close to 1 near the origin, so the
+network acts mostly as an adaptive bias (documented in docs/paper-notes.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from quad_common.mathops import SCALAR
+
+
+@dataclass(frozen=True)
+class RBFNNBCGains:
+    virtual_gain: tuple[float, float] = (8.0, 8.0)  # Lambda_chi, Table 1
+    error_gain: tuple[float, float] = (16.0, 16.0)  # K, Table 1
+    learning_rate: tuple[float, float] = (0.02, 0.02)  # gamma, Table 1
+    leakage: float = 0.01  # tau: not stated
+    centres: tuple[float, ...] = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5)  # c_i, Table 1
+    width: float = 2.0  # b_i, Table 1
+
+    def __post_init__(self):
+        if self.width <= 0.0 or not self.centres:
+            raise ValueError("RBF network needs a positive width and at least one centre")
+
+
+class _AxisNetwork:
+    """One axis of eqs (33)-(34)."""
+
+    def __init__(self, gains: RBFNNBCGains, axis: int, ops):
+        self.virtual_gain = gains.virtual_gain[axis]
+        self.error_gain = gains.error_gain[axis]
+        self.learning_rate = gains.learning_rate[axis]
+        self.leakage = gains.leakage
+        self.centres = gains.centres
+        self.inv_two_b_sq = 1.0 / (2.0 * gains.width * gains.width)
+        self.ops = ops
+        self.weights = [0.0] * len(gains.centres)
+
+    def update(self, chi, chi_dot, chi_d, chi_d_dot, dt):
+        e = chi - chi_d
+        alpha = chi_d_dot - self.virtual_gain * e
+        eps = chi_dot - alpha
+        exp, k = self.ops.exp, self.inv_two_b_sq
+        basis = [exp(-((e - c) * (e - c) + (eps - c) * (eps - c)) * k) for c in self.centres]
+        network = 0.0
+        for w, xi in zip(self.weights, basis):
+            network = network + w * xi
+        command = -e - self.error_gain * eps - network  # eq (33)
+        rate, leak = self.learning_rate, self.leakage
+        self.weights = [w + dt * rate * (xi * eps - leak * w) for w, xi in zip(self.weights, basis)]  # eq (34)
+        self.network_output = network
+        return command
+
+
+class PositionRBFNNBC:
+    """The horizontal position law. ``update`` runs once per outer sample and returns (Vx, Vy)."""
+
+    def __init__(self, gains: RBFNNBCGains, ops=SCALAR):
+        self.gains = gains
+        self.ops = ops
+        self.reset()
+
+    def reset(self) -> None:
+        self.axes = (_AxisNetwork(self.gains, 0, self.ops), _AxisNetwork(self.gains, 1, self.ops))
+
+    def update(self, x, x_dot, y, y_dot, x_d, x_d_dot, x_d_ddot, y_d, y_d_dot, y_d_ddot, dt):
+        # chi_d'' enters only through the network's target (eq 30), not the law itself.
+        return self.axes[0].update(x, x_dot, x_d, x_d_dot, dt), self.axes[1].update(y, y_dot, y_d, y_d_dot, dt)
