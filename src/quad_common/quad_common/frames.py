@@ -29,6 +29,23 @@ class VehicleState(NamedTuple):
     psi_dot: float
 
 
+class ReferenceSample(NamedTuple):
+    """The reference at one time: positions [m] and yaw [rad], then their first and second derivatives."""
+
+    x: float
+    y: float
+    z: float
+    psi: float
+    x_dot: float
+    y_dot: float
+    z_dot: float
+    psi_dot: float
+    x_ddot: float
+    y_ddot: float
+    z_ddot: float
+    psi_ddot: float
+
+
 class OdometryFields(NamedTuple):
     """What nav_msgs/Odometry carries: pose in ``world``, twist in ``base_link``."""
 
@@ -149,3 +166,19 @@ def inputs_to_wrench(arm_length: float, u1, u2, u3, u4) -> Wrench:
 def wrench_to_inputs(arm_length: float, w: Wrench):
     """Inverse of :func:`inputs_to_wrench`."""
     return w.force_z, w.torque_x / arm_length, w.torque_y / arm_length, w.torque_z
+
+
+def yaw_to_quaternion(psi: float) -> tuple[float, float, float, float]:
+    """A pure yaw rotation as a quaternion (x, y, z, w): how a reference point carries psi_d."""
+    return 0.0, 0.0, math.sin(0.5 * psi), math.cos(0.5 * psi)
+
+
+def quaternion_to_yaw(qx: float, qy: float, qz: float, qw: float) -> float:
+    """The yaw of a quaternion (exact inverse of :func:`yaw_to_quaternion` up to round-off)."""
+    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+
+
+def reference_roundtrip(sample):
+    """A reference sample as the nodes receive it: psi_d travels as a yaw quaternion; every other value
+    is carried as is. Returns a sample of the same type."""
+    return sample._replace(psi=quaternion_to_yaw(*yaw_to_quaternion(sample.psi)))

@@ -1,0 +1,32 @@
+# Plant node parameters: the paper's simulation scenario (Mahmoud & Maaruf, IEEE Access, Section IV).
+# The nominal vehicle (model.*) and the cascade timing (timing.*) are shared by every node and live in
+# the /** section of common.yaml; the plant's TRUE vehicle is that nominal model scaled by uncertainty.*.
+# Sources: "paper" = the paper as printed; "notes" = the implementation notes; "chosen" = our choice.
+plant:
+  ros__parameters:
+    duration_s: 15.0              # paper: Figs 3-7 run 0..15 s
+    physics_substeps: 1           # chosen: one RK4 step per plant tick; notes sec. 9 found 1 step per 1 ms
+                                  #   tick within ~1e-7 RMSE of a 1e-5 s step; to be confirmed by our study
+    rotor_speed_max: 1000.0       # chosen: the paper states no rotor limit; hover is ~200 rad/s, so this
+                                  #   allows ~25x hover thrust per rotor and binds only on runaway commands
+    # paper: "the initial condition of each of the quadrotor states is 0.001" (all 12 states)
+    # order: x, y, z, vx, vy, vz, phi, theta, psi, phi_dot, theta_dot, psi_dot
+    initial_state: [0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001]
+    uncertainty:                  # the plant's true parameters = nominal x scale (controllers keep nominal)
+      mass_scale: 1.0             # paper: its simulation states no parameter mismatch
+      inertia_scale: 1.0          # paper: as above
+      drag_scale: 1.0             # paper: as above
+    disturbance:                  # D_i = amplitude_i sin(frequency_i t + phase_i), order x, y, z, phi, theta, psi
+      amplitude: [2.0, 2.0, 2.0, 2.0, 2.0, 2.0]               # paper: D_i = 2 sin(0.8 t); m/s^2 (x,y,z), rad/s^2 (angles)
+      frequency_rad_s: [0.8, 0.8, 0.8, 0.8, 0.8, 0.8]         # paper: 0.8 rad/s on every axis
+      phase_rad: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]               # paper: no phase
+    gust:                         # chosen: optional random multisine gust added to D (not in the paper)
+      rms: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]                     # chosen: off, to reproduce the paper's scenario
+      seed: 0                     # chosen: any fixed seed (irrelevant while rms is 0)
+      components: 8               # chosen: 8 sinusoids per axis: a gust-like signal, still cheap to evaluate
+      band_hz: [0.05, 1.0]        # chosen: slow gusts, 0.05-1 Hz, around the paper's 0.13 Hz sinusoid
+    limits:                       # chosen: generous failure bounds, only to stop a diverged run early
+      max_tilt_rad: 1.4           # chosen: ~80 deg tilt, far beyond the ~0.6 rad tilt commands of notes sec. 8
+      max_abs_position_m: 50.0    # chosen: the paper's references stay within 1 m
+      max_rate_rad_s: 50.0        # chosen: Euler-angle rate bound, far above a tracking flight's rates
+      max_speed_m_s: 50.0         # chosen: the paper's references need about 1 m/s

@@ -1,0 +1,125 @@
+"""The plant node's own parameters, and builders from validated values to plant objects.
+
+The nominal vehicle (``model.*``) and the cascade timing (``timing.*``) are shared by every node and live
+in quad_common.shared_params; the plant validates ``PLANT_NODE_SCHEMA`` = shared + its own. The TRUE
+vehicle the plant integrates is the nominal one scaled by ``uncertainty.*`` (the paper's "dynamic
+uncertainties"); the controllers keep the nominal model.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from quad_common.mathops import SCALAR
+from quad_common.params import Param, ParamSchema
+from quad_common.shared_params import SHARED_SCHEMA, model_from_params
+from quad_plant.disturbances import Disturbance
+from quad_plant.dynamics import STATE_NAMES, PlantLimits, QuadrotorPlant
+
+
+def _band_ordered(values):
+    lo, hi = values["gust.band_hz"]
+    if not lo < hi:
+        return "gust.band_hz", f"must be [low, high] with low < high, got {values['gust.band_hz']!r}"
+    return None
+
+
+_AXES = "x, y, z [m/s^2], phi, theta, psi [rad/s^2]"
+
+PLANT_SCHEMA = ParamSchema(
+    (
+        Param("duration_s", float, "simulated duration of a run [s]", low=0.0, low_open=True),
+        Param("physics_substeps", int, "fixed RK4 steps per plant tick (inputs held over the tick)",
+              low=1, high=10000),
+        Param("rotor_speed_max", float, "rotor speed limit [rad/s]: each w_i^2 is clipped to "
+              "[0, rotor_speed_max^2]", low=0.0, low_open=True),
+        Param("initial_state", list, "initial state " + ", ".join(STATE_NAMES) +
+              " (world ENU m, m/s; ZYX Euler rad, rad/s)", length=len(STATE_NAMES)),
+        Param("uncertainty.mass_scale", float, "true mass = nominal model.mass x this",
+              low=0.0, high=10.0, low_open=True),
+        Param("uncertainty.inertia_scale", float, "true Ix, Iy, Iz = nominal x this",
+              low=0.0, high=10.0, low_open=True),
+        Param("uncertainty.drag_scale", float, "true drag factors K_a* = nominal x this",
+              low=0.0, high=10.0, low_open=True),
+        Param("disturbance.amplitude", list, f"A_i of D_i = A_i sin(w_i t + phase_i), axes {_AXES}",
+              length=6),
+        Param("disturbance.frequency_rad_s", list, "w_i of the disturbance sinusoids [rad/s]",
+              low=0.0, length=6),
+        Param("disturbance.phase_rad", list, "phase_i of the disturbance sinusoids [rad]", length=6),
+        Param("gust.rms", list, f"RMS of the random gust added to D_i, axes {_AXES} (0: off)",
+              low=0.0, length=6),
+        Param("gust.seed", int, "seed of the gust's frequencies and phases", low=0),
+        Param("gust.components", int, "number K of sinusoids in each axis's gust", low=1, high=1000),
+        Param("gust.band_hz", list, "[low, high] frequency band of the gust components [Hz]",
+              low=0.0, length=2),
+        Param("limits.max_tilt_rad", float, "failure: tilt acos(cos phi cos theta) beyond this [rad]",
+              low=0.0, high=math.pi, low_open=True),
+        Param("limits.max_abs_position_m", float, "failure: |x|, |y| or |z| beyond this [m]",
+              low=0.0, low_open=True),
+        Param("limits.max_rate_rad_s", float, "failure: an Euler-angle rate beyond this [rad/s]",
+              low=0.0, low_open=True),
+        Param("limits.max_speed_m_s", float, "failure: speed |v| beyond this [m/s]",
+              low=0.0, low_open=True),
+    ),
+    (_band_ordered,),
+)
+
+#: Everything the plant node validates: the shared model.* and timing.* plus its own.
+PLANT_NODE_SCHEMA = SHARED_SCHEMA + PLANT_SCHEMA
+
+
+def true_params_from_params(values):
+    """The plant's true vehicle: the nominal shared model scaled by ``uncertainty.*``."""
+    return model_from_params(values).scaled(
+        mass_scale=values["uncertainty.mass_scale"],
+        inertia_scale=values["uncertainty.inertia_scale"],
+        drag_scale=values["uncertainty.drag_scale"],
+    )
+
+
+def disturbance_from_params(values, batch_size: int | None = None, gust_member: int = 0) -> Disturbance:
+    """The disturbance of ``disturbance.*`` and ``gust.*`` (B independent gusts with ``batch_size``)."""
+    return Disturbance(
+        amplitude=values["disturbance.amplitude"],
+        frequency_rad_s=values["disturbance.frequency_rad_s"],
+        phase_rad=values["disturbance.phase_rad"],
+        gust_rms=values["gust.rms"],
+        gust_seed=values["gust.seed"],
+        gust_components=values["gust.components"],
+        gust_band_hz=tuple(values["gust.band_hz"]),
+        batch_size=batch_size,
+        gust_member=gust_member,
+    )
+
+
+def limits_from_params(values) -> PlantLimits:
+    return PlantLimits(
+        max_tilt_rad=values["limits.max_tilt_rad"],
+        max_abs_position_m=values["limits.max_abs_position_m"],
+        max_rate_rad_s=values["limits.max_rate_rad_s"],
+        max_speed_m_s=values["limits.max_speed_m_s"],
+    )
+
+
+def plant_from_params(values, ops=SCALAR, batch_size: int | None = None) -> QuadrotorPlant:
+    """A plant reset to ``initial_state``, from validated PLANT_NODE_SCHEMA values.
+
+    With ``ops=ARRAY`` and ``batch_size=B`` every member starts from ``initial_state`` and draws its own
+    gust; values may also hold arrays of shape (B,) (e.g. per-member ``uncertainty.*`` scales) that pass
+    through unchanged."""
+    if batch_size is not None and ops.name != "array":
+        raise ValueError("a batch needs the ARRAY backend")
+    plant = QuadrotorPlant(
+        true_params_from_params(values),
+        disturbance_from_params(values, batch_size=batch_size),
+        ops=ops,
+        rotor_speed_max=values["rotor_speed_max"],
+        substeps=values["physics_substeps"],
+    )
+    state0 = values["initial_state"]
+    if batch_size is not None:
+        state0 = [np.full(batch_size, float(v)) for v in state0]
+    plant.reset(state0)
+    return plant

@@ -1,0 +1,141 @@
+"""The plant node: owns simulation time, integrates the vehicle, publishes /clock and the state.
+
+Lockstep (default): publish the state stamped t_k, wait for the wrench stamped t_k, integrate
+[t_k, t_k+1], repeat; start only once every node of the run is connected and ready. Real time: a
+wall-clock timer steps the plant with whatever command arrived last (nobody waits).
+"""
+
+from __future__ import annotations
+
+from quad_common import messages
+from quad_common.frames import VehicleState, rotation_matrix, state_to_odometry, world_to_body, wrench_to_inputs
+from quad_common.node_support import EXIT_FAULT, QuadNode, main_for
+from quad_common.topics import CLOCK, DIAGNOSTICS, DISTURBANCE, IMU, ODOM, ODOM_OUTER, WRENCH
+from quad_plant.dynamics import check_limits, derivatives
+from quad_plant.params import PLANT_SCHEMA, limits_from_params, plant_from_params
+
+
+class PlantNode(QuadNode):
+    def __init__(self):
+        super().__init__("plant", PLANT_SCHEMA)
+        v = self.params
+        self.plant = plant_from_params(v)
+        self.plant.reset(v["initial_state"])
+        self.limits = limits_from_params(v)
+        self.total_ticks = int(round(v["duration_s"] * self.timing.inner_rate_hz))
+        self.tick = 0
+        self.started = False
+        self.ready_nodes: set[str] = set()
+        self.latest_inputs = (self.plant.params.mass * self.plant.params.gravity, 0.0, 0.0, 0.0)
+        self.pub_clock = self.publisher(CLOCK)
+        self.pub_odom = self.publisher(ODOM)
+        self.pub_odom_outer = self.publisher(ODOM_OUTER)
+        self.pub_imu = self.publisher(IMU)
+        self.pub_disturbance = self.publisher(DISTURBANCE)
+        self.subscribe(WRENCH, self.on_wrench)
+        self.subscribe(DIAGNOSTICS, self.on_diagnostics)
+        self.others = set(self.graph_nodes) - {"plant", "recorder"}
+
+    # Start-up ----------------------------------------------------------------------------------------
+
+    def on_diagnostics(self, msg) -> None:
+        for status in msg.status:
+            if status.message == "ready":
+                self.ready_nodes.add(status.name)
+
+    def on_watch(self) -> None:
+        if self.started:
+            return
+        waiting = sorted(self.others - self.ready_nodes)
+        if not waiting and not self.unconnected():
+            self.started = True
+            self.report("ok", "started", ticks=self.total_ticks)
+            self.arm_deadline()
+            self.tick_wall_start_ns = self.last_progress_print_ns = self._steady.now().nanoseconds
+            self.publish_state(0)
+            if not self.lockstep:
+                self.create_timer(self.timing.dt, self.realtime_tick, clock=self._steady)
+            return
+        waited_s = (self._steady.now().nanoseconds - self._created_ns) * 1e-9
+        if waited_s > self.params["graph.startup_timeout_s"]:
+            self.finish("startup_timeout", f"after {waited_s:.1f} s: nodes not ready: {waiting or 'none'}; "
+                        f"unconnected publishers: {self.unconnected() or 'none'}", EXIT_FAULT)
+
+    def waiting_for(self) -> list[str]:
+        return [f"{WRENCH.name} stamped tick {self.tick}"]
+
+    # Ticks -------------------------------------------------------------------------------------------
+
+    def publish_state(self, k: int) -> None:
+        ns = self.timing.tick_time_ns(k)
+        t = self.timing.tick_time(k)
+        s = VehicleState(*self.plant.state)
+        fields = state_to_odometry(s)
+        self.publish(self.pub_clock, messages.clock_msg(ns))
+        odom = messages.odometry_msg(fields, ns)
+        self.publish(self.pub_odom, odom)
+        if self.timing.is_outer_tick(k):
+            self.publish(self.pub_odom_outer, odom)
+        disturbance = self.plant.disturbance.evaluate(t) if self.plant.disturbance is not None else (0.0,) * 6
+        self.publish(self.pub_disturbance, messages.disturbance_msg(ns, disturbance))
+        p = self.plant.params
+        d = derivatives(self.plant.coeffs, p.mass, p.gravity, self.plant.state, self.plant.applied_inputs,
+                        disturbance, self.plant.omega_r)
+        rot = rotation_matrix(s.phi, s.theta, s.psi)
+        specific_force = world_to_body(rot, d[3], d[4], d[5] + p.gravity)
+        self.publish(self.pub_imu, messages.imu_msg(fields, specific_force, ns))
+
+    def on_wrench(self, msg) -> None:
+        inputs = wrench_to_inputs(self.plant.params.arm_length, messages.wrench_fields(msg))
+        if not self.lockstep:
+            self.latest_inputs = inputs
+            return
+        k = self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
+        if k != self.tick or not self.started or self.status is not None:
+            return  # not the command this tick waits for (a late duplicate, or after the end)
+        self.advance(inputs)
+
+    def realtime_tick(self) -> None:
+        if self.status is None:
+            self.advance(self.latest_inputs)
+
+    def advance(self, inputs) -> None:
+        k = self.tick
+        self.plant.step(self.timing.tick_time(k), self.timing.dt, *inputs)
+        self.tick = k + 1
+        self.progress(k)
+        if self.tick % 250 == 0:
+            self.log_progress()
+        fault = check_limits(self.plant.state, self.limits)
+        self.publish_state(self.tick)
+        if fault is not None:
+            self.finish(fault, f"at t = {self.timing.tick_time(self.tick):.4f} s", EXIT_FAULT)
+        elif self.tick >= self.total_ticks:
+            self.finish("completed", f"{self.tick} ticks")
+
+    def run_wall_time_s(self) -> float | None:
+        if not self.started:
+            return None
+        return (self._steady.now().nanoseconds - self.tick_wall_start_ns) * 1e-9
+
+    def log_progress(self) -> None:
+        now = self._steady.now().nanoseconds
+        if now - self.last_progress_print_ns < 500_000_000:
+            return
+        self.last_progress_print_ns = now
+        t, wall = self.timing.tick_time(self.tick), self.run_wall_time_s()
+        self.get_logger().info(f"progress t={t:.2f} s rtf={t / wall if wall else 0.0:.2f}")
+
+    def finish(self, status, detail="", exit_code=0) -> None:
+        self.final_wall_time_s = self.run_wall_time_s()
+        super().finish(status, detail, exit_code)
+
+    def summary(self) -> dict:
+        return {**super().summary(), "ticks": self.tick, "end_time_s": self.timing.tick_time(self.tick),
+                "run_wall_time_s": getattr(self, "final_wall_time_s", None) or self.run_wall_time_s()}
+
+
+main = main_for(PlantNode)
+
+if __name__ == "__main__":
+    main()

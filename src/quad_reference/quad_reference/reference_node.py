@@ -1,0 +1,34 @@
+"""The reference generator node: at each outer tick, the reference for every inner tick of the coming
+outer period (one trajectory point per inner tick), so the inner loop can read psi_d at its own rate.
+It is clocked by the plant's outer-tick state topic (it reads only the stamp)."""
+
+from __future__ import annotations
+
+from quad_common import messages
+from quad_common.node_support import QuadNode, main_for
+from quad_common.topics import ODOM_OUTER, REFERENCE
+from quad_reference.params import REFERENCE_SCHEMA, reference_from_params
+
+
+class ReferenceNode(QuadNode):
+    def __init__(self):
+        super().__init__("reference", REFERENCE_SCHEMA)
+        self.trajectory = reference_from_params(self.params)
+        self.pub = self.publisher(REFERENCE)
+        self.step_ns = self.timing.tick_time_ns(1)
+        self.subscribe(ODOM_OUTER, self.on_outer_tick)
+
+    def on_outer_tick(self, msg) -> None:
+        k = self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
+        if k <= self.last_tick:
+            return
+        tick_time = self.timing.tick_time
+        samples = [self.trajectory.evaluate(tick_time(k + j)) for j in range(self.timing.outer_every)]
+        self.publish(self.pub, messages.reference_msg(samples, self.timing.tick_time_ns(k), self.step_ns))
+        self.progress(k)
+
+
+main = main_for(ReferenceNode)
+
+if __name__ == "__main__":
+    main()
