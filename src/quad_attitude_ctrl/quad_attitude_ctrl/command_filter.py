@@ -5,7 +5,8 @@ phi_d, theta_d. Each angle passes through x'' = w_n^2 (u - x) - 2 zeta w_n x', d
 zero-order-hold input (the matrix exponential, computed once), so the filter is exact at any rate.
 At tick k the filter advances one step with u_k held and outputs the state (x, x') at t_k and the mean
 acceleration over [t_k, t_k+1], (x'_{k+1} - x'_k) / dt: the feedforward that matches the interval over
-which the attitude command is held (the instantaneous x'' jumps by w_n^2 du at every input step). The first input initialises the filter at rest on that value (bumpless start).
+which the attitude command is held (the instantaneous x'' jumps by w_n^2 du at every input step).
+The first input initialises the filter at rest on that value (bumpless start).
 Default w_n = 40 rad/s, zeta = 0.9 (notes: w_n = 20 diverged in closed loop).
 """
 

@@ -13,7 +13,7 @@ from typing import NamedTuple
 from quad_attitude_ctrl.command_filter import CommandFilter, CommandFilterGains
 from quad_attitude_ctrl.mapping import MappingLimits, thrust_and_attitude
 from quad_common.mathops import SCALAR
-from quad_common.model import QuadrotorParams, rotor_relative_speed, rotor_speeds_squared
+from quad_common.model import QuadrotorParams, commanded_rotor_relative_speed
 
 
 class AttitudeSetpoint(NamedTuple):
@@ -61,5 +61,5 @@ class InnerLoop:
             disturbance_estimate = (0.0, 0.0, 0.0)
         u2, u3, u4 = self.law.update(eta, omega, self.setpoint.angles, self.setpoint.rates,
                                      self.setpoint.accelerations, disturbance_estimate, self.rotor_relative_speed)
-        self.rotor_relative_speed = rotor_relative_speed(self.ops, *rotor_speeds_squared(m, u1, u2, u3, u4))
+        self.rotor_relative_speed = commanded_rotor_relative_speed(m, u1, u2, u3, u4, self.ops)
         return u1, u2, u3, u4

@@ -41,7 +41,7 @@ class QuadrotorParams:
     drag_yaw: float = 6.3540e-4  # K_apsi [N m s^2]
     drag_form: str = "signed"
 
-    def scaled(self, mass_scale=1.0, inertia_scale=1.0, drag_scale=1.0) -> "QuadrotorParams":
+    def scaled(self, mass_scale=1.0, inertia_scale=1.0, drag_scale=1.0) -> QuadrotorParams:
         """The same vehicle with mass, inertias (Ix, Iy, Iz) and drag factors scaled.
 
         Scales may be floats or NumPy arrays (one factor per batch member)."""
@@ -157,3 +157,9 @@ def rotor_relative_speed(ops, w1_sq, w2_sq, w3_sq, w4_sq):
         + ops.sqrt(ops.maximum(w3_sq, 0.0))
         - ops.sqrt(ops.maximum(w4_sq, 0.0))
     )
+
+
+def commanded_rotor_relative_speed(p: QuadrotorParams, u1, u2, u3, u4, ops):
+    """Omega_r that a command (u1..u4) asks of the rotors, through the nominal mixer inverse: how the
+    controllers and the observer estimate the gyroscopic terms without measuring rotor speeds."""
+    return rotor_relative_speed(ops, *rotor_speeds_squared(p, u1, u2, u3, u4))

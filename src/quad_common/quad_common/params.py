@@ -13,9 +13,10 @@ present: a missing value is an error, so a run's ``params.yaml`` always states e
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any
 
 import yaml
 
@@ -53,10 +54,11 @@ class Param:
     high_open: bool = False
     choices: tuple[str, ...] | None = None
     length: int | None = None
+    item: type = float  # element kind of a list: float or str
 
     def rule(self) -> str:
         """The constraint in words, for descriptors and error messages."""
-        parts = [self.kind.__name__ if self.kind is not list else "list of floats"]
+        parts = [self.kind.__name__ if self.kind is not list else f"list of {self.item.__name__}s"]
         if self.length is not None:
             parts.append(f"of length {self.length}")
         if self.low is not None or self.high is not None:
@@ -95,6 +97,10 @@ class Param:
                 raise ParameterError(self.name, f"must be a list of numbers, got {value!r}")
             if self.length is not None and len(value) != self.length:
                 raise ParameterError(self.name, f"must have {self.length} elements, got {len(value)}")
+            if self.item is str:
+                if not all(isinstance(item, str) for item in value):
+                    raise ParameterError(self.name, f"must be a list of strings, got {value!r}")
+                return list(value)
             out = []
             for item in value:
                 if isinstance(item, bool) or not isinstance(item, (int, float)):
@@ -128,7 +134,7 @@ class ParamSchema:
         if len(set(names)) != len(names):
             raise ValueError(f"duplicate parameter names in schema: {names}")
 
-    def __add__(self, other: "ParamSchema") -> "ParamSchema":
+    def __add__(self, other: ParamSchema) -> ParamSchema:
         return ParamSchema(self.params + other.params, self.checks + other.checks)
 
     @property
@@ -251,10 +257,17 @@ def load_node_parameters(files: Iterable[str | Path], node: str, schema: ParamSc
         raise ParameterError(err.param, err.rule, node=node, source=source) from None
 
 
+class _NoAliasDumper(yaml.SafeDumper):
+    """rcl's parameter-file parser refuses YAML anchors and aliases, which PyYAML emits for shared lists."""
+
+    def ignore_aliases(self, data):
+        return True
+
+
 def dump_parameter_file(sections: Mapping[str, Mapping[str, Any]]) -> str:
-    """Write node name -> flat values as a ROS 2 parameter YAML."""
+    """Write node name -> flat values as a ROS 2 parameter YAML (``/**`` first if present)."""
     doc = {node: {"ros__parameters": nest(values)} for node, values in sections.items()}
-    return yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
+    return yaml.dump(doc, Dumper=_NoAliasDumper, sort_keys=False, default_flow_style=None)
 
 
 # Reusable cross checks -------------------------------------------------------------------------------

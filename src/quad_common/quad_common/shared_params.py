@@ -49,7 +49,27 @@ TIMING_SCHEMA = ParamSchema(
     (divides("timing.outer_rate_hz", "timing.inner_rate_hz"),),
 )
 
-SHARED_SCHEMA = MODEL_SCHEMA + TIMING_SCHEMA
+GRAPH_MODES = ("lockstep", "realtime")
+GRAPH_NODE_NAMES = ("plant", "reference", "altitude_controller", "position_controller", "disturbance_observer",
+                    "attitude_controller", "recorder")
+
+GRAPH_SCHEMA = ParamSchema(
+    (
+        Param("graph.mode", str, "lockstep: the plant waits for each tick's command; realtime: wall-clock "
+              "paced, nobody waits", choices=GRAPH_MODES),
+        Param("graph.nodes", list, "the nodes of this run (sets whom each publisher waits for at start-up)",
+              item=str),
+        Param("graph.startup_timeout_s", float, "wall-clock limit for the graph to connect [s]", low=0.0,
+              low_open=True),
+        Param("graph.input_timeout_s", float, "wall-clock limit for a tick's inputs once running [s]", low=0.0,
+              low_open=True),
+        Param("graph.summary_dir", str, "directory for each node's exit summary (message counts); '' = none"),
+    ),
+    (lambda v: next(((("graph.nodes", f"unknown node {n!r} (known: {', '.join(GRAPH_NODE_NAMES)})"))
+                     for n in v["graph.nodes"] if n not in GRAPH_NODE_NAMES), None),),
+)
+
+SHARED_SCHEMA = MODEL_SCHEMA + TIMING_SCHEMA + GRAPH_SCHEMA
 
 
 def model_from_params(values) -> QuadrotorParams:
@@ -81,6 +101,10 @@ class Timing:
 
     def tick_time_ns(self, tick: int) -> int:
         return int(round(tick * 1e9 / self.inner_rate_hz))
+
+    def tick_of_ns(self, ns: int) -> int:
+        """The tick a message stamp belongs to (inverse of :meth:`tick_time_ns`)."""
+        return int(round(ns * self.inner_rate_hz * 1e-9))
 
 
 def timing_from_params(values) -> Timing:

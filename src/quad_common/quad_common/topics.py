@@ -68,8 +68,8 @@ WRENCH = Topic("/quad/cmd/wrench", "geometry_msgs/msg/WrenchStamped", "attitude_
                "force.z = u1 [N]; torque = (l u2, l u3, u4) [N m] in base_link")
 DISTURBANCE = Topic("/quad/disturbance", "geometry_msgs/msg/WrenchStamped", "plant", ("recorder",), "tick",
                     "true disturbance: force = (Dx, Dy, Dz) [m/s^2], torque = (Dphi, Dtheta, Dpsi) [rad/s^2]")
-DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "*", ("recorder",), "event",
-                    "per node: active law, faults, counters")
+DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "*", ("plant", "recorder"), "event",
+                    "per node: ready (the plant starts once all are), faults, exit status")
 
 ALL_TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, ODOM_OUTER, IMU, REFERENCE, ACCEL_Z, ACCEL_XY,
                                  DISTURBANCE_ESTIMATE, ATTITUDE_SETPOINT, WRENCH, DISTURBANCE, DIAGNOSTICS)

@@ -5,9 +5,17 @@ import math
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from quad_common.frames import (VehicleState, body_rates_to_euler_rates, euler_rates_to_body_rates,
-                                euler_to_quaternion, inputs_to_wrench, measured, quaternion_to_euler,
-                                rotation_matrix, wrench_to_inputs)
+from quad_common.frames import (
+    VehicleState,
+    body_rates_to_euler_rates,
+    euler_rates_to_body_rates,
+    euler_to_quaternion,
+    inputs_to_wrench,
+    measured,
+    quaternion_to_euler,
+    rotation_matrix,
+    wrench_to_inputs,
+)
 
 angle = st.floats(-math.pi + 1e-6, math.pi - 1e-6)
 pitch = st.floats(-1.5, 1.5)

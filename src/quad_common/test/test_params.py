@@ -2,8 +2,16 @@
 
 import pytest
 
-from quad_common.params import (Param, ParameterError, ParamSchema, divides, dump_parameter_file, less_than,
-                                load_node_parameters, read_parameter_file)
+from quad_common.params import (
+    Param,
+    ParameterError,
+    ParamSchema,
+    divides,
+    dump_parameter_file,
+    less_than,
+    load_node_parameters,
+    read_parameter_file,
+)
 
 SCHEMA = ParamSchema(
     (

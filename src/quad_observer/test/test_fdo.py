@@ -29,7 +29,7 @@ def run_observer(gains: ObserverGains, dt: float, duration: float = 6.0, substep
         h = dt / substeps
         for j in range(substeps):  # explicit midpoint: fine enough at h = dt / 20
             tj = t + j * h
-            def rhs(r, tt):
+            def rhs(r, tt, held=held):
                 f = rotational_drift(COEFFS, *r)
                 g = (COEFFS.a1, COEFFS.a2, COEFFS.a3)
                 return [f[i] + g[i] * held[i] + disturbance(tt)[i] for i in range(3)]

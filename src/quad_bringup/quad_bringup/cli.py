@@ -1,0 +1,135 @@
+"""``scripts/quad``: the user's entry point.
+
+    quad run [--in-process] [--scenario NAME|FILE] [--set NODE.PARAM=VALUE ...] [--run-id ID]
+
+A run writes ``runs/<run-id>/`` with ``params.yaml`` (the effective parameters of every node) and
+``metrics.json``; a graph run adds the bag (see quad_bringup.graph_run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+from quad_bringup.graph_config import load_run_config
+from quad_bringup.metrics import compute_metrics, metrics_table
+from quad_common.params import ParameterError
+
+DEFAULT_RUNS_DIR = Path("runs")  # relative to the working directory, as `ros2 bag record` does
+
+
+class RunDirectoryError(RuntimeError):
+    pass
+
+
+def make_run_dir(runs_dir: Path, run_id: str | None, scenario: str) -> Path:
+    """Create ``runs_dir/run_id`` (a fresh, timestamped id by default); never reuse an existing one."""
+    if run_id is None:
+        stem = Path(scenario).stem if scenario else "run"
+        run_id = time.strftime("%Y%m%d-%H%M%S") + f"-{stem}"
+        base, n = run_id, 1
+        while (runs_dir / run_id).exists():
+            n += 1
+            run_id = f"{base}-{n}"
+    path = runs_dir / run_id
+    if path.exists():
+        raise RunDirectoryError(f"run directory {path} already exists; choose another --run-id")
+    try:
+        path.mkdir(parents=True)
+    except OSError as err:
+        raise RunDirectoryError(f"cannot create run directory {path}: {err.strerror}") from None
+    return path
+
+
+def _json_safe(value):
+    """NaN and inf are not JSON: write them as null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+def write_json(path: Path, data) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(_json_safe(data), indent=2) + "\n")
+    tmp.replace(path)  # atomic: a reader never sees half a file
+
+
+def run_in_process(args) -> int:
+    from quad_bringup.simulator import COMPLETED, simulate
+
+    config = load_run_config(args.scenario, args.set)
+    run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
+    (run_dir / "params.yaml").write_text(config.dump())
+
+    def progress(sim_t, wall):
+        if not args.quiet:
+            print(f"\r  sim t = {sim_t:6.2f} s   real-time factor {sim_t / max(wall, 1e-9):6.1f}", end="",
+                  file=sys.stderr, flush=True)
+
+    result = simulate(config, duration=args.duration, progress=progress)
+    if not args.quiet:
+        print(file=sys.stderr)
+    metrics = compute_metrics(result.log)
+    summary = {
+        "mode": "in-process",
+        "scenario": args.scenario,
+        "exit_status": result.status,
+        "end_time_s": result.end_time,
+        "ticks": result.ticks,
+        "wall_time_s": result.wall_time_s,
+        "real_time_factor": result.real_time_factor,
+        **metrics,
+    }
+    write_json(run_dir / "metrics.json", summary)
+    print(metrics_table(metrics))
+    print(f"status {result.status} at t = {result.end_time:.3f} s; real-time factor {result.real_time_factor:.1f}")
+    print(f"wrote {run_dir}")
+    return 0 if result.status == COMPLETED else 3
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="quad", description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="fly a scenario and record it")
+    run.add_argument("--in-process", action="store_true", help="run the in-process oracle, not the DDS graph")
+    run.add_argument("--scenario", default="paper", help="shipped scenario name or a YAML file (default: paper)")
+    run.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+                     help="override one parameter (value parsed as YAML); repeatable")
+    run.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
+    run.add_argument("--run-id", default=None, help="name of the run directory (default: timestamp-scenario)")
+    run.add_argument("--runs-dir", default=str(DEFAULT_RUNS_DIR), help="where run directories go")
+    run.add_argument("--realtime", action="store_true",
+                     help="graph paced by the wall clock (nobody waits) instead of lockstep")
+    run.add_argument("--network", action="store_true",
+                     help="let DDS discovery leave this machine (default: loopback only)")
+    run.add_argument("--quiet", action="store_true", help="no progress line")
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "run":
+            if args.duration is not None and not (args.duration > 0):
+                raise ParameterError("--duration", f"must be positive, got {args.duration!r}")
+            if args.in_process:
+                return run_in_process(args)
+            from quad_bringup.graph_run import run_graph
+
+            return run_graph(args)
+    except (ParameterError, RunDirectoryError) as err:
+        print(f"quad: error: {err}", file=sys.stderr)
+        return 2
+    return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,143 @@
+"""The graph's nodes, their parameter files and schemas, and loading a validated run configuration.
+
+One table (``NODES``) says which node reads which files and which schema validates them. The in-process
+simulator and the multi-process bring-up both load a run through :func:`load_run_config`, so both see the
+same values, validated the same way, before anything starts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from quad_altitude_ctrl.params import ADIFTSMC_SCHEMA
+from quad_attitude_ctrl.params import ATTITUDE_SCHEMA
+from quad_common.params import (
+    ParameterError,
+    ParamSchema,
+    dump_parameter_file,
+    load_node_parameters,
+    read_parameter_file,
+)
+from quad_common.shared_params import SHARED_SCHEMA
+from quad_observer.params import FDO_SCHEMA
+from quad_plant.params import PLANT_SCHEMA
+from quad_position_ctrl.params import RBFNNBC_SCHEMA
+from quad_reference.params import REFERENCE_SCHEMA
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+CONFIG_DIR = PACKAGE_DIR.parent / "config"
+SCENARIO_DIR = PACKAGE_DIR.parent / "scenarios"
+COMMON_FILE = "common.yaml"
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    name: str  # ROS node name
+    executable: str  # console entry point
+    config_file: str  # its own file in CONFIG_DIR (besides common.yaml)
+    schema: ParamSchema  # its own parameters (the shared model/timing come on top)
+
+    @property
+    def full_schema(self) -> ParamSchema:
+        return SHARED_SCHEMA + self.schema
+
+
+NODES: tuple[NodeSpec, ...] = (
+    NodeSpec("plant", "plant_node", "plant.yaml", PLANT_SCHEMA),
+    NodeSpec("reference", "reference_node", "reference.yaml", REFERENCE_SCHEMA),
+    NodeSpec("altitude_controller", "altitude_node", "altitude.yaml", ADIFTSMC_SCHEMA),
+    NodeSpec("position_controller", "position_node", "position.yaml", RBFNNBC_SCHEMA),
+    NodeSpec("disturbance_observer", "observer_node", "observer.yaml", FDO_SCHEMA),
+    NodeSpec("attitude_controller", "attitude_node", "attitude.yaml", ATTITUDE_SCHEMA),
+)
+NODE_BY_NAME = {n.name: n for n in NODES}
+
+
+def resolve_scenario(name_or_path: str | None) -> Path | None:
+    """A scenario is a ROS parameter file of overrides: a shipped name (``paper``) or a path."""
+    if name_or_path is None:
+        return None
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml"):
+        if not path.is_file():
+            raise ParameterError("<scenario>", f"file {path} does not exist")
+        return path
+    shipped = SCENARIO_DIR / f"{name_or_path}.yaml"
+    if not shipped.is_file():
+        known = sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+        raise ParameterError("<scenario>", f"unknown scenario {name_or_path!r} (known: {', '.join(known)})")
+    return shipped
+
+
+def parse_override(text: str) -> tuple[str, str, Any]:
+    """``node.param.path=value`` (value parsed as YAML) -> (node, param, value)."""
+    if "=" not in text:
+        raise ParameterError(text, "override must look like NODE.PARAM=VALUE")
+    key, raw = text.split("=", 1)
+    node, _, param = key.partition(".")
+    if node not in NODE_BY_NAME and node != "/**":
+        raise ParameterError(key, f"unknown node {node!r} (known: {', '.join(NODE_BY_NAME)})")
+    if not param:
+        raise ParameterError(key, "override must name a parameter after the node")
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError as err:
+        raise ParameterError(key, f"value {raw!r} is not valid YAML: {err}") from None
+    return node, param, value
+
+
+@dataclass
+class RunConfig:
+    """Validated parameters of every node, and the files they came from."""
+
+    values: dict[str, dict[str, Any]]  # node -> flat parameters (shared ones included)
+    files: dict[str, list[Path]]  # node -> parameter files in the order applied
+
+    def node(self, name: str) -> dict[str, Any]:
+        return self.values[name]
+
+    def dump(self) -> str:
+        """The effective parameters of every node as one ROS parameter file (``params.yaml``)."""
+        return dump_parameter_file(self.values)
+
+
+def load_run_config(scenario: str | None = "paper", overrides: list[str] = (),
+                    config_dir: Path = CONFIG_DIR) -> RunConfig:
+    """Load and validate every node's parameters: config files, then the scenario, then overrides."""
+    scenario_path = resolve_scenario(scenario)
+    if scenario_path is not None:
+        sections = read_parameter_file(scenario_path)  # validates the file's shape early
+        unknown = set(sections) - set(NODE_BY_NAME) - {"/**"}
+        if unknown:
+            raise ParameterError("<scenario>", f"unknown node section(s) {sorted(unknown)}",
+                                 source=str(scenario_path))
+    values, files = {}, {}
+    for spec in NODES:
+        node_files = [config_dir / COMMON_FILE, config_dir / spec.config_file]
+        if scenario_path is not None:
+            node_files.append(scenario_path)
+        loaded = load_node_parameters(node_files, spec.name, spec.full_schema)
+        values[spec.name], files[spec.name] = loaded, node_files
+    for text in overrides:
+        node, param, value = parse_override(text)
+        targets = list(NODE_BY_NAME) if node == "/**" else [node]
+        for target in targets:
+            spec = NODE_BY_NAME[target]
+            if param not in spec.full_schema.names:
+                if node == "/**":
+                    continue
+                raise ParameterError(param, "is not a parameter of this node", node=target)
+            changed = dict(values[target])
+            changed[param] = value
+            values[target] = spec.full_schema.validate(changed, node=target, source="--set")
+    return RunConfig(values, files)
+
+
+def shared_values(config: RunConfig) -> Mapping[str, Any]:
+    """The shared model and timing values (identical in every node by construction)."""
+    return config.values["plant"]

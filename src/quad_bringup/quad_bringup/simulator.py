@@ -1,0 +1,162 @@
+"""The in-process simulator: the oracle for the node graph and the fast path for studies.
+
+:class:`Cascade` composes the very law objects the nodes hold, in the order and at the rates of Fig. 2
+and of the lockstep graph (docs/architecture.md, "Time"). At tick k (t_k = k / inner_rate):
+
+1. the plant's state at t_k is measured (through the same odometry conversions the graph applies);
+2. on outer ticks, the reference is evaluated at t_k and the altitude and position laws compute
+   Vz and (Vx, Vy), held until the next outer tick;
+3. the observer takes the rates at t_k and the command held over [t_{k-1}, t_k] (as received on the
+   wrench topic) and returns its estimate;
+4. the inner loop maps (Vx, Vy, Vz, psi_d(t_k)) to u1 and desired angles, filters them and runs the
+   attitude law; the command goes through the wrench conversion;
+5. the plant integrates [t_k, t_{k+1}] with the command held.
+
+Values pass through exactly the conversions the messages apply, so a lockstep graph run reproduces this
+simulation to the last bit. With ``ops=ARRAY`` the same code steps a batch (every parameter and state
+an array over runs); the batch path skips the message conversions, which are scalar-only and exact
+to round-off anyway.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from quad_altitude_ctrl.params import altitude_law_from_params
+from quad_attitude_ctrl.params import inner_loop_from_params
+from quad_bringup.graph_config import RunConfig
+from quad_bringup.metrics import SIGNALS
+from quad_common.frames import VehicleState, inputs_to_wrench, measured, reference_roundtrip, wrench_to_inputs
+from quad_common.mathops import SCALAR
+from quad_common.model import commanded_rotor_relative_speed
+from quad_common.shared_params import model_from_params, timing_from_params
+from quad_observer.params import observer_from_params
+from quad_plant.dynamics import check_limits
+from quad_plant.params import limits_from_params, plant_from_params
+from quad_position_ctrl.params import position_law_from_params
+from quad_reference.params import reference_from_params
+
+COMPLETED = "completed"
+NON_FINITE_COMMAND = "non_finite_command"
+
+
+class Cascade:
+    """Fig. 2's loops composed in-process. ``step()`` advances one inner tick."""
+
+    def __init__(self, config: RunConfig, ops=SCALAR, plant=None, message_roundtrip: bool | None = None,
+                 measurement_noise=None):
+        self.config = config
+        self.ops = ops
+        plant_values = config.node("plant")
+        self.timing = timing_from_params(plant_values)
+        self.dt = self.timing.dt
+        self.outer_dt = self.dt * self.timing.outer_every
+        self.plant = plant if plant is not None else plant_from_params(plant_values, ops)
+        self.limits = limits_from_params(plant_values)
+        self.reference = reference_from_params(config.node("reference"))
+        self.altitude = altitude_law_from_params(config.node("altitude_controller"), ops)
+        self.position = position_law_from_params(config.node("position_controller"), ops)
+        self.observer = observer_from_params(config.node("disturbance_observer"), ops)
+        self.inner = inner_loop_from_params(config.node("attitude_controller"), ops)
+        self.controller_model = model_from_params(config.node("attitude_controller"))
+        self.arm_length = self.controller_model.arm_length
+        self.observer_model = model_from_params(config.node("disturbance_observer"))
+        self.roundtrip = (ops is SCALAR) if message_roundtrip is None else message_roundtrip
+        # Optional sensor model: (tick, VehicleState) -> VehicleState, applied to what the controllers see.
+        self.measurement_noise = measurement_noise
+        self.tick = 0
+        self.acceleration_command = (0.0, 0.0, 0.0)
+        self.held_command = None  # (u1, u2, u3, u4) as the plant and observer received it
+        self.status = None
+
+    def measure(self) -> VehicleState:
+        state = VehicleState(*self.plant.state)
+        m = measured(state) if self.roundtrip else state
+        return m if self.measurement_noise is None else self.measurement_noise(self.tick, m)
+
+    def step(self) -> tuple:
+        """One tick; returns the tick's signals in :data:`quad_bringup.metrics.SIGNALS` order."""
+        k = self.tick
+        t = self.timing.tick_time(k)
+        m = self.measure()
+        ref = self.reference.evaluate(t)
+        if self.roundtrip:
+            ref = reference_roundtrip(ref)
+        if self.timing.is_outer_tick(k):
+            vz = self.altitude.update(m.z, m.vz, ref.z, ref.z_dot, ref.z_ddot, self.outer_dt)
+            vx, vy = self.position.update(m.x, m.vx, m.y, m.vy, ref.x, ref.x_dot, ref.x_ddot,
+                                          ref.y, ref.y_dot, ref.y_ddot, self.outer_dt)
+            self.acceleration_command = (vx, vy, vz)
+        if self.held_command is None:
+            held, omega_r = (0.0, 0.0, 0.0), 0.0
+        else:
+            held = self.held_command[1:]
+            omega_r = commanded_rotor_relative_speed(self.observer_model, *self.held_command, self.ops)
+        estimate = self.observer.update(m.phi_dot, m.theta_dot, m.psi_dot, held, omega_r, self.dt)
+        command = self.inner.update((m.phi, m.theta, m.psi), (m.phi_dot, m.theta_dot, m.psi_dot),
+                                    self.acceleration_command, (ref.psi, ref.psi_dot, ref.psi_ddot), estimate)
+        if self.roundtrip:
+            # The wrench message: the plant and the observer each convert it with their own arm length.
+            wrench = inputs_to_wrench(self.arm_length, *command)
+            command = wrench_to_inputs(self.plant.params.arm_length, wrench)
+            self.held_command = wrench_to_inputs(self.observer_model.arm_length, wrench)
+        else:
+            self.held_command = command
+        disturbance = self.plant.disturbance.evaluate(t) if self.plant.disturbance is not None else (0.0,) * 6
+        sp = self.inner.setpoint
+        signals = (t, *m, ref.x, ref.y, ref.z, ref.psi, ref.x_dot, ref.y_dot, ref.z_dot, ref.psi_dot,
+                   ref.x_ddot, ref.y_ddot, ref.z_ddot, ref.psi_ddot, sp.angles[0], sp.angles[1],
+                   *self.acceleration_command, *command, *estimate, *disturbance)
+        self.plant.step(t, self.dt, *command)
+        self.tick = k + 1
+        return signals
+
+    def check(self):
+        """The plant's limit status after the last step (None / codes array), or a command fault."""
+        status = check_limits(self.plant.state, self.limits, self.ops)
+        if self.ops is SCALAR and status is None and not all(map(math.isfinite, self.plant.commanded_inputs)):
+            return NON_FINITE_COMMAND
+        return status
+
+
+@dataclass
+class SimulationResult:
+    log: dict[str, np.ndarray]
+    status: str
+    end_time: float
+    wall_time_s: float
+    ticks: int
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.end_time / self.wall_time_s if self.wall_time_s > 0 else math.inf
+
+
+def simulate(config: RunConfig, duration: float | None = None, progress=None,
+             message_roundtrip: bool | None = None) -> SimulationResult:
+    """Run one scenario in-process (scalar path) and return the full signal log."""
+    cascade = Cascade(config, message_roundtrip=message_roundtrip)
+    plant_values = config.node("plant")
+    cascade.plant.reset(plant_values["initial_state"])
+    duration = plant_values["duration_s"] if duration is None else duration
+    ticks = int(round(duration * cascade.timing.inner_rate_hz))
+    rows = []
+    status = COMPLETED
+    start = time.perf_counter()
+    for k in range(ticks):
+        rows.append(cascade.step())
+        fault = cascade.check()
+        if fault is not None:
+            status = fault
+            break
+        if progress is not None and k % 1000 == 0:
+            progress(cascade.timing.tick_time(k + 1), time.perf_counter() - start)
+    wall = time.perf_counter() - start
+    columns = np.array(rows, dtype=float).T if rows else np.zeros((len(SIGNALS), 0))
+    log = {name: columns[i] for i, name in enumerate(SIGNALS)}
+    return SimulationResult(log, status, cascade.timing.tick_time(cascade.tick), wall, cascade.tick)
