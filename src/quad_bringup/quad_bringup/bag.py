@@ -1,0 +1,254 @@
+"""Bags in the rosbag2 layout with MCAP storage: write already-serialized CDR, read back for tests and tools.
+
+A bag is a directory holding ``metadata.yaml`` and ``<name>.mcap``, written through
+``rosbags.rosbag2.Writer`` so that the layout follows rosbag2 exactly: MCAP profile ``ros2``, schemas
+``pkg/msg/Type`` encoded ``ros2msg`` (with every dependency, as rosbag2 writes them), messages
+``cdr``, channel metadata ``offered_qos_profiles``, and a ``rosbag2`` metadata record. Bag version 8
+(the Jazzy layout: QoS enums as integers); rosbag2 reads every version up to its own.
+
+Log time is the message's own header stamp (simulation time, :func:`stamp_ns_from_cdr`), never the
+wall clock, so two runs of the same scenario give the same bag.
+
+**Crash safety.** rosbags keeps the open chunk in memory and writes a chunk only once it exceeds
+1 MiB, into a buffered file. :class:`BagWriter` closes chunks at ``chunk_bytes`` (256 KiB by default)
+and flushes the file after each one, and :meth:`BagWriter.flush` closes the open chunk on demand (the
+recorder calls it once a second). A writer killed with SIGKILL therefore leaves a file whose every
+completed chunk is on disk; only the summary section (indexes, statistics) and ``metadata.yaml`` are
+missing, which a recover tool can rebuild by reading the chunks in order. Flushing hands the bytes to
+the kernel, which survives the death of the process; it is not an fsync (a power cut can lose more).
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+from quad_common.topics import BY_NAME, QosSpec
+
+#: Chunk size at which a chunk is closed and flushed. Smaller loses less at a crash and costs a
+#: chunk index entry (about 60 bytes) plus one write per chunk; at 700-byte odometry messages,
+#: 256 KiB is about 370 messages.
+DEFAULT_CHUNK_BYTES = 256 * 1024
+#: rosbag2 metadata version written: the Jazzy format (integer QoS enums).
+BAG_VERSION = 8
+
+_STAMP_LE = struct.Struct("<iI")
+_STAMP_BE = struct.Struct(">iI")
+# CDR encapsulation identifiers (RTPS 10.2 / XTypes 7.6.3.1.2) whose body starts with the first member
+# aligned at offset 0: plain CDR and final XCDR2. Parameter lists and delimited (appendable) XCDR2 put
+# a header before the first member, so a stamp cannot be read at a fixed offset.
+_PLAIN_ENCAPSULATIONS = {0x00: False, 0x01: True, 0x06: False, 0x07: True}  # id -> little endian
+
+
+def stamp_ns_from_cdr(data: bytes | bytearray | memoryview) -> int:
+    """The header stamp of a serialized message, in nanoseconds.
+
+    Every type in ``quad_common.topics`` starts with a ``std_msgs/Header`` (whose first member is the
+    stamp) or a ``builtin_interfaces/Time``, so the stamp is the ``int32 sec, uint32 nanosec`` pair
+    right after the 4-byte encapsulation header, in the byte order the header's second byte announces.
+
+    Raises:
+        ValueError: too short, an encapsulation without a fixed layout, or a stamp that cannot be a
+            log time (negative, or nanoseconds out of range).
+    """
+    if len(data) < 12:
+        raise ValueError(f"serialized message of {len(data)} bytes is too short for a stamp")
+    little = _PLAIN_ENCAPSULATIONS.get(data[1]) if data[0] == 0 else None
+    if little is None:
+        raise ValueError(f"unsupported CDR encapsulation 0x{data[0]:02x}{data[1]:02x}")
+    sec, nanosec = (_STAMP_LE if little else _STAMP_BE).unpack_from(data, 4)
+    if sec < 0 or nanosec >= 1_000_000_000:
+        raise ValueError(f"stamp {sec} s {nanosec} ns is not a valid log time")
+    return sec * 1_000_000_000 + nanosec
+
+
+_INFINITE = (9223372036, 854775807)  # RMW_DURATION_INFINITE as rmw reports it (sec, nsec)
+
+
+def rosbags_qos(spec: QosSpec):
+    """The rosbags ``Qos`` record (what becomes ``offered_qos_profiles``) of a topic's offered QoS.
+
+    Deadline, lifespan and liveliness are the rmw defaults every node of the graph uses: infinite
+    durations and automatic liveliness, as rosbag2 itself records them from Fast DDS.
+    """
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    infinite = QosTime(*_INFINITE)
+    return Qos(
+        history=QosHistory.KEEP_ALL if spec.history == "keep_all" else QosHistory.KEEP_LAST,
+        depth=spec.depth,
+        reliability=QosReliability.RELIABLE if spec.reliability == "reliable" else QosReliability.BEST_EFFORT,
+        durability=(QosDurability.TRANSIENT_LOCAL if spec.durability == "transient_local"
+                    else QosDurability.VOLATILE),
+        deadline=infinite,
+        lifespan=infinite,
+        liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=infinite,
+        avoid_ros_namespace_conventions=False,
+    )
+
+
+def _typestore():
+    """The rosbags type store of Jazzy (its RIHS01 hashes equal those of the installed interfaces)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def _register_installed_type(store, type_name: str) -> None:
+    """Add ``type_name`` from the installed ``share/<pkg>/msg/<Type>.msg`` if rosbags lacks it.
+
+    Its dependencies must already be known to the store (true for anything built on common_interfaces).
+    """
+    from rosbags.typesys import get_types_from_msg
+
+    pkg, _, name = type_name.split("/")
+    path = None
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        path = Path(get_package_share_directory(pkg)) / "msg" / f"{name}.msg"
+    except Exception:
+        pass
+    if path is None or not path.is_file():
+        raise KeyError(f"message type {type_name} is neither in the rosbags Jazzy store nor installed")
+    store.register(get_types_from_msg(path.read_text(), type_name))
+
+
+class BagWriter:
+    """Writes one bag directory from serialized CDR messages, with per-topic counts.
+
+    Use as a context manager, or call :meth:`close`. ``path`` must not exist yet (rosbags refuses
+    to overwrite). Topics are added with :meth:`add_topic` before their first message.
+    """
+
+    def __init__(self, path: str | Path, *, chunk_bytes: int = DEFAULT_CHUNK_BYTES):
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        if chunk_bytes <= 0:
+            raise ValueError("chunk_bytes must be positive")
+        self.path = Path(path)
+        self.chunk_bytes = int(chunk_bytes)
+        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+        self._writer.open()
+        self._storage = self._writer.storage  # the rosbags McapWriter: chunking is steered from here
+        self._store = _typestore()
+        self._connections: dict[str, Any] = {}
+        #: Messages written per topic (in the order topics were added).
+        self.counts: dict[str, int] = {}
+        #: Messages that are inside completed, flushed chunks, i.e. that survive a SIGKILL.
+        self.durable_messages = 0
+        self._pending_messages = 0
+        self._chunks_seen = 0
+        self._closed = False
+
+    # -- writing -----------------------------------------------------------------------------------
+
+    def add_topic(self, name: str, type_name: str | None = None, qos: QosSpec | None = None) -> None:
+        """Declare a topic: its ROS type (``pkg/msg/Type``) and the QoS its publisher offers.
+
+        Both default to the entry of ``quad_common.topics`` for ``name``.
+        """
+        if name in self._connections:
+            raise ValueError(f"topic {name} already added")
+        known = BY_NAME.get(name)
+        if type_name is None or qos is None:
+            if known is None:
+                raise ValueError(f"topic {name} is not in quad_common.topics: give type_name and qos")
+            type_name = type_name or known.type_name
+            qos = qos or known.qos
+        if type_name not in self._store.fielddefs:
+            _register_installed_type(self._store, type_name)
+        self._connections[name] = self._writer.add_connection(
+            name, type_name, typestore=self._store, serialization_format="cdr",
+            offered_qos_profiles=[rosbags_qos(qos)])
+        self.counts[name] = 0
+
+    def write_raw(self, topic: str, log_time_ns: int, data: bytes | memoryview) -> None:
+        """Append one serialized (CDR) message, as received: it is not decoded or copied into objects."""
+        self._writer.write(self._connections[topic], log_time_ns, data)
+        self.counts[topic] += 1
+        self._pending_messages += 1
+        storage = self._storage
+        if storage.chunk.bio.tell() >= self.chunk_bytes:
+            storage.close_chunk()
+        if len(storage.chunks) != self._chunks_seen:  # closed here or by rosbags' own 1 MiB limit
+            self._chunk_done()
+
+    def write_stamped(self, topic: str, data: bytes | memoryview) -> int:
+        """:meth:`write_raw` with the message's own stamp as log time; returns that log time."""
+        log_time = stamp_ns_from_cdr(data)
+        self.write_raw(topic, log_time, data)
+        return log_time
+
+    def flush(self) -> None:
+        """Close the open chunk (if it holds messages) and hand everything to the kernel."""
+        if self._closed:
+            return
+        if self._storage.chunk.msgs:
+            self._storage.close_chunk()
+        if len(self._storage.chunks) != self._chunks_seen:
+            self._chunk_done()
+
+    def _chunk_done(self) -> None:
+        self._storage.bio.flush()
+        self._chunks_seen = len(self._storage.chunks)
+        self.durable_messages += self._pending_messages
+        self._pending_messages = 0
+
+    def close(self) -> None:
+        """Write the summary section and ``metadata.yaml`` (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        self._writer.close()
+
+    def abort(self) -> None:
+        """Stop without a summary or metadata: the file then looks like a crashed recording."""
+        if not self._closed:
+            self._closed = True
+            self._writer.abort()
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+    @property
+    def mcap_path(self) -> Path:
+        return Path(self._storage.path)
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        # Close even on an exception: every message written so far is worth a complete bag.
+        self.close()
+
+
+# -- reading -----------------------------------------------------------------------------------------
+
+def read_messages(bag_dir: str | Path, topics: list[str] | None = None) -> Iterator[tuple[str, int, Any]]:
+    """Yield ``(topic, log_time_ns, message)`` from a bag in log-time order, decoded by rosbags.
+
+    Messages are rosbags dataclasses (fields named as in ROS: ``msg.header.stamp.sec``), decoded with
+    the definitions stored in the bag.
+    """
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([Path(bag_dir)], default_typestore=_typestore()) as reader:
+        conns = [c for c in reader.connections if topics is None or c.topic in topics]
+        for conn, log_time, raw in reader.messages(connections=conns):
+            yield conn.topic, log_time, reader.deserialize(raw, conn.msgtype)
+
+
+def topic_counts(bag_dir: str | Path) -> dict[str, int]:
+    """Messages per topic, as ``metadata.yaml`` of the bag states them."""
+    from rosbags.rosbag2 import Reader
+
+    with Reader(Path(bag_dir)) as reader:
+        counts: dict[str, int] = {}
+        for conn in reader.connections:
+            counts[conn.topic] = counts.get(conn.topic, 0) + conn.msgcount
+        return counts

@@ -1,0 +1,285 @@
+"""DDS isolation for runs of the graph: a private domain ID per run, and loopback-only transports.
+
+Two mechanisms, because they solve different problems:
+
+* **Between runs on this host**: every run takes its own ``ROS_DOMAIN_ID``. :func:`allocate_domain_id`
+  hands out IDs under an exclusive ``flock`` per ID, so concurrent runs (parallel test processes,
+  a sweep next to an interactive session) never share one. Processes in different domains use
+  different RTPS ports and never discover each other.
+* **Towards the network**: :func:`graph_environment` points Fast DDS at
+  ``config/fastdds_localhost.xml``, a profile that replaces the builtin transports with shared memory
+  plus UDPv4 whitelisted to 127.0.0.1, and replaces multicast discovery with unicast discovery on
+  127.0.0.1.
+
+What was measured (Fast DDS 2.14.5 and rmw_fastrtps_cpp of the Jazzy wheels, ``ss -uapn`` of a node
+with one publisher, host with ``lo`` and ``eth0``):
+
+=====================================================  =============================================
+environment                                            UDP sockets of the node
+=====================================================  =============================================
+defaults                                               0.0.0.0: multicast 7400+250d, unicast ports,
+                                                       7000; an eth0-address send socket
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``            the same without the multicast socket: still
+                                                       0.0.0.0 and the eth0 address
+profile + ``LOCALHOST``                                127.0.0.1 listeners, **plus** 0.0.0.0 and eth0
+                                                       send sockets: rmw_fastrtps appends its own
+                                                       UDPv4 transport (no whitelist) in LOCALHOST
+                                                       mode, whatever the profile says
+profile + ``SYSTEM_DEFAULT`` (what we use)             127.0.0.1 only: unicast discovery and user
+                                                       ports, 7000/7001, one send socket
+=====================================================  =============================================
+
+So the default environment uses ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT`` (rmw_fastrtps then
+leaves the participant QoS of the profile untouched) rather than ``LOCALHOST``: that is the only
+combination in which nothing binds a non-loopback address. Discovery between two such processes takes
+about 20-60 ms on an idle machine (seconds under heavy load). A process of the same domain on the same
+host that runs with plain ``LOCALHOST`` or with no settings at all still interoperates (measured both
+ways): our participants announce themselves to 127.0.0.1, where every Fast DDS participant listens.
+
+The profile also shortens the reliable writers' heartbeat period from Fast DDS's 3 s to 100 ms: a
+writer learns that its data arrived (``Publisher.wait_for_all_acked``) or that a sample must be resent
+only at heartbeats, and measured acknowledgement waits were 1.5-3 s per call with the default.
+
+What the profile does **not** do:
+
+* no authentication or encryption: these wheels' Fast DDS is built without DDS-Security, so any local
+  user who joins the domain can read and publish. Isolation from other local users is by domain ID
+  only, which is a convention, not a protection;
+* the shared-memory transport uses files in ``/dev/shm`` (``fastrtps_*``); processes that die without
+  closing their participant leave segments behind (observed: about 100 files, 11 MB, after an
+  afternoon of test runs on this machine), which nothing here cleans up;
+* it only applies to processes that get this environment; ``ROS_LOCALHOST_ONLY=1`` inherited from a
+  shell would switch rmw_fastrtps back to its LOCALHOST behaviour, so it is blanked here, as are
+  static peers, discovery-server variables and Fast DDS's working-directory default XML file.
+
+``network=True`` gives the opposite: Fast DDS's defaults (multicast discovery on the subnet), for a
+run that must reach another machine (hardware in the loop).
+"""
+
+from __future__ import annotations
+
+import errno
+import fcntl
+import os
+import random
+import socket
+import sys
+import time
+from pathlib import Path
+
+PROFILE_NAME = "fastdds_localhost.xml"
+LOCK_DIR_ENV = "QUAD_DDS_LOCK_DIR"
+DEFAULT_LOCK_DIR = "/tmp/quad-dds-domains"
+
+# RTPS well-known ports (DDSI-RTPS 9.6.1.1): PB + DG * domain + offsets; PG per participant.
+_PB, _DG, _PG, _D0, _D1 = 7400, 250, 2, 0, 10
+# The highest domain ID whose ports stay below 65536 (the ROS 2 docs give 0..101 and 215..232 on Linux
+# because of the ephemeral port range; we do not police that, callers choose lo/hi).
+MAX_DOMAIN_ID = 232
+
+
+class DomainLease:
+    """An exclusive claim on one ROS_DOMAIN_ID on this host, held until :meth:`release`.
+
+    The claim is an ``flock`` on ``<lock dir>/<id>.lock``. The kernel drops it when the descriptor is
+    closed or the holder dies, so a crashed run never leaves a stale claim. The lock files themselves
+    are never deleted: unlinking a lock file while another process is about to lock it would let two
+    processes hold "the" lock on different inodes.
+    """
+
+    def __init__(self, domain_id: int, path: Path, fd: int):
+        self.domain_id = domain_id
+        self.path = path
+        self._fd: int | None = fd
+
+    @property
+    def held(self) -> bool:
+        return self._fd is not None
+
+    def release(self) -> None:
+        """Give the ID back (idempotent)."""
+        fd, self._fd = self._fd, None
+        if fd is not None:
+            os.close(fd)  # closing the only descriptor releases the flock
+
+    def __int__(self) -> int:
+        return self.domain_id
+
+    def __enter__(self) -> DomainLease:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+    def __del__(self) -> None:
+        # Best effort only: a lease should be released explicitly or by its context manager.
+        try:
+            self.release()
+        except Exception:
+            pass
+
+    def __repr__(self) -> str:
+        return f"DomainLease(domain_id={self.domain_id}, held={self.held})"
+
+
+def _lock_dir() -> Path:
+    d = Path(os.environ.get(LOCK_DIR_ENV, DEFAULT_LOCK_DIR))
+    d.mkdir(parents=True, exist_ok=True)
+    try:
+        # Shared by every user of the host, like /tmp itself (sticky: users cannot delete others' files).
+        os.chmod(d, 0o1777)
+    except PermissionError:
+        pass  # created by another user who already set the mode
+    return d
+
+
+def _try_lock(path: Path) -> int | None:
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+    except PermissionError:
+        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)  # flock works on a read-only descriptor too
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as e:
+        os.close(fd)
+        if e.errno in (errno.EWOULDBLOCK, errno.EAGAIN):
+            return None
+        raise
+    return fd
+
+
+def domain_ports_busy(domain_id: int, participants: int = 4) -> bool:
+    """Whether some DDS participant outside our locking scheme already uses ``domain_id`` here.
+
+    Advisory: tries to bind the domain's multicast discovery port and the unicast discovery ports of
+    its first participants on 127.0.0.1. Fast DDS binds those without SO_REUSEADDR on the unicast side
+    (and 0.0.0.0 covers 127.0.0.1), so a live participant of another tool in that domain shows up as
+    EADDRINUSE. It cannot see participants with higher indices only, nor remote ones.
+    """
+    base = _PB + _DG * domain_id
+    ports = [base + _D0] + [base + _D1 + _PG * i for i in range(participants)]
+    for port in ports:
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError as e:
+            if e.errno == errno.EADDRINUSE:
+                return True
+            raise
+        finally:
+            s.close()
+    return False
+
+
+def allocate_domain_id(lo: int = 1, hi: int = 100, *, skip_busy_ports: bool = True) -> DomainLease:
+    """Claim a ROS_DOMAIN_ID in ``[lo, hi]`` (inclusive) that no other run on this host holds.
+
+    The search starts at a pseudo-random offset (seeded from the PID and the clock) so that parallel
+    test processes mostly try different IDs first instead of all contending for ``lo``. With
+    ``skip_busy_ports`` an ID whose discovery ports are already bound (a ROS tool that does not use
+    these locks) is skipped too. Domain 0, the ROS default, is outside the default range on purpose.
+
+    Raises:
+        RuntimeError: every ID in the range is taken.
+    """
+    if not (0 <= lo <= hi <= MAX_DOMAIN_ID):
+        raise ValueError(f"need 0 <= lo <= hi <= {MAX_DOMAIN_ID}, got lo={lo}, hi={hi}")
+    lock_dir = _lock_dir()
+    n = hi - lo + 1
+    start = random.Random(os.getpid() ^ time.monotonic_ns()).randrange(n)
+    for k in range(n):
+        domain_id = lo + (start + k) % n
+        path = lock_dir / f"{domain_id}.lock"
+        fd = _try_lock(path)
+        if fd is None:
+            continue
+        if skip_busy_ports and domain_ports_busy(domain_id):
+            os.close(fd)
+            continue
+        return DomainLease(domain_id, path, fd)
+    raise RuntimeError(f"no free ROS_DOMAIN_ID in [{lo}, {hi}] (locks in {lock_dir})")
+
+
+def fastdds_profile_path() -> Path:
+    """The loopback-only Fast DDS profile shipped with quad_bringup.
+
+    Looked up in the source tree (``src/quad_bringup/config``), then where ``setup.py`` installs data
+    files (``<prefix>/share/quad_bringup/config``), then through the ament index (colcon install).
+    """
+    candidates = [Path(__file__).resolve().parent.parent / "config" / PROFILE_NAME,
+                  Path(sys.prefix) / "share" / "quad_bringup" / "config" / PROFILE_NAME]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        candidates.append(Path(get_package_share_directory("quad_bringup")) / "config" / PROFILE_NAME)
+    except Exception:  # not installed through colcon, or ament_index missing: fine
+        pass
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise FileNotFoundError(f"{PROFILE_NAME} not found; looked in: " + ", ".join(map(str, candidates)))
+
+
+def graph_environment(domain_id: int, network: bool = False) -> dict[str, str]:
+    """Environment variables to overlay on ``os.environ`` for every process of one run.
+
+    Default (``network=False``): loopback-only, see the module docstring for what that means and
+    why ``ROS_AUTOMATIC_DISCOVERY_RANGE`` is ``SYSTEM_DEFAULT`` here. Variables that would override
+    the isolation if inherited from the user's shell are set to the empty string, which rcl and
+    Fast DDS treat exactly like unset.
+
+    ``network=True``: Fast DDS defaults, multicast discovery on the subnet (``SUBNET``), no profile.
+    """
+    domain_id = int(domain_id)
+    if not (0 <= domain_id <= MAX_DOMAIN_ID):
+        raise ValueError(f"ROS_DOMAIN_ID must be in 0..{MAX_DOMAIN_ID}, got {domain_id}")
+    env = {
+        "ROS_DOMAIN_ID": str(domain_id),
+        "RMW_IMPLEMENTATION": "rmw_fastrtps_cpp",
+        # Deprecated in Jazzy but still honoured, and it would override the discovery range.
+        "ROS_LOCALHOST_ONLY": "",
+        "ROS_STATIC_PEERS": "",
+        # Fast DDS's own discovery-server switches would replace the simple discovery we configure.
+        "ROS_DISCOVERY_SERVER": "",
+        "ROS_SUPER_CLIENT": "",
+        # Fast DDS also loads ./DEFAULT_FASTRTPS_PROFILES.xml from the working directory unless told not to.
+        "SKIP_DEFAULT_XML_FILE": "1",
+    }
+    if network:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = ""
+    else:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(fastdds_profile_path())
+    return env
+
+
+def udp_sockets_of(pid: int) -> list[tuple[str, int]]:
+    """The (address, port) of every IPv4/IPv6 UDP socket the process ``pid`` has open (Linux).
+
+    For tests and diagnostics: it is how the loopback-only claim above was checked, without ``ss``.
+    """
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            target = os.readlink(f"/proc/{pid}/fd/{fd}")
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(int(target[8:-1]))
+    found = []
+    for table, family in (("/proc/net/udp", socket.AF_INET), ("/proc/net/udp6", socket.AF_INET6)):
+        try:
+            lines = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            fields = line.split()
+            if int(fields[9]) not in inodes:
+                continue
+            addr_hex, port_hex = fields[1].split(":")
+            raw = bytes.fromhex(addr_hex)
+            # /proc prints the address as host-order 32-bit words.
+            raw = b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4))
+            found.append((socket.inet_ntop(family, raw), int(port_hex, 16)))
+    return sorted(found)

@@ -1,0 +1,126 @@
+"""Domain leases are exclusive across processes; the default environment binds loopback only."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+import quad_bringup
+import quad_common
+from quad_bringup.dds import (
+    allocate_domain_id,
+    domain_ports_busy,
+    fastdds_profile_path,
+    graph_environment,
+    udp_sockets_of,
+)
+
+
+@pytest.fixture
+def lock_dir(tmp_path, monkeypatch) -> Path:
+    # Private locks for the lease logic itself; graph tests use the real, shared directory.
+    monkeypatch.setenv("QUAD_DDS_LOCK_DIR", str(tmp_path / "locks"))
+    return tmp_path / "locks"
+
+
+def test_leases_are_distinct_and_reusable(lock_dir):
+    leases = [allocate_domain_id(1, 8, skip_busy_ports=False) for _ in range(8)]
+    assert sorted(lease.domain_id for lease in leases) == list(range(1, 9))
+    with pytest.raises(RuntimeError, match="no free ROS_DOMAIN_ID"):
+        allocate_domain_id(1, 8, skip_busy_ports=False)
+    leases[3].release()
+    leases[3].release()  # idempotent
+    again = allocate_domain_id(1, 8, skip_busy_ports=False)
+    assert again.domain_id == leases[3].domain_id
+    for lease in leases + [again]:
+        lease.release()
+
+
+def test_a_held_id_is_refused_to_another_process(lock_dir):
+    probe = textwrap.dedent("""
+        import sys
+        from quad_bringup.dds import allocate_domain_id
+        try:
+            lease = allocate_domain_id(5, 5, skip_busy_ports=False)
+        except RuntimeError:
+            print("refused")
+        else:
+            print("got", lease.domain_id)
+    """)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(Path(quad_common.__file__).parents[1]), str(Path(quad_bringup.__file__).parents[1])]))
+    run = lambda: subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True,  # noqa: E731
+                                 text=True, timeout=30).stdout.strip()
+    with allocate_domain_id(5, 5, skip_busy_ports=False) as lease:
+        assert lease.held
+        assert run() == "refused"
+    assert not lease.held
+    assert run() == "got 5"  # the lock died with the descriptor, the file stays
+
+
+def test_busy_ports_are_detected(lock_dir):
+    # Occupy participant 1's unicast discovery port of domain 200 the way a foreign DDS tool would.
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        s.bind(("0.0.0.0", 7400 + 250 * 200 + 12))
+    except OSError:
+        pytest.skip("port taken already")
+    try:
+        assert domain_ports_busy(200)
+        with pytest.raises(RuntimeError):
+            allocate_domain_id(200, 200)
+    finally:
+        s.close()
+    assert not domain_ports_busy(200)
+
+
+def test_graph_environment():
+    env = graph_environment(42)
+    assert env["ROS_DOMAIN_ID"] == "42"
+    assert env["RMW_IMPLEMENTATION"] == "rmw_fastrtps_cpp"
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"  # see the dds module docstring
+    assert Path(env["FASTRTPS_DEFAULT_PROFILES_FILE"]) == fastdds_profile_path()
+    assert env["ROS_LOCALHOST_ONLY"] == "" and env["ROS_STATIC_PEERS"] == ""
+    net = graph_environment(42, network=True)
+    assert net["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET" and net["FASTRTPS_DEFAULT_PROFILES_FILE"] == ""
+    with pytest.raises(ValueError):
+        graph_environment(233)
+
+
+NODE = textwrap.dedent("""
+    import time
+    import rclpy
+    from std_msgs.msg import String
+    rclpy.init()
+    node = rclpy.create_node("socket_probe")
+    node.create_publisher(String, "/probe", 10)
+    node.create_subscription(String, "/probe", lambda m: None, 10)
+    print("up", flush=True)
+    time.sleep(30)
+""")
+
+
+@pytest.mark.graph
+def test_a_node_binds_loopback_only():
+    with allocate_domain_id() as lease:
+        env = dict(os.environ, **graph_environment(lease.domain_id))
+        proc = subprocess.Popen([sys.executable, "-c", NODE], env=env, stdout=subprocess.PIPE, text=True)
+        try:
+            assert proc.stdout.readline().strip() == "up"
+            time.sleep(0.5)  # let discovery open whatever it opens
+            sockets = udp_sockets_of(proc.pid)
+        finally:
+            proc.kill()
+            proc.wait()
+            proc.stdout.close()
+    assert sockets, "no UDP socket at all: is the probe measuring the right process?"
+    assert {addr for addr, _ in sockets} == {"127.0.0.1"}, sockets
+    base = 7400 + 250 * lease.domain_id
+    assert base not in {port for _, port in sockets}  # no multicast discovery socket
