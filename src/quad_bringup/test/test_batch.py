@@ -1,0 +1,198 @@
+"""Tests of the Monte Carlo batch simulator (quad_bringup.batch).
+
+Short runs (3 s, settling window 2 s) keep the file fast; the batch steps the same Cascade as the
+single-run path, so agreement on a short run checks the composition, not the long-run behaviour.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from quad_bringup.batch import (
+    AXES,
+    OBSERVER_AXES,
+    BatchSpec,
+    MeasurementNoise,
+    batch_plant,
+    draw_members,
+    simulate_batch,
+)
+from quad_bringup.graph_config import load_run_config
+from quad_bringup.metrics import compute_metrics
+from quad_bringup.simulator import COMPLETED, Cascade, simulate
+from quad_common.mathops import ARRAY
+from quad_plant.dynamics import LIMIT_STATUSES
+
+DURATION = ["plant.duration_s=3.0"]
+RANDOM = BatchSpec.paper_monte_carlo(initial_position_offset_m=(-0.05, 0.05))
+
+
+@pytest.fixture(scope="module")
+def config():
+    return load_run_config("paper", DURATION)
+
+
+@pytest.fixture(scope="module")
+def random_batch(config):
+    return simulate_batch(config, RANDOM, size=3, seed=11)
+
+
+@pytest.fixture(scope="module")
+def paper_batch(config):
+    """Two members, no randomisation: both fly the configured scenario."""
+    return simulate_batch(config, BatchSpec(), size=2, seed=0)
+
+
+def _assert_same(a, b):
+    assert list(a.status) == list(b.status)
+    np.testing.assert_array_equal(a.failure_time_s, b.failure_time_s)
+    for axis in AXES:
+        np.testing.assert_array_equal(a.rmse[axis], b.rmse[axis])
+        np.testing.assert_array_equal(a.max_abs[axis], b.max_abs[axis])
+    for axis in OBSERVER_AXES:
+        np.testing.assert_array_equal(a.observer_rmse[axis], b.observer_rmse[axis])
+
+
+def test_size_one_without_randomisation_reproduces_the_scalar_run(config, paper_batch):
+    # The scalar run without the message round trip: the batch path has none. What is left is math vs
+    # NumPy round-off (sin, cos, pow differ in the last bit), amplified by the closed loop over 3 s;
+    # measured about 4e-13 relative, hence the 1e-9 bound.
+    scalar = compute_metrics(simulate(config, message_roundtrip=False).log)
+    batch = simulate_batch(config, BatchSpec(), size=1, seed=0)
+    for axis in AXES:  # a member does not depend on the batch size
+        assert paper_batch.rmse[axis][0] == paper_batch.rmse[axis][1]
+        assert paper_batch.rmse[axis][0] == pytest.approx(batch.rmse[axis][0], rel=1e-12, abs=0.0)
+    assert list(batch.status) == [COMPLETED]
+    assert math.isnan(batch.failure_time_s[0])
+    assert batch.samples == 500  # t_k in [2, 3) at 500 Hz
+    for axis in AXES:
+        assert batch.rmse[axis][0] == pytest.approx(scalar["tracking"][axis]["rmse"], rel=1e-9, abs=0.0)
+        assert batch.max_abs[axis][0] == pytest.approx(scalar["tracking"][axis]["max_abs"], rel=1e-9, abs=0.0)
+    for axis in OBSERVER_AXES:
+        assert batch.observer_rmse[axis][0] == pytest.approx(scalar["observer"][axis]["rmse"], rel=1e-9)
+
+
+def test_default_spec_draws_exactly_the_configured_scenario(config):
+    d = draw_members(config, BatchSpec(), size=4, seed=123)
+    plant = config.node("plant")
+    np.testing.assert_array_equal(d.amplitude, np.repeat(np.array(plant["disturbance.amplitude"])[:, None], 4, 1))
+    np.testing.assert_array_equal(d.frequency_rad_s[:, 2], plant["disturbance.frequency_rad_s"])
+    np.testing.assert_array_equal(d.phase_rad[:, 3], plant["disturbance.phase_rad"])
+    np.testing.assert_array_equal(d.mass_scale, 1.0)
+    np.testing.assert_array_equal(d.inertia_scale, 1.0)
+    np.testing.assert_array_equal(d.initial_state[:, 1], plant["initial_state"])
+
+
+def test_draws_respect_the_ranges(config):
+    d = draw_members(config, RANDOM, size=50, seed=5)
+    assert np.all((d.amplitude >= 1.0) & (d.amplitude <= 3.0))  # 2 x [0.5, 1.5]
+    assert np.all((d.frequency_rad_s >= 0.4) & (d.frequency_rad_s <= 1.6))
+    assert np.all((d.phase_rad >= 0.0) & (d.phase_rad < 2.0 * math.pi))
+    assert np.all((d.mass_scale >= 0.7) & (d.mass_scale <= 1.3))
+    assert np.all((d.inertia_scale >= 0.7) & (d.inertia_scale <= 1.3))
+    assert np.all(np.abs(d.initial_state[:3] - 0.001) <= 0.05 + 1e-15)
+    np.testing.assert_array_equal(d.initial_state[3:], 0.001)  # no attitude offset asked for
+    assert len(np.unique(d.mass_scale)) == 50
+
+
+def test_same_seed_reproduces_exactly(config, random_batch):
+    again = simulate_batch(config, RANDOM, size=3, seed=11)
+    _assert_same(random_batch, again)
+
+
+def test_members_and_seeds_differ(config, random_batch):
+    assert list(random_batch.status) == [COMPLETED] * 3
+    other = simulate_batch(config, RANDOM, size=3, seed=12)
+    for axis in AXES:
+        assert len(np.unique(random_batch.rmse[axis])) == 3  # members differ from each other
+        assert np.all(random_batch.rmse[axis] != other.rmse[axis])  # and from another seed's
+
+
+def test_a_member_does_not_depend_on_the_batch_it_is_in(config, random_batch):
+    alone = simulate_batch(config, RANDOM, size=1, seed=11, first_member=2)
+    for axis in AXES:
+        # Equal to round-off (NumPy may take another SIMD path for another array length); bitwise here.
+        assert alone.rmse[axis][0] == pytest.approx(random_batch.rmse[axis][2], rel=1e-12, abs=0.0)
+
+
+def test_a_diverging_member_fails_by_name_and_does_not_poison_the_others(config, random_batch):
+    draws = draw_members(config, RANDOM, size=3, seed=11)
+    amplitude = draws.amplitude.copy()
+    amplitude[:, 1] *= 100.0  # member 1: D = 100 to 300 m/s^2, rad/s^2
+    bad = simulate_batch(config, RANDOM, seed=11, draws=dataclasses.replace(draws, amplitude=amplitude))
+    good = random_batch  # the same members without the change
+    assert bad.status[1] in LIMIT_STATUSES
+    assert list(bad.status[[0, 2]]) == [COMPLETED, COMPLETED]
+    assert 0.0 < bad.failure_time_s[1] <= 3.0
+    assert np.isnan(bad.failure_time_s[[0, 2]]).all()
+    assert bad.n_failed == 1 and bad.failure_counts() == {str(bad.status[1]): 1}
+    assert bad.success_rate == pytest.approx(2.0 / 3.0)
+    for axis in AXES:
+        assert math.isnan(bad.rmse[axis][1]) and math.isnan(bad.max_abs[axis][1])
+        np.testing.assert_array_equal(bad.rmse[axis][[0, 2]], good.rmse[axis][[0, 2]])
+    summary = bad.summary()
+    assert summary["completed"] == 2
+    assert summary["tracking"]["x"]["rmse_max"] == pytest.approx(np.max(good.rmse["x"][[0, 2]]))
+
+
+def test_every_member_failing_stops_the_loop_early(config):
+    spec = BatchSpec(disturbance_amplitude_scale=(100.0, 100.0))
+    result = simulate_batch(config, spec, size=2, seed=0)
+    assert set(result.status) <= set(LIMIT_STATUSES)
+    assert result.ticks < 1500
+    assert np.nanmax(result.failure_time_s) == pytest.approx(result.ticks / 500.0)
+    assert result.summary()["completed"] == 0
+
+
+def test_sensor_noise_changes_the_flight_independently_per_member(config, paper_batch):
+    quiet = paper_batch
+    noisy_spec = BatchSpec(noise_position_m=0.005, noise_velocity_m_s=0.01, noise_angle_rad=0.002,
+                           noise_rate_rad_s=0.01)
+    noisy = simulate_batch(config, noisy_spec, size=2, seed=4)
+    assert list(noisy.status) == [COMPLETED] * 2
+    for axis in AXES:
+        assert np.all(noisy.rmse[axis] != quiet.rmse[axis])
+        assert quiet.rmse[axis][0] == quiet.rmse[axis][1]  # no randomisation: identical members
+        assert noisy.rmse[axis][0] != noisy.rmse[axis][1]  # independent noise per member
+    _assert_same(noisy, simulate_batch(config, noisy_spec, size=2, seed=4))
+
+
+def test_measurement_noise_is_added_to_the_measurement_not_the_plant(config):
+    std = [0.01, 0.0, 0.0, 0.0, 0.02, 0.0, 0.0, 0.0, 0.003, 0.0, 0.0, 0.05]
+    noise = MeasurementNoise(std, seed=9, first_member=0, size=400, block=32)
+    plant = batch_plant(config, draw_members(config, BatchSpec(), size=400, seed=0))
+    cascade = Cascade(config, ops=ARRAY, plant=plant, message_roundtrip=False, measurement_noise=noise)
+    true = [v.copy() for v in plant.state]
+    deviations = []
+    for tick in range(64):  # two noise blocks
+        cascade.tick = tick
+        deviations.append(np.stack(cascade.measure()) - np.stack(true))
+    for v, t in zip(plant.state, true):
+        np.testing.assert_array_equal(v, t)  # the plant state is untouched
+    dev = np.stack(deviations)  # (ticks, 12, B)
+    for i, s in enumerate(std):
+        if s == 0.0:
+            np.testing.assert_array_equal(dev[:, i], 0.0)
+        else:
+            assert np.std(dev[:, i]) == pytest.approx(s, rel=0.03)
+            assert abs(np.mean(dev[:, i])) < 0.03 * s
+    assert np.all(dev[0, 0] != dev[1, 0])  # fresh noise every tick
+    with pytest.raises(ValueError):
+        noise(200, cascade.measure())  # ticks must be consecutive
+
+
+@pytest.mark.parametrize("changes", [
+    {"mass_scale": (1.2, 1.1)},
+    {"mass_scale": (0.0, 1.0)},
+    {"disturbance_amplitude_scale": (-1.0, 1.0)},
+    {"disturbance_frequency_rad_s": (1.0,)},
+    {"noise_angle_rad": -0.1},
+    {"initial_position_offset_m": (0.0, math.inf)},
+])
+def test_invalid_specs_are_rejected(changes):
+    with pytest.raises(ValueError):
+        BatchSpec(**changes)
