@@ -1,0 +1,76 @@
+"""The attitude controller node: every tick, eqs (9)-(11), the command filter and the NFTSMC law
+(the InnerLoop) turn the held Vx, Vy, Vz, psi_d at this tick and the observer's estimate into the
+wrench command stamped t_k."""
+
+from __future__ import annotations
+
+from quad_attitude_ctrl.params import ATTITUDE_SCHEMA, inner_loop_from_params
+from quad_common import messages
+from quad_common.frames import inputs_to_wrench, odometry_to_state
+from quad_common.node_support import QuadNode, TickGate, main_for
+from quad_common.topics import (
+    ACCEL_XY,
+    ACCEL_Z,
+    ATTITUDE_SETPOINT,
+    DISTURBANCE_ESTIMATE,
+    ODOM,
+    REFERENCE,
+    WORLD_FRAME,
+    WRENCH,
+)
+
+INNER_INPUTS = ("odom", "estimate")
+OUTER_INPUTS = INNER_INPUTS + ("accel_z", "accel_xy", "reference")
+
+
+class AttitudeNode(QuadNode):
+    def __init__(self):
+        super().__init__("attitude_controller", ATTITUDE_SCHEMA)
+        self.loop = inner_loop_from_params(self.params)
+        self.arm_length = self.loop.model.arm_length
+        self.pub_wrench = self.publisher(WRENCH)
+        self.pub_setpoint = self.publisher(ATTITUDE_SETPOINT)
+        self.acceleration = (0.0, 0.0, 0.0)
+        self.reference = None  # the latest reference message and the tick of its first point
+        self.reference_tick = 0
+        self.gate = TickGate(lambda k: OUTER_INPUTS if self.timing.is_outer_tick(k) else INNER_INPUTS,
+                             self.on_tick, realtime=not self.lockstep, trigger="odom")
+        for name, topic in (("odom", ODOM), ("estimate", DISTURBANCE_ESTIMATE), ("accel_z", ACCEL_Z),
+                            ("accel_xy", ACCEL_XY), ("reference", REFERENCE)):
+            self.subscribe(topic, lambda m, _n=name: self.gate.put(_n, self._tick(m), m))
+
+    def _tick(self, msg) -> int:
+        return self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
+
+    def waiting_for(self) -> list[str]:
+        return self.gate.missing()
+
+    def on_tick(self, k: int, inputs: dict) -> None:
+        if self.status is not None:
+            return
+        if "accel_z" in inputs and "accel_xy" in inputs:
+            vxy, vz = inputs["accel_xy"].accel.linear, inputs["accel_z"].accel.linear
+            self.acceleration = (vxy.x, vxy.y, vz.z)
+        if "reference" in inputs:
+            self.reference = inputs["reference"]
+            self.reference_tick = self._tick(self.reference)
+        if self.reference is None:
+            return  # real-time mode before the first reference: nothing to track yet
+        j = min(max(k - self.reference_tick, 0), len(self.reference.points) - 1)
+        ref = messages.reference_point(self.reference, j)
+        state = odometry_to_state(messages.odometry_fields(inputs["odom"]))
+        est = inputs.get("estimate")
+        estimate = (est.vector.x, est.vector.y, est.vector.z) if est is not None else (0.0, 0.0, 0.0)
+        command = self.loop.update((state.phi, state.theta, state.psi),
+                                   (state.phi_dot, state.theta_dot, state.psi_dot), self.acceleration,
+                                   (ref.psi, ref.psi_dot, ref.psi_ddot), estimate)
+        ns = self.timing.tick_time_ns(k)
+        self.publish(self.pub_wrench, messages.wrench_msg(ns, inputs_to_wrench(self.arm_length, *command)))
+        self.publish(self.pub_setpoint, messages.vector3_msg(ns, WORLD_FRAME, *self.loop.setpoint.angles))
+        self.progress(k)
+
+
+main = main_for(AttitudeNode)
+
+if __name__ == "__main__":
+    main()

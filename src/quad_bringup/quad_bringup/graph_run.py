@@ -1,0 +1,192 @@
+"""``quad run``: the whole graph, one OS process per node, in a DDS domain of its own, recorded.
+
+Order of events:
+1. every node's parameters are loaded and validated (nothing starts if one is wrong);
+2. ``runs/<id>/params.yaml`` is written: the effective parameters of every node, which each node
+   process then reads with ``--ros-args --params-file`` as any ROS node would;
+3. a free ROS_DOMAIN_ID is leased and discovery is kept on loopback (quad_bringup.dds);
+4. the recorder starts and says it is subscribed; then the six graph nodes start;
+5. the plant starts ticking once every node is connected, and ends the run (completed, a limit, an
+   input timeout); a node that dies or a Ctrl-C ends it too;
+6. the nodes are stopped (plant and controllers first, the recorder last so it drains), and
+   ``metrics.json`` is computed from the bag and the nodes' exit summaries.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from quad_bringup.bag import topic_counts
+from quad_bringup.bag_signals import IncompleteBag, signal_log
+from quad_bringup.cli import make_run_dir, write_json
+from quad_bringup.dds import allocate_domain_id, graph_environment
+from quad_bringup.graph_config import NODES, load_run_config
+from quad_bringup.launcher import ProcessGroup
+from quad_bringup.metrics import compute_metrics, metrics_table
+from quad_bringup.recorder_node import read_summary, wait_until_ready
+from quad_common.params import dump_parameter_file
+from quad_common.shared_params import model_from_params, timing_from_params
+
+MODULES = {
+    "plant": "quad_plant.plant_node",
+    "reference": "quad_reference.reference_node",
+    "altitude_controller": "quad_altitude_ctrl.altitude_node",
+    "position_controller": "quad_position_ctrl.position_node",
+    "disturbance_observer": "quad_observer.observer_node",
+    "attitude_controller": "quad_attitude_ctrl.attitude_node",
+}
+GRAPH_NODES = [spec.name for spec in NODES] + ["recorder"]
+
+
+def write_node_parameters(config, run_dir: Path, mode: str) -> Path:
+    """The run's params.yaml: every node's validated values, plus use_sim_time and the run's graph."""
+    nodes_dir = run_dir / "nodes"
+    for name, values in config.values.items():
+        config.values[name] = dict(values, **{"graph.nodes": list(GRAPH_NODES), "graph.summary_dir": str(nodes_dir),
+                                              "graph.mode": mode})
+    path = run_dir / "params.yaml"
+    path.write_text(dump_parameter_file({"/**": {"use_sim_time": True}, **config.values}))
+    return path
+
+
+def _read_json(path: Path):
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def run_graph(args) -> int:
+    config = load_run_config(args.scenario, args.set)
+    if args.duration is not None:
+        config.values["plant"] = dict(config.values["plant"], duration_s=args.duration)
+    mode = "realtime" if getattr(args, "realtime", False) else "lockstep"
+    run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
+    params_file = write_node_parameters(config, run_dir, mode)
+    plant_values = config.node("plant")
+    timing = timing_from_params(plant_values)
+    duration = plant_values["duration_s"]
+    python = sys.executable
+    status, detail = "unknown", ""
+    wall_start = time.monotonic()
+    tick_start = None
+    with allocate_domain_id() as lease, ProcessGroup(run_dir / "logs") as group:
+        env = graph_environment(int(lease), network=getattr(args, "network", False))
+        recorder = group.start("recorder", [python, "-m", "quad_bringup.recorder_node", "--ros-args",
+                                            "-p", f"output_dir:={run_dir / 'bag'}"], env=env)
+        try:
+            wait_until_ready(run_dir / "bag", timeout=30.0, pid=recorder.pid,
+                             alive=lambda: recorder.poll() is None)
+        except (TimeoutError, RuntimeError) as err:
+            print(f"quad: recorder did not start: {err}\n{group.describe_failures()}", file=sys.stderr)
+            return 5
+        for spec in NODES:
+            group.start(spec.name, [python, "-m", MODULES[spec.name], "--ros-args", "--params-file",
+                                    str(params_file)], env=env)
+        try:
+            status, detail, tick_start = _supervise(group, run_dir, duration, args.quiet)
+        except KeyboardInterrupt:
+            status, detail = "interrupted", "Ctrl-C"
+            print("\nquad: interrupted; stopping the graph cleanly", file=sys.stderr)
+        # Plant and controllers first; the recorder last, so it drains what is still in flight.
+        group.stop(names=[s.name for s in NODES])
+        group.stop(names=["recorder"], grace_s=10.0)
+        exit_codes = {name: group.returncode(name) for name in group.names}
+    wall_total = time.monotonic() - wall_start
+    return _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args)
+
+
+def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool):
+    """Wait for the plant to end the run; watch for nodes that die. Returns (status, detail, t_start)."""
+    nodes_dir = run_dir / "nodes"
+    last_print = 0.0
+    tick_start = None
+    plant_log = group.log_path("plant")
+    while True:
+        exited = dict(group.poll())
+        if "plant" in exited:
+            summary = _read_json(nodes_dir / "plant.json") or {}
+            return summary.get("status", f"plant_exit_{exited['plant']}"), summary.get("detail", ""), tick_start
+        others = {n: c for n, c in exited.items() if n != "plant"}
+        if others:
+            name, code = next(iter(others.items()))
+            summary = _read_json(nodes_dir / f"{name}.json") or {}
+            detail = summary.get("detail") or group.tail(name, 5)
+            return f"node_exited:{name}", f"{name} exited with {code}: {detail}", tick_start
+        now = time.monotonic()
+        if not quiet and now - last_print > 0.5:
+            last_print = now
+            line = _progress_line(plant_log)
+            if line:
+                if tick_start is None:
+                    tick_start = now
+                print(f"\r  {line}", end="", file=sys.stderr, flush=True)
+        time.sleep(0.05)
+
+
+def _progress_line(plant_log: Path) -> str:
+    """The plant's last progress line (it logs 'progress t=... rtf=...')."""
+    try:
+        with plant_log.open("rb") as f:
+            f.seek(0, 2)
+            size = f.tell()
+            f.seek(max(0, size - 2000))
+            lines = [ln for ln in f.read().decode(errors="replace").splitlines() if "progress" in ln]
+    except OSError:
+        return ""
+    return lines[-1].split("progress", 1)[1].strip() if lines else ""
+
+
+def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args) -> int:
+    nodes_dir = run_dir / "nodes"
+    summaries = {p.stem: _read_json(p) for p in sorted(nodes_dir.glob("*.json"))}
+    recorder = None
+    try:
+        recorder = read_summary(run_dir / "bag")
+    except (OSError, ValueError):
+        pass
+    bag_dir = run_dir / "bag"
+    result = {"mode": "graph", "scenario": args.scenario, "exit_status": status, "detail": detail,
+              "wall_time_s": wall_total, "exit_codes": exit_codes}
+    try:
+        counts = topic_counts(bag_dir)
+    except Exception as err:  # a bag that cannot be read is reported, not raised
+        counts, result["bag_error"] = {}, str(err)
+    published: dict[str, int] = {}
+    for summary in summaries.values():
+        for topic, n in (summary or {}).get("published", {}).items():
+            published[topic] = published.get(topic, 0) + n
+    result["messages"] = {topic: {"published": published.get(topic, 0), "recorded": counts.get(topic, 0)}
+                          for topic in sorted(set(published) | set(counts))}
+    result["messages_lost"] = sum(max(0, v["published"] - v["recorded"]) for v in result["messages"].values())
+    plant = summaries.get("plant") or {}
+    end_time = plant.get("end_time_s", 0.0)
+    result["end_time_s"] = end_time
+    result["ticks"] = plant.get("ticks", 0)
+    result["run_wall_time_s"] = plant.get("run_wall_time_s")
+    if plant.get("run_wall_time_s"):
+        result["real_time_factor"] = end_time / plant["run_wall_time_s"]
+    result["recorder"] = recorder
+    metrics = None
+    if counts:
+        try:
+            log = signal_log(bag_dir, timing, model_from_params(config.node("plant")).arm_length,
+                             ticks=plant.get("ticks") or None)
+            if log["t"].size:
+                metrics = compute_metrics(log)
+                result.update(metrics)
+        except IncompleteBag as err:
+            result["metrics_error"] = str(err)
+    write_json(run_dir / "metrics.json", result)
+    if not args.quiet:
+        print(file=sys.stderr)
+    if metrics is not None:
+        print(metrics_table(metrics))
+    rtf = result.get("real_time_factor")
+    print(f"status {status} at t = {end_time:.3f} s" + (f" ({detail})" if detail else "") +
+          (f"; real-time factor {rtf:.2f}" if rtf else "") + f"; wall {wall_total:.1f} s including start-up")
+    print(f"messages lost: {result['messages_lost']}; wrote {run_dir}")
+    return 0 if status == "completed" and result["messages_lost"] == 0 else 3

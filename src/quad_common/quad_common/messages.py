@@ -1,0 +1,152 @@
+"""Standard ROS 2 messages to and from the laws' plain values.
+
+The arithmetic of every conversion lives in quad_common.frames (pure, shared with the oracle); this
+module only moves numbers in and out of message fields, so nodes stay thin.
+"""
+
+from __future__ import annotations
+
+from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import AccelStamped, Transform, Twist, Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from quad_common.frames import OdometryFields, ReferenceSample, Wrench, quaternion_to_yaw, yaw_to_quaternion
+from quad_common.topics import BODY_FRAME, WORLD_FRAME
+
+NS = 1_000_000_000
+REFERENCE_JOINT = BODY_FRAME  # MultiDOFJointTrajectory names the body whose pose is commanded
+
+
+def stamp(ns: int) -> Time:
+    return Time(sec=ns // NS, nanosec=ns % NS)
+
+
+def stamp_ns(t: Time) -> int:
+    return t.sec * NS + t.nanosec
+
+
+def clock_msg(ns: int) -> Clock:
+    return Clock(clock=stamp(ns))
+
+
+def odometry_msg(fields: OdometryFields, ns: int) -> Odometry:
+    msg = Odometry()
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id = WORLD_FRAME
+    msg.child_frame_id = BODY_FRAME
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    p.x, p.y, p.z = fields.position
+    q.x, q.y, q.z, q.w = fields.orientation
+    v, w = msg.twist.twist.linear, msg.twist.twist.angular
+    v.x, v.y, v.z = fields.linear_body
+    w.x, w.y, w.z = fields.angular_body
+    return msg
+
+
+def odometry_fields(msg: Odometry) -> OdometryFields:
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    v, w = msg.twist.twist.linear, msg.twist.twist.angular
+    return OdometryFields((p.x, p.y, p.z), (q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z))
+
+
+def imu_msg(fields: OdometryFields, specific_force_body, ns: int) -> Imu:
+    msg = Imu()
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id = BODY_FRAME
+    q = msg.orientation
+    q.x, q.y, q.z, q.w = fields.orientation
+    w = msg.angular_velocity
+    w.x, w.y, w.z = fields.angular_body
+    a = msg.linear_acceleration
+    a.x, a.y, a.z = specific_force_body
+    return msg
+
+
+def reference_msg(samples, first_ns: int, step_ns: int) -> MultiDOFJointTrajectory:
+    """One point per inner tick of the coming outer period; point j applies at first_ns + j step_ns."""
+    msg = MultiDOFJointTrajectory()
+    msg.header.stamp = stamp(first_ns)
+    msg.header.frame_id = WORLD_FRAME
+    msg.joint_names = [REFERENCE_JOINT]
+    points = []
+    for j, s in enumerate(samples):
+        transform, velocity, acceleration = Transform(), Twist(), Twist()
+        transform.translation.x, transform.translation.y, transform.translation.z = s.x, s.y, s.z
+        r = transform.rotation
+        r.x, r.y, r.z, r.w = yaw_to_quaternion(s.psi)
+        velocity.linear.x, velocity.linear.y, velocity.linear.z = s.x_dot, s.y_dot, s.z_dot
+        velocity.angular.z = s.psi_dot
+        acceleration.linear.x, acceleration.linear.y, acceleration.linear.z = s.x_ddot, s.y_ddot, s.z_ddot
+        acceleration.angular.z = s.psi_ddot
+        offset = j * step_ns
+        points.append(MultiDOFJointTrajectoryPoint(
+            transforms=[transform], velocities=[velocity], accelerations=[acceleration],
+            time_from_start=Duration(sec=offset // NS, nanosec=offset % NS)))
+    msg.points = points
+    return msg
+
+
+def reference_point(msg: MultiDOFJointTrajectory, j: int) -> ReferenceSample:
+    """Point j of a reference message."""
+    point = msg.points[j]
+    tr, vel, acc = point.transforms[0], point.velocities[0], point.accelerations[0]
+    r = tr.rotation
+    return ReferenceSample(tr.translation.x, tr.translation.y, tr.translation.z, quaternion_to_yaw(r.x, r.y, r.z, r.w),
+                       vel.linear.x, vel.linear.y, vel.linear.z, vel.angular.z,
+                       acc.linear.x, acc.linear.y, acc.linear.z, acc.angular.z)
+
+
+def accel_msg(ns: int, x: float, y: float, z: float) -> AccelStamped:
+    msg = AccelStamped()
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id = WORLD_FRAME
+    msg.accel.linear.x, msg.accel.linear.y, msg.accel.linear.z = x, y, z
+    return msg
+
+
+def vector3_msg(ns: int, frame: str, x: float, y: float, z: float) -> Vector3Stamped:
+    msg = Vector3Stamped()
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id = frame
+    msg.vector.x, msg.vector.y, msg.vector.z = x, y, z
+    return msg
+
+
+def wrench_msg(ns: int, w: Wrench, frame: str = BODY_FRAME) -> WrenchStamped:
+    msg = WrenchStamped()
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id = frame
+    msg.wrench.force.z = w.force_z
+    msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = w.torque_x, w.torque_y, w.torque_z
+    return msg
+
+
+def wrench_fields(msg: WrenchStamped) -> Wrench:
+    f, t = msg.wrench.force, msg.wrench.torque
+    return Wrench(f.z, t.x, t.y, t.z)
+
+
+def disturbance_msg(ns: int, values) -> WrenchStamped:
+    """The true disturbance (Dx, Dy, Dz) in force, (Dphi, Dtheta, Dpsi) in torque (accelerations)."""
+    msg = WrenchStamped()
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id = WORLD_FRAME
+    f, t = msg.wrench.force, msg.wrench.torque
+    f.x, f.y, f.z, t.x, t.y, t.z = values
+    return msg
+
+
+LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN, "error": DiagnosticStatus.ERROR,
+          "stale": DiagnosticStatus.STALE}
+
+
+def diagnostics_msg(ns: int, node: str, level: str, message: str, values: dict) -> DiagnosticArray:
+    status = DiagnosticStatus(level=LEVELS[level], name=node, message=message, hardware_id="quad_sim",
+                              values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])
+    msg = DiagnosticArray(status=[status])
+    msg.header.stamp = stamp(ns)
+    return msg

@@ -1,0 +1,337 @@
+"""What every node of the graph shares: parameters from a schema, topics from the table, start-up
+handshake, lockstep gates, deadlines, diagnostics and an exit summary.
+
+A node subclass only converts messages and calls its law (docs/architecture.md, "Nodes").
+
+Start-up: a node is *connected* when each of its publishers has matched every subscriber the topic
+table expects among ``graph.nodes``. Reliable writers resend to matched readers, so from then on nothing
+it publishes is lost. It then announces ``ready`` on /diagnostics (transient local); the plant starts
+ticking once every node of the run is ready and its own publishers are connected.
+
+Deadlines run on the wall clock (a steady-time timer), so a node notices a dead peer even though
+simulation time has stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections import Counter
+from pathlib import Path
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+
+from quad_common import messages
+from quad_common.params import ParameterError, ParamSchema
+from quad_common.shared_params import SHARED_SCHEMA, timing_from_params
+from quad_common.topics import DIAGNOSTICS, Topic, to_rclpy_qos
+
+EXIT_OK = 0
+EXIT_PARAMETERS = 2
+EXIT_FAULT = 4
+
+_PARAM_TYPES = {
+    float: Parameter.Type.DOUBLE,
+    int: Parameter.Type.INTEGER,
+    bool: Parameter.Type.BOOL,
+    str: Parameter.Type.STRING,
+}
+
+
+def _descriptor(p) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=f"{p.description} ({p.rule()})", read_only=True)
+    if p.kind is float and p.low is not None and p.high is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(p.low), to_value=float(p.high), step=0.0)]
+    if p.kind is int and p.low is not None and p.high is not None:
+        d.integer_range = [IntegerRange(from_value=int(p.low), to_value=int(p.high), step=1)]
+    return d
+
+
+def declare_schema(node: Node, schema: ParamSchema) -> dict:
+    """Declare every parameter of ``schema`` (typed, described, read-only while running) and return the
+    validated values. Raises ParameterError naming the node, parameter and rule."""
+    raw = {}
+    for p in schema.params:
+        if p.kind is list:
+            ptype = Parameter.Type.STRING_ARRAY if p.item is str else Parameter.Type.DOUBLE_ARRAY
+        else:
+            ptype = _PARAM_TYPES[p.kind]
+        try:
+            node.declare_parameter(p.name, ptype, _descriptor(p))
+        except Exception as err:  # rclpy raises several types for a wrongly typed override
+            raise ParameterError(p.name, f"has the wrong type: {err}", node=node.get_name()) from None
+        value = node.get_parameter(p.name).value
+        if value is None:
+            raise ParameterError(p.name, f"is missing (expected {p.rule()}: {p.description})", node=node.get_name())
+        if p.kind is list:
+            value = list(value)
+        raw[p.name] = value
+    return schema.validate(raw, node=node.get_name())
+
+
+class QuadNode(Node):
+    """Base of every graph node."""
+
+    def __init__(self, name: str, schema: ParamSchema):
+        super().__init__(name)
+        self.params = declare_schema(self, SHARED_SCHEMA + schema)
+        self.timing = timing_from_params(self.params)
+        self.graph_nodes = tuple(self.params["graph.nodes"])
+        self.lockstep = self.params["graph.mode"] == "lockstep"
+        self.published: Counter = Counter()
+        self.received: Counter = Counter()
+        self.done = Future()
+        self.status: str | None = None
+        self.status_detail = ""
+        self.exit_code = EXIT_OK
+        self.last_tick = -1
+        self._publishers_by_topic: dict[str, tuple[Topic, object]] = {}
+        self._ready_sent = False
+        self._diagnostics = self.publisher(DIAGNOSTICS)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._steady = steady
+        self._watchdog = self.create_timer(0.05, self._watch, clock=steady)
+        self._created_ns = self._last_progress_ns = steady.now().nanoseconds
+        self.running = False  # set once the first tick's inputs arrived
+
+    # Topics ------------------------------------------------------------------------------------------
+
+    def publisher(self, topic: Topic):
+        pub = self.create_publisher(messages_type(topic), topic.name, to_rclpy_qos(topic.qos))
+        self._publishers_by_topic[topic.name] = (topic, pub)
+        return pub
+
+    def publish(self, pub, msg) -> None:
+        pub.publish(msg)
+        self.published[pub.topic_name] += 1
+
+    def subscribe(self, topic: Topic, callback, raw: bool = False):
+        def counted(msg, _name=topic.name):
+            self.received[_name] += 1
+            callback(msg)
+        return self.create_subscription(messages_type(topic), topic.name, counted, to_rclpy_qos(topic.qos), raw=raw)
+
+    def expected_subscribers(self, topic: Topic) -> int:
+        if "*" in topic.subscribers:  # /clock: every node's time source (and the recorder)
+            uses_sim_time = self.get_parameter("use_sim_time").value
+            return len(self.graph_nodes) - (0 if uses_sim_time else 1)
+        return sum(1 for n in topic.subscribers if n in self.graph_nodes)
+
+    def unconnected(self) -> list[str]:
+        """Publishers still short of their expected subscribers, as 'topic (matched/expected)'."""
+        out = []
+        for topic, pub in self._publishers_by_topic.values():
+            expected, matched = self.expected_subscribers(topic), pub.get_subscription_count()
+            if matched < expected:
+                out.append(f"{topic.name} ({matched}/{expected})")
+        return out
+
+    # Life cycle --------------------------------------------------------------------------------------
+
+    def report(self, level: str, message: str, **values) -> None:
+        ns = messages.stamp_ns(self.get_clock().now().to_msg())
+        self.publish(self._diagnostics, messages.diagnostics_msg(ns, self.get_name(), level, message, values))
+
+    def progress(self, tick: int) -> None:
+        """Call when a tick completed: feeds the deadline."""
+        self.last_tick = tick
+        self.running = True
+        self._last_progress_ns = self._steady.now().nanoseconds
+
+    def finish(self, status: str, detail: str = "", exit_code: int = EXIT_OK) -> None:
+        """End this node's run with a named status (idempotent)."""
+        if self.status is not None:
+            return
+        self.status, self.status_detail, self.exit_code = status, detail, exit_code
+        level = "ok" if exit_code == EXIT_OK else "error"
+        if rclpy.ok():
+            self.report(level, status, detail=detail, last_tick=self.last_tick)
+        if not self.done.done():
+            self.done.set_result(status)
+
+    def waiting_for(self) -> list[str]:
+        """Inputs the node is waiting for (for deadline reports); override in lockstep nodes."""
+        return []
+
+    def arm_deadline(self) -> None:
+        """Start the input deadline now (the plant does so when it publishes tick 0)."""
+        self.running = True
+        self._last_progress_ns = self._steady.now().nanoseconds
+
+    def _watch(self) -> None:
+        if self.status is not None:
+            return
+        if not self._ready_sent:
+            unconnected = self.unconnected()
+            if not unconnected:
+                self._ready_sent = True
+                self.report("ok", "ready")
+                self.on_ready()
+            elif (self._steady.now().nanoseconds - self._created_ns) * 1e-9 > self.params["graph.startup_timeout_s"]:
+                self.finish("startup_timeout", f"publishers without their subscribers: {', '.join(unconnected)}",
+                            EXIT_FAULT)
+            return
+        self.on_watch()
+        if self.lockstep and self.running:
+            idle_s = (self._steady.now().nanoseconds - self._last_progress_ns) * 1e-9
+            if idle_s > self.params["graph.input_timeout_s"]:
+                missing = ", ".join(self.waiting_for()) or "its inputs"
+                self.finish("input_timeout", f"no {missing} for tick {self.last_tick + 1} within "
+                            f"{self.params['graph.input_timeout_s']} s", EXIT_FAULT)
+
+    def on_ready(self) -> None:
+        """Hook: the node's publishers are connected."""
+
+    def on_watch(self) -> None:
+        """Hook: called on the wall-clock watchdog (every 50 ms) once ready."""
+
+    def summary(self) -> dict:
+        return {"node": self.get_name(), "status": self.status or "stopped", "detail": self.status_detail,
+                "last_tick": self.last_tick, "published": dict(self.published), "received": dict(self.received)}
+
+    def write_summary(self) -> None:
+        directory = self.params["graph.summary_dir"]
+        if not directory:
+            return
+        path = Path(directory) / f"{self.get_name()}.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(self.summary(), indent=2) + "\n")
+        tmp.replace(path)
+
+
+class TickGate:
+    """Collects the inputs of each tick and fires once a tick's required inputs are all present.
+
+    ``required(tick)`` names the inputs a tick needs; callers ``put(name, tick, msg)`` with the tick a
+    message *serves* (the observer files the wrench stamped k-1 under tick k). Ticks fire in increasing
+    order. In real-time mode nothing waits: ``put`` of the ``trigger`` input fires at once with the
+    latest message of every other input."""
+
+    def __init__(self, required, on_complete, realtime: bool = False, trigger: str | None = None):
+        self.required = required
+        self.on_complete = on_complete
+        self.realtime = realtime
+        self.trigger = trigger
+        self.pending: dict[int, dict[str, object]] = {}
+        self.latest: dict[str, object] = {}
+        self.fired = -1
+
+    def put(self, name: str, tick: int, msg) -> None:
+        if self.realtime:
+            self.latest[name] = msg
+            if name == self.trigger:
+                self.on_complete(tick, dict(self.latest))
+            return
+        if tick <= self.fired:
+            return  # a late duplicate for a tick already served: nothing to do
+        self.pending.setdefault(tick, {})[name] = msg
+        while self.pending:
+            tick = min(self.pending)
+            inputs = self.pending[tick]
+            if any(n not in inputs for n in self.required(tick)):
+                return
+            del self.pending[tick]
+            self.fired = tick
+            self.on_complete(tick, inputs)
+
+    def missing(self) -> list[str]:
+        """Inputs the oldest pending tick still lacks (or the next tick's, if nothing is pending)."""
+        tick = min(self.pending) if self.pending else self.fired + 1
+        have = self.pending.get(tick, {})
+        return [n for n in self.required(tick) if n not in have]
+
+
+def messages_type(topic: Topic):
+    """The message class of a topic's type name, e.g. 'nav_msgs/msg/Odometry'."""
+    import importlib
+
+    package, _, name = topic.type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
+def run_node(node_class, argv=None) -> int:
+    """Entry point body: init, spin with the EventsExecutor until the node finishes or is signalled,
+    write the exit summary, shut down. Returns the process exit code."""
+    from rclpy.experimental import EventsExecutor
+
+    rclpy.init(args=argv if argv is not None else sys.argv)
+    node = None
+    code = EXIT_OK
+    try:
+        try:
+            node = node_class()
+        except ParameterError as err:
+            print(f"{node_class.__name__}: parameter error: {err}", file=sys.stderr)
+            return EXIT_PARAMETERS
+        executor = EventsExecutor()
+        executor.add_node(node)
+        try:
+            # With no timeout, the EventsExecutor of rclpy 7.1 never returns and busy-waits even after
+            # the future completes (measured); a bounded wait in a loop returns as soon as it does.
+            while rclpy.ok() and not node.done.done():
+                executor.spin_until_future_complete(node.done, timeout_sec=0.5)
+        except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+            pass
+        code = node.exit_code
+        if code != EXIT_OK:
+            node.get_logger().error(f"{node.status}: {node.status_detail}")
+        node.write_summary()
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
+
+
+def main_for(node_class):
+    """A console-script ``main`` for a node class."""
+    def main(argv=None):
+        sys.exit(run_node(node_class, argv))
+    return main
+
+
+class OuterLoopNode(QuadNode):
+    """An outer-loop controller (altitude, position): at each outer tick, the state and the reference
+    stamped with that tick go through ``compute(tick, state, reference)``, whose message is published."""
+
+    def __init__(self, name: str, schema: ParamSchema, output: Topic):
+        from quad_common.topics import ODOM_OUTER, REFERENCE
+
+        super().__init__(name, schema)
+        self.pub = self.publisher(output)
+        self.outer_dt = self.timing.dt * self.timing.outer_every
+        self.gate = TickGate(lambda k: ("odom", "reference"), self._on_tick, realtime=not self.lockstep,
+                             trigger="odom")
+        self.subscribe(ODOM_OUTER, lambda m: self.gate.put("odom", self._tick(m), m))
+        self.subscribe(REFERENCE, lambda m: self.gate.put("reference", self._tick(m), m))
+
+    def _tick(self, msg) -> int:
+        return self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
+
+    def waiting_for(self) -> list[str]:
+        return self.gate.missing()
+
+    def _on_tick(self, k: int, inputs: dict) -> None:
+        from quad_common.frames import odometry_to_state
+
+        if self.status is not None or "reference" not in inputs:
+            return
+        state = odometry_to_state(messages.odometry_fields(inputs["odom"]))
+        reference = self.reference_point(inputs["reference"], k)
+        self.publish(self.pub, self.compute(k, state, reference))
+        self.progress(k)
+
+    def reference_point(self, msg, k: int):
+        """The point of a reference message that applies at tick k."""
+        j = k - self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
+        return messages.reference_point(msg, min(max(j, 0), len(msg.points) - 1))
+
+    def compute(self, k: int, state, reference):
+        raise NotImplementedError

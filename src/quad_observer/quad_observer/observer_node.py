@@ -1,0 +1,54 @@
+"""The finite-time disturbance observer node (eq 39): every tick, the rates stamped t_k and the
+command held over [t_{k-1}, t_k] give the estimate of (D_phi, D_theta, D_psi) stamped t_k."""
+
+from __future__ import annotations
+
+from quad_common import messages
+from quad_common.frames import odometry_to_state, wrench_to_inputs
+from quad_common.mathops import SCALAR
+from quad_common.model import commanded_rotor_relative_speed
+from quad_common.node_support import QuadNode, TickGate, main_for
+from quad_common.shared_params import model_from_params
+from quad_common.topics import BODY_FRAME, DISTURBANCE_ESTIMATE, ODOM, WRENCH
+from quad_observer.params import FDO_SCHEMA, observer_from_params
+
+
+class ObserverNode(QuadNode):
+    def __init__(self):
+        super().__init__("disturbance_observer", FDO_SCHEMA)
+        self.observer = observer_from_params(self.params)
+        self.model = model_from_params(self.params)
+        self.pub = self.publisher(DISTURBANCE_ESTIMATE)
+        # Tick 0 has no previous command; later ticks need the wrench stamped k - 1.
+        self.gate = TickGate(lambda k: ("odom", "wrench") if k > 0 else ("odom",), self.on_tick,
+                             realtime=not self.lockstep, trigger="odom")
+        self.subscribe(ODOM, lambda m: self.gate.put("odom", self._tick(m), m))
+        self.subscribe(WRENCH, lambda m: self.gate.put("wrench", self._tick(m) + 1, m))
+
+    def _tick(self, msg) -> int:
+        return self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
+
+    def waiting_for(self) -> list[str]:
+        return self.gate.missing()
+
+    def on_tick(self, k: int, inputs: dict) -> None:
+        if self.status is not None:
+            return
+        state = odometry_to_state(messages.odometry_fields(inputs["odom"]))
+        wrench = inputs.get("wrench")
+        if wrench is None:
+            held, omega_r = (0.0, 0.0, 0.0), 0.0
+        else:
+            command = wrench_to_inputs(self.model.arm_length, messages.wrench_fields(wrench))
+            held = command[1:]
+            omega_r = commanded_rotor_relative_speed(self.model, *command, SCALAR)
+        estimate = self.observer.update(state.phi_dot, state.theta_dot, state.psi_dot, held, omega_r,
+                                        self.timing.dt)
+        self.publish(self.pub, messages.vector3_msg(self.timing.tick_time_ns(k), BODY_FRAME, *estimate))
+        self.progress(k)
+
+
+main = main_for(ObserverNode)
+
+if __name__ == "__main__":
+    main()
