@@ -109,8 +109,8 @@ def coefficients(p: QuadrotorParams) -> ModelCoefficients:
 def rotational_drift(c: ModelCoefficients, phi_dot, theta_dot, psi_dot, rotor_relative_speed=0.0):
     """f(Omega) of eq (38): the input-free part of eqs (4)-(6).
 
-    ``rotor_relative_speed`` is Omega_r = w1 - w2 + w3 - w4 (rad/s), which sets the gyroscopic terms
-    b6 theta' and b9 phi'."""
+    ``rotor_relative_speed`` is Omega_r (rad/s, see :func:`rotor_relative_speed`), which sets the
+    gyroscopic terms b6 theta' and b9 phi'."""
     if c.signed_drag:
         drag_roll, drag_pitch, drag_yaw = phi_dot * abs(phi_dot), theta_dot * abs(theta_dot), psi_dot * abs(psi_dot)
     else:
@@ -150,12 +150,17 @@ def mix(p: QuadrotorParams, w1_sq, w2_sq, w3_sq, w4_sq):
 
 
 def rotor_relative_speed(ops, w1_sq, w2_sq, w3_sq, w4_sq):
-    """Omega_r = w1 - w2 + w3 - w4 from squared speeds (each clipped at zero first)."""
+    """Omega_r = -w1 + w2 - w3 + w4 from squared speeds (each clipped at zero first).
+
+    The net rotor spin about body +z. The mixer makes u4 = Cd (w1^2 - w2^2 + w3^2 - w4^2), so rotors 1
+    and 3 (whose drag torque pushes the body about +z) spin about -z. With that spin, the gyroscopic
+    moment -omega x (Jr Omega_r e3) gives exactly the printed signs b6 = -Jr Omega_r / Ix and
+    b9 = +Jr Omega_r / Iy; the opposite sum would flip the physics (docs/paper-notes.md, M7)."""
     return (
-        ops.sqrt(ops.maximum(w1_sq, 0.0))
-        - ops.sqrt(ops.maximum(w2_sq, 0.0))
-        + ops.sqrt(ops.maximum(w3_sq, 0.0))
-        - ops.sqrt(ops.maximum(w4_sq, 0.0))
+        ops.sqrt(ops.maximum(w2_sq, 0.0))
+        + ops.sqrt(ops.maximum(w4_sq, 0.0))
+        - ops.sqrt(ops.maximum(w1_sq, 0.0))
+        - ops.sqrt(ops.maximum(w3_sq, 0.0))
     )
 
 

@@ -18,7 +18,7 @@ Equations (corrected as in quad_common.model; see its docstring):
     psi''   = f_psi(Omega)   + a3 u4 + Dpsi        (the paper prints a3 u2)                 (6)
 
 with f(Omega) = quad_common.model.rotational_drift (eq 38) and the gyroscopic terms set by
-Omega_r = w1 - w2 + w3 - w4 of the applied rotor speeds.
+Omega_r = -w1 + w2 - w3 + w4 (the net rotor spin about +z) of the applied rotor speeds.
 
 Actuators: each tick the commanded (u1, u2, u3, u4) goes through the mixer inverse (eq 7, corrected) to
 squared rotor speeds, each w_i^2 is clipped to [0, rotor_speed_max^2], and the clipped speeds are mixed
@@ -87,7 +87,7 @@ def derivatives(coeffs: ModelCoefficients, mass, gravity, state, inputs, disturb
     ``coeffs`` = quad_common.model.coefficients(params); ``mass`` m [kg], ``gravity`` g [m/s^2];
     ``state`` the 12 values of :data:`STATE_NAMES`; ``inputs`` = (u1, u2, u3, u4) [N, N, N, N m]
     (roll torque l u2, pitch torque l u3, yaw torque u4); ``disturbance`` = (Dx, Dy, Dz, Dphi, Dtheta,
-    Dpsi); ``omega_r`` = w1 - w2 + w3 - w4 [rad/s]. Returns a list of 12 derivatives."""
+    Dpsi); ``omega_r`` = -w1 + w2 - w3 + w4 [rad/s]. Returns a list of 12 derivatives."""
     u1, u2, u3, u4 = inputs
     return _accelerations(coeffs, gravity, state, u1 / mass, coeffs.a1 * u2, coeffs.a2 * u3, coeffs.a3 * u4,
                           disturbance, omega_r, ops)

@@ -192,7 +192,8 @@ def test_feasible_command_is_applied_unchanged():
     assert plant.applied_inputs == pytest.approx(u, rel=1e-12, abs=1e-15)
     assert plant.saturated is False and plant.saturated_rotors == (False,) * 4
     w = plant.rotor_speeds
-    assert plant.omega_r == pytest.approx(w[0] - w[1] + w[2] - w[3], rel=1e-12)
+    # Net rotor spin about +z: rotors 1 and 3 spin about -z for this mixer (docs/paper-notes.md, M7).
+    assert plant.omega_r == pytest.approx(-w[0] + w[1] - w[2] + w[3], rel=1e-12)
 
 
 def test_rotor_saturation_clips_and_reports():
