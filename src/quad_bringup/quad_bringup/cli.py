@@ -74,7 +74,7 @@ def run_in_process(args) -> int:
             print(f"\r  sim t = {sim_t:6.2f} s   real-time factor {sim_t / max(wall, 1e-9):6.1f}", end="",
                   file=sys.stderr, flush=True)
 
-    result = simulate(config, duration=args.duration, progress=progress)
+    result = simulate(config, progress=progress)
     if not args.quiet:
         print(file=sys.stderr)
     metrics = compute_metrics(result.log)
@@ -118,8 +118,9 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         if args.command == "run":
-            if args.duration is not None and not (args.duration > 0):
-                raise ParameterError("--duration", f"must be positive, got {args.duration!r}")
+            if args.duration is not None:
+                # An override like any other, so params.yaml states the duration the run used.
+                args.set = [*args.set, f"plant.duration_s={args.duration!r}"]
             if args.in_process:
                 return run_in_process(args)
             from quad_bringup.graph_run import run_graph

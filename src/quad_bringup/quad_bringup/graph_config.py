@@ -134,7 +134,7 @@ def load_run_config(scenario: str | None = "paper", overrides: list[str] = (),
                 raise ParameterError(param, "is not a parameter of this node", node=target)
             changed = dict(values[target])
             changed[param] = value
-            values[target] = spec.full_schema.validate(changed, node=target, source="--set")
+            values[target] = spec.full_schema.validate(changed, node=target, source="the command line (--set)")
     return RunConfig(values, files)
 
 

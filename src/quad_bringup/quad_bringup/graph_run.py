@@ -61,8 +61,6 @@ def _read_json(path: Path):
 
 def run_graph(args) -> int:
     config = load_run_config(args.scenario, args.set)
-    if args.duration is not None:
-        config.values["plant"] = dict(config.values["plant"], duration_s=args.duration)
     mode = "realtime" if getattr(args, "realtime", False) else "lockstep"
     run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
     params_file = write_node_parameters(config, run_dir, mode)

@@ -1,0 +1,109 @@
+"""The real graph over DDS: one process per node, lockstep, recorded; checked against the oracle."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from quad_bringup import cli
+from quad_bringup.bag_signals import signal_log
+from quad_bringup.dds import allocate_domain_id, graph_environment
+from quad_bringup.graph_config import load_run_config
+from quad_bringup.simulator import simulate
+from quad_common.params import dump_parameter_file
+from quad_common.shared_params import timing_from_params
+
+pytestmark = pytest.mark.graph
+DURATION = 0.6  # s: 300 ticks at 500 Hz, 60 outer ticks
+
+
+@pytest.fixture(scope="module")
+def graph_run(tmp_path_factory):
+    runs = tmp_path_factory.mktemp("runs")
+    code = cli.main(["run", "--duration", str(DURATION), "--runs-dir", str(runs), "--run-id", "g", "--quiet"])
+    return code, runs / "g"
+
+
+def test_run_completes_and_loses_no_message(graph_run):
+    code, run_dir = graph_run
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert code == 0, metrics
+    assert metrics["exit_status"] == "completed"
+    assert metrics["ticks"] == round(DURATION * 500)
+    assert metrics["messages_lost"] == 0
+    for topic, n in metrics["messages"].items():
+        assert n["published"] == n["recorded"] > 0, topic
+    # Every node wrote its exit summary; params.yaml holds every node's effective parameters.
+    assert {p.stem for p in (run_dir / "nodes").glob("*.json")} >= {
+        "plant", "reference", "altitude_controller", "position_controller", "disturbance_observer",
+        "attitude_controller"}
+    params = yaml.safe_load((run_dir / "params.yaml").read_text())
+    assert params["attitude_controller"]["ros__parameters"]["nftsmc"]["rho"] == [5.0, 5.0, 8.0]
+
+
+def test_lockstep_graph_reproduces_the_oracle_bit_for_bit(graph_run):
+    _, run_dir = graph_run
+    config = load_run_config("paper", [f"plant.duration_s={DURATION}"])
+    oracle = simulate(config).log
+    recorded = signal_log(run_dir / "bag", timing_from_params(config.node("plant")), 0.25,
+                          ticks=round(DURATION * 500))
+    assert recorded["t"].size == oracle["t"].size == round(DURATION * 500)
+    for name, values in oracle.items():
+        assert np.array_equal(recorded[name], values), (name, np.max(np.abs(recorded[name] - values)))
+
+
+def test_bag_opens_with_independent_readers(graph_run):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+
+    _, run_dir = graph_run
+    bag = run_dir / "bag"
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    mcap_file = bag / meta["relative_file_paths"][0]
+    with mcap_file.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == "ros2"
+        summary = reader.get_summary()
+        assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+        assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
+        assert all("offered_qos_profiles" in c.metadata for c in summary.channels.values())
+        stamps = [(m.log_time, d.header.stamp.sec * 10**9 + d.header.stamp.nanosec)
+                  for _, _, m, d in reader.iter_decoded_messages(topics=["/quad/odom"])]
+    assert stamps and all(log == stamp for log, stamp in stamps)  # log time = simulation time
+    with AnyReader([bag]) as any_reader:
+        counts = {c.topic: c.msgcount for c in any_reader.connections}
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert counts == {t: n["recorded"] for t, n in metrics["messages"].items()}
+
+
+def test_inconsistent_parameters_fail_before_anything_starts(tmp_path, capsys):
+    code = cli.main(["run", "--runs-dir", str(tmp_path), "--quiet",
+                     "--set", "attitude_controller.nftsmc.exponent_r=2.5"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "attitude_controller" in err and "nftsmc.exponent_r" in err and "2.0" in err
+    assert list(tmp_path.iterdir()) == []  # no run directory, no process
+
+
+def test_a_missing_command_ends_the_plant_with_a_named_timeout(tmp_path):
+    """The plant alone: it starts (nobody else in graph.nodes), waits for the tick-0 wrench that never
+    comes, and ends within its deadline naming the topic, instead of hanging."""
+    config = load_run_config("paper", ["/**.graph.input_timeout_s=0.5", "/**.graph.nodes=[plant]",
+                                       f"/**.graph.summary_dir={tmp_path}"])
+    params = tmp_path / "params.yaml"
+    params.write_text(dump_parameter_file({"/**": {"use_sim_time": True}, "plant": config.node("plant")}))
+    with allocate_domain_id() as lease:
+        env = {**__import__("os").environ, **graph_environment(int(lease))}
+        proc = subprocess.run([sys.executable, "-m", "quad_plant.plant_node", "--ros-args", "--params-file",
+                               str(params)], env=env, capture_output=True, text=True, timeout=60)
+    summary = json.loads((Path(tmp_path) / "plant.json").read_text())
+    assert proc.returncode == 4, proc.stderr
+    assert summary["status"] == "input_timeout"
+    assert "/quad/cmd/wrench" in summary["detail"] and "tick 0" in summary["detail"]
