@@ -107,3 +107,15 @@ def test_a_missing_command_ends_the_plant_with_a_named_timeout(tmp_path):
     assert proc.returncode == 4, proc.stderr
     assert summary["status"] == "input_timeout"
     assert "/quad/cmd/wrench" in summary["detail"] and "tick 0" in summary["detail"]
+
+
+def test_realtime_mode_flies_without_lockstep(tmp_path):
+    """Wall-clock paced, nobody waits: the run still completes, is recorded whole, and tracks."""
+    code = cli.main(["run", "--realtime", "--duration", "2.5", "--runs-dir", str(tmp_path), "--run-id", "rt",
+                     "--quiet"])
+    metrics = json.loads((tmp_path / "rt" / "metrics.json").read_text())
+    assert code == 0 and metrics["exit_status"] == "completed", metrics.get("detail")
+    assert metrics["messages_lost"] == 0
+    # Paced by the wall clock: never faster than real time (a lockstep run here is not bound by it).
+    assert metrics["real_time_factor"] < 1.05
+    assert metrics["tracking"]["x"]["max_abs"] < 0.1 and metrics["tracking"]["z"]["max_abs"] < 0.1

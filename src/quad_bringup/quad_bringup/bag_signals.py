@@ -33,35 +33,47 @@ class IncompleteBag(ValueError):
     """The bag lacks a topic or a tick that a signal log needs."""
 
 
-def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, ticks: int | None = None) -> dict:
-    """Arrays over ticks 0..ticks-1 (default: every tick that has a command and a state)."""
+def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, ticks: int | None = None,
+               hold_missing: bool = False) -> dict:
+    """Arrays over ticks 0..ticks-1 (default: every tick that has a state and a command).
+
+    A lockstep run has every message of every tick, and a gap is an error (IncompleteBag). In a
+    real-time run nodes skip ticks; ``hold_missing`` then holds each signal's last value (as the
+    plant holds the last command) and leaves out the ticks before every signal has a first value."""
     by_topic: dict[str, dict[int, object]] = {t.name: {} for t in NEEDED}
     for topic, _, msg in read_messages(bag_dir, [t.name for t in NEEDED]):
         tick = timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
         by_topic[topic][tick] = msg
     odom, wrench = by_topic[ODOM.name], by_topic[WRENCH.name]
     if ticks is None:
-        ticks = 0
-        while ticks in odom and ticks in wrench:
+        ticks = max(odom, default=-1) + 1 if hold_missing else 0
+        while not hold_missing and ticks in odom and ticks in wrench:
             ticks += 1
-    rows = []
-    reference = accel_z = accel_xy = None
+    held: dict[str, object] = {}
     reference_tick = 0
+    rows = []
     for k in range(ticks):
-        try:
-            if k in by_topic[REFERENCE.name]:
-                reference, reference_tick = by_topic[REFERENCE.name][k], k
-            accel_z = by_topic[ACCEL_Z.name].get(k, accel_z)
-            accel_xy = by_topic[ACCEL_XY.name].get(k, accel_xy)
-            state = odometry_to_state(messages.odometry_fields(odom[k]))
-            ref = messages.reference_point(reference, k - reference_tick)
-            setpoint = by_topic[ATTITUDE_SETPOINT.name][k].vector
-            command = wrench_to_inputs(plant_arm_length, messages.wrench_fields(wrench[k]))
-            estimate = by_topic[DISTURBANCE_ESTIMATE.name][k].vector
-            dist = by_topic[DISTURBANCE.name][k].wrench
-        except (KeyError, AttributeError, IndexError) as err:
-            raise IncompleteBag(f"bag {bag_dir} has no complete record of tick {k} ({err!r})") from None
-        vxy, vz = accel_xy.accel.linear, accel_z.accel.linear
+        for topic in NEEDED:
+            msg = by_topic[topic.name].get(k)
+            if msg is not None:
+                held[topic.name] = msg
+                if topic is REFERENCE:
+                    reference_tick = k
+            elif not hold_missing and topic not in (REFERENCE, ACCEL_Z, ACCEL_XY):  # outer topics are held
+                raise IncompleteBag(f"bag {bag_dir} has no {topic.name} message for tick {k}")
+        if len(held) < len(NEEDED):
+            if hold_missing:
+                continue
+            missing = sorted({t.name for t in NEEDED} - set(held))
+            raise IncompleteBag(f"bag {bag_dir} has no {', '.join(missing)} message by tick {k}")
+        state = odometry_to_state(messages.odometry_fields(held[ODOM.name]))
+        reference = held[REFERENCE.name]
+        ref = messages.reference_point(reference, min(k - reference_tick, len(reference.points) - 1))
+        setpoint = held[ATTITUDE_SETPOINT.name].vector
+        command = wrench_to_inputs(plant_arm_length, messages.wrench_fields(held[WRENCH.name]))
+        estimate = held[DISTURBANCE_ESTIMATE.name].vector
+        dist = held[DISTURBANCE.name].wrench
+        vxy, vz = held[ACCEL_XY.name].accel.linear, held[ACCEL_Z.name].accel.linear
         rows.append((timing.tick_time(k), *state, *ref[:4], *ref[4:8], *ref[8:12], setpoint.x, setpoint.y,
                      vxy.x, vxy.y, vz.z, *command, estimate.x, estimate.y, estimate.z,
                      dist.force.x, dist.force.y, dist.force.z, dist.torque.x, dist.torque.y, dist.torque.z))

@@ -171,8 +171,9 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
     metrics = None
     if counts:
         try:
+            realtime = config.node("plant")["graph.mode"] == "realtime"
             log = signal_log(bag_dir, timing, model_from_params(config.node("plant")).arm_length,
-                             ticks=plant.get("ticks") or None)
+                             ticks=plant.get("ticks") or None, hold_missing=realtime)
             if log["t"].size:
                 metrics = compute_metrics(log)
                 result.update(metrics)
