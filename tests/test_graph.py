@@ -119,3 +119,32 @@ def test_realtime_mode_flies_without_lockstep(tmp_path):
     # Paced by the wall clock: never faster than real time (a lockstep run here is not bound by it).
     assert metrics["real_time_factor"] < 1.05
     assert metrics["tracking"]["x"]["max_abs"] < 0.1 and metrics["tracking"]["z"]["max_abs"] < 0.1
+
+
+def test_ctrl_c_stops_every_process_and_leaves_a_valid_bag(tmp_path):
+    import os
+    import signal
+    import time
+
+    from rosbags.highlevel import AnyReader
+
+    proc = subprocess.Popen([sys.executable, "-m", "quad_bringup.cli", "run", "--duration", "60", "--runs-dir",
+                             str(tmp_path), "--run-id", "int"], stderr=subprocess.PIPE, stdout=subprocess.PIPE,
+                            text=True, env={**os.environ})
+    run_dir = tmp_path / "int"
+    try:
+        plant_log = run_dir / "logs" / "plant.log"
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (plant_log.exists() and "progress" in plant_log.read_text()):
+            time.sleep(0.2)  # until the plant is ticking
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert proc.returncode == 3 and metrics["exit_status"] == "interrupted", err
+    assert all(code is not None for code in metrics["exit_codes"].values())  # every child was reaped
+    with AnyReader([run_dir / "bag"]) as reader:
+        odom = sum(c.msgcount for c in reader.connections if c.topic == "/quad/odom")
+    assert odom > 0 and metrics["messages_lost"] == 0
