@@ -148,3 +148,34 @@ def test_ctrl_c_stops_every_process_and_leaves_a_valid_bag(tmp_path):
     with AnyReader([run_dir / "bag"]) as reader:
         odom = sum(c.msgcount for c in reader.connections if c.topic == "/quad/odom")
     assert odom > 0 and metrics["messages_lost"] == 0
+
+
+def test_a_node_that_fails_to_start_ends_the_run_with_its_name(tmp_path, monkeypatch, capsys):
+    from quad_bringup import graph_run
+
+    monkeypatch.setitem(graph_run.MODULES, "attitude_controller", "quad_attitude_ctrl.no_such_node")
+    code = cli.main(["run", "--duration", "1", "--runs-dir", str(tmp_path), "--run-id", "bad", "--quiet"])
+    metrics = json.loads((tmp_path / "bad" / "metrics.json").read_text())
+    assert code == 3
+    assert metrics["exit_status"] == "node_exited:attitude_controller"
+    assert "No module named" in metrics["detail"]
+    assert all(c is not None for c in metrics["exit_codes"].values())
+
+
+def test_two_graphs_at_once_stay_isolated_and_both_match_the_oracle(tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
+    duration = 0.4
+    with ThreadPoolExecutor(2) as pool:
+        codes = list(pool.map(lambda rid: cli.main(["run", "--duration", str(duration), "--runs-dir", str(tmp_path),
+                                                    "--run-id", rid, "--quiet"]), ["a", "b"]))
+    assert codes == [0, 0]
+    config = load_run_config("paper", [f"plant.duration_s={duration}"])
+    oracle = simulate(config).log
+    ticks = round(duration * 500)
+    for rid in ("a", "b"):
+        metrics = json.loads((tmp_path / rid / "metrics.json").read_text())
+        # Each bag holds exactly its own run: one publisher's worth of every message, nothing foreign.
+        assert metrics["messages"]["/quad/odom"] == {"published": ticks + 1, "recorded": ticks + 1}
+        log = signal_log(tmp_path / rid / "bag", timing_from_params(config.node("plant")), 0.25, ticks=ticks)
+        assert all(np.array_equal(log[k], v) for k, v in oracle.items())
