@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from quad_altitude_ctrl.params import ADIFTSMC_SCHEMA, altitude_law_from_params
+from quad_altitude_ctrl.params import ALTITUDE_SCHEMA, altitude_law_from_params
 from quad_common import messages
 from quad_common.node_support import OuterLoopNode, main_for
 from quad_common.topics import ACCEL_Z
@@ -10,7 +10,7 @@ from quad_common.topics import ACCEL_Z
 
 class AltitudeNode(OuterLoopNode):
     def __init__(self):
-        super().__init__("altitude_controller", ADIFTSMC_SCHEMA, ACCEL_Z)
+        super().__init__("altitude_controller", ALTITUDE_SCHEMA, ACCEL_Z)
         self.law = altitude_law_from_params(self.params)
 
     def compute(self, k, state, ref):

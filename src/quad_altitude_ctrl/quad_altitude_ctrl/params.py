@@ -1,6 +1,7 @@
 """Parameters of the altitude controller node (prefix ``adiftsmc.``: one namespace per law)."""
 
 from quad_altitude_ctrl.adiftsmc import SURFACE_READINGS, ADIFTSMCGains, AltitudeADIFTSMC
+from quad_common.laws import LawRegistry, LawSpec
 from quad_common.mathops import SCALAR
 from quad_common.model import coefficients
 from quad_common.params import Param, ParamSchema, build, exponent_rule
@@ -26,7 +27,18 @@ ADIFTSMC_SCHEMA = ParamSchema(
 )
 
 
-def altitude_law_from_params(values, ops=SCALAR):
-    """The node's law from its validated parameters (shared model included)."""
+def _build_adiftsmc(values, ops):
     b3 = coefficients(model_from_params(values)).b3
     return AltitudeADIFTSMC(build(ADIFTSMCGains, values, P), b3, ops)
+
+
+ALTITUDE_LAWS = LawRegistry("altitude", (
+    LawSpec(P, "adaptive double-loop integral fast terminal SMC (proposed, eqs 12-17)", ADIFTSMC_SCHEMA,
+            _build_adiftsmc),
+))
+ALTITUDE_SCHEMA = ALTITUDE_LAWS.schema
+
+
+def altitude_law_from_params(values, ops=SCALAR, name=None):
+    """The node's active (or named) altitude law from its validated parameters (shared model included)."""
+    return ALTITUDE_LAWS.build(values, ops, name)

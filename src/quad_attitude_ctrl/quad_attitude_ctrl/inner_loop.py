@@ -32,6 +32,7 @@ class InnerLoop:
         self.limits = limits
         self.law = law
         self.ops = ops
+        self.dt = dt
         self.filters = (CommandFilter(filter_gains, dt), CommandFilter(filter_gains, dt))
         self.reset()
 
@@ -60,6 +61,7 @@ class InnerLoop:
         if not self.use_observer:
             disturbance_estimate = (0.0, 0.0, 0.0)
         u2, u3, u4 = self.law.update(eta, omega, self.setpoint.angles, self.setpoint.rates,
-                                     self.setpoint.accelerations, disturbance_estimate, self.rotor_relative_speed)
+                                     self.setpoint.accelerations, disturbance_estimate, self.rotor_relative_speed,
+                                     self.dt)
         self.rotor_relative_speed = commanded_rotor_relative_speed(m, u1, u2, u3, u4, self.ops)
         return u1, u2, u3, u4

@@ -58,7 +58,9 @@ class AttitudeNFTSMC:
     def reset(self) -> None:
         self.surface = (0.0, 0.0, 0.0)
 
-    def update(self, eta, omega, eta_d, eta_d_dot, eta_d_ddot, disturbance_estimate, rotor_relative_speed):
+    def update(self, eta, omega, eta_d, eta_d_dot, eta_d_ddot, disturbance_estimate, rotor_relative_speed, dt):
+        """One inner tick: returns (u2, u3, u4). ``dt`` is the interval the command is held for (this law
+        has no internal state to integrate; the argument keeps one interface for every attitude law)."""
         g, ops = self.gains, self.ops
         q, r = g.exponent_q, g.exponent_r
         drift = rotational_drift(self.coeffs, omega[0], omega[1], omega[2], rotor_relative_speed)

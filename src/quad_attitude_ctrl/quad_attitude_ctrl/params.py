@@ -5,6 +5,7 @@ from quad_attitude_ctrl.command_filter import CommandFilterGains
 from quad_attitude_ctrl.inner_loop import InnerLoop
 from quad_attitude_ctrl.mapping import MappingLimits
 from quad_attitude_ctrl.nftsmc import COMPENSATIONS, AttitudeNFTSMC, NFTSMCGains
+from quad_common.laws import LawRegistry, LawSpec
 from quad_common.mathops import SCALAR
 from quad_common.model import coefficients
 from quad_common.params import Param, ParamSchema, build, exponent_rule
@@ -47,13 +48,26 @@ MAPPING_SCHEMA = ParamSchema(
     ),
 )
 
-ATTITUDE_SCHEMA = NFTSMC_SCHEMA + MAPPING_SCHEMA
+def _build_nftsmc(values, ops):
+    return AttitudeNFTSMC(build(NFTSMCGains, values, P), coefficients(model_from_params(values)), ops)
+
+
+ATTITUDE_LAWS = LawRegistry("attitude", (
+    LawSpec(P, "backstepping nonsingular fast terminal SMC with observer compensation (proposed, eqs 42-47)",
+            NFTSMC_SCHEMA, _build_nftsmc),
+))
+ATTITUDE_SCHEMA = ATTITUDE_LAWS.schema + MAPPING_SCHEMA
+
+
+def attitude_law_from_params(values, ops=SCALAR, name=None):
+    """The node's active (or named) attitude law (the part of the inner loop that can be swapped)."""
+    return ATTITUDE_LAWS.build(values, ops, name)
 
 
 def inner_loop_from_params(values, ops=SCALAR) -> InnerLoop:
     """The inner loop (mapping, command filter, NFTSMC) from the node's validated parameters."""
     model = model_from_params(values)
-    law = AttitudeNFTSMC(build(NFTSMCGains, values, P), coefficients(model), ops)
+    law = attitude_law_from_params(values, ops)
     limits = build(MappingLimits, values, "mapping")
     filter_gains = build(CommandFilterGains, values, "command_filter")
     return InnerLoop(model, limits, filter_gains, law, timing_from_params(values).dt, ops,

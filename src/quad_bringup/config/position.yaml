@@ -1,5 +1,6 @@
 position_controller:
   ros__parameters:
+    controller: rbfnnbc  # the active law: one of the law sections below
     rbfnnbc:                        # eqs (26)-(34)
       virtual_gain: [8.0, 8.0]      # Lambda_chi, Table 1
       error_gain: [16.0, 16.0]      # K, Table 1

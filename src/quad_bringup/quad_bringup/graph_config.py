@@ -14,7 +14,7 @@ from typing import Any
 
 import yaml
 
-from quad_altitude_ctrl.params import ADIFTSMC_SCHEMA
+from quad_altitude_ctrl.params import ALTITUDE_SCHEMA
 from quad_attitude_ctrl.params import ATTITUDE_SCHEMA
 from quad_common.params import (
     ParameterError,
@@ -26,7 +26,7 @@ from quad_common.params import (
 from quad_common.shared_params import SHARED_SCHEMA
 from quad_observer.params import FDO_SCHEMA
 from quad_plant.params import PLANT_SCHEMA
-from quad_position_ctrl.params import RBFNNBC_SCHEMA
+from quad_position_ctrl.params import POSITION_SCHEMA
 from quad_reference.params import REFERENCE_SCHEMA
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -50,8 +50,8 @@ class NodeSpec:
 NODES: tuple[NodeSpec, ...] = (
     NodeSpec("plant", "plant_node", "plant.yaml", PLANT_SCHEMA),
     NodeSpec("reference", "reference_node", "reference.yaml", REFERENCE_SCHEMA),
-    NodeSpec("altitude_controller", "altitude_node", "altitude.yaml", ADIFTSMC_SCHEMA),
-    NodeSpec("position_controller", "position_node", "position.yaml", RBFNNBC_SCHEMA),
+    NodeSpec("altitude_controller", "altitude_node", "altitude.yaml", ALTITUDE_SCHEMA),
+    NodeSpec("position_controller", "position_node", "position.yaml", POSITION_SCHEMA),
     NodeSpec("disturbance_observer", "observer_node", "observer.yaml", FDO_SCHEMA),
     NodeSpec("attitude_controller", "attitude_node", "attitude.yaml", ATTITUDE_SCHEMA),
 )

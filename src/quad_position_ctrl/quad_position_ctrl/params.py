@@ -1,5 +1,6 @@
 """Parameters of the position controller node (prefix ``rbfnnbc.``)."""
 
+from quad_common.laws import LawRegistry, LawSpec
 from quad_common.mathops import SCALAR
 from quad_common.params import Param, ParamSchema, build
 from quad_position_ctrl.rbfnnbc import PositionRBFNNBC, RBFNNBCGains
@@ -18,5 +19,13 @@ RBFNNBC_SCHEMA = ParamSchema(
 )
 
 
-def position_law_from_params(values, ops=SCALAR):
-    return PositionRBFNNBC(build(RBFNNBCGains, values, P), ops)
+POSITION_LAWS = LawRegistry("position", (
+    LawSpec(P, "RBF neural-network backstepping (proposed, eqs 26-34)", RBFNNBC_SCHEMA,
+            lambda values, ops: PositionRBFNNBC(build(RBFNNBCGains, values, P), ops)),
+))
+POSITION_SCHEMA = POSITION_LAWS.schema
+
+
+def position_law_from_params(values, ops=SCALAR, name=None):
+    """The node's active (or named) horizontal position law."""
+    return POSITION_LAWS.build(values, ops, name)

@@ -5,12 +5,12 @@ from __future__ import annotations
 from quad_common import messages
 from quad_common.node_support import OuterLoopNode, main_for
 from quad_common.topics import ACCEL_XY
-from quad_position_ctrl.params import RBFNNBC_SCHEMA, position_law_from_params
+from quad_position_ctrl.params import POSITION_SCHEMA, position_law_from_params
 
 
 class PositionNode(OuterLoopNode):
     def __init__(self):
-        super().__init__("position_controller", RBFNNBC_SCHEMA, ACCEL_XY)
+        super().__init__("position_controller", POSITION_SCHEMA, ACCEL_XY)
         self.law = position_law_from_params(self.params)
 
     def compute(self, k, state, ref):
