@@ -1,6 +1,7 @@
 altitude_controller:
   ros__parameters:
     controller: adiftsmc  # the active law: one of the law sections below
+    schedule: []  # scheduled changes 'T:name=value', e.g. '5.0:controller=...' (scenario files set these)
     adiftsmc:                       # eqs (12)-(17), corrected reading (docs/paper-notes.md)
       lambda_z: 50.0                # Table 1
       beta_z: 0.1                   # Table 1

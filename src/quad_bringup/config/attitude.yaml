@@ -1,6 +1,7 @@
 attitude_controller:
   ros__parameters:
     controller: nftsmc  # the active law: one of the law sections below
+    schedule: []  # scheduled changes 'T:name=value', e.g. '5.0:controller=...' (scenario files set these)
     nftsmc:                         # eqs (42)-(47), one -mu1 (docs/paper-notes.md)
       rho: [5.0, 5.0, 8.0]          # Table 1
       lam: [1.0, 1.0, 1.0]          # Lambda, Table 1

@@ -1,6 +1,7 @@
 position_controller:
   ros__parameters:
     controller: rbfnnbc  # the active law: one of the law sections below
+    schedule: []  # scheduled changes 'T:name=value', e.g. '5.0:controller=...' (scenario files set these)
     rbfnnbc:                        # eqs (26)-(34)
       virtual_gain: [8.0, 8.0]      # Lambda_chi, Table 1
       error_gain: [16.0, 16.0]      # K, Table 1

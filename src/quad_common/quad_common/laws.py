@@ -41,7 +41,9 @@ class LawRegistry:
     def schema(self) -> ParamSchema:
         choice = Param("controller", str, f"active {self.loop} law: " +
                        "; ".join(f"{s.name} = {s.description}" for s in self.specs.values()), choices=self.names)
-        schema = ParamSchema((choice,))
+        schedule = Param("schedule", list, "scheduled changes of this node's parameters, 'T:name=value[;...]' "
+                         "(T in s of simulation time)", item=str)
+        schema = ParamSchema((choice, schedule), (_schedule_check,))
         for spec in self.specs.values():
             schema = schema + spec.schema
         return schema
@@ -56,3 +58,93 @@ class LawRegistry:
     def build_all(self, values: Mapping[str, Any], ops=SCALAR) -> dict[str, Any]:
         """Every law of the loop, preloaded (a switch then only changes which one runs)."""
         return {name: spec.build(values, ops) for name, spec in self.specs.items()}
+
+
+def _schedule_check(values):
+    try:
+        parse_schedule(values["schedule"])
+    except ValueError as err:
+        return "schedule", str(err)
+    return None
+
+
+def parse_schedule(entries) -> list[tuple[float, dict[str, Any]]]:
+    """Scheduled parameter changes, ``"T:name=value[;name=value]"`` (values parsed as YAML), sorted by T.
+
+    A scenario sets them per node (parameter ``schedule``) so an experiment with a switch at a given
+    simulation time is reproducible, in the graph and in the oracle alike."""
+    import yaml
+
+    out = []
+    for entry in entries:
+        time_text, sep, body = entry.partition(":")
+        try:
+            at = float(time_text)
+        except ValueError:
+            at = float("nan")
+        if not sep or not body or not at >= 0.0:
+            raise ValueError(f"schedule entry {entry!r} must look like 'T:name=value' with T >= 0 [s]")
+        changes = {}
+        for item in body.split(";"):
+            name, eq, value = item.partition("=")
+            if not eq or not name.strip():
+                raise ValueError(f"schedule entry {entry!r}: {item!r} must look like name=value")
+            changes[name.strip()] = yaml.safe_load(value)
+        out.append((at, changes))
+    return sorted(out, key=lambda e: e[0])
+
+
+class LawSwitcher:
+    """The active law of one loop and its runtime changes (ros2_control's switch semantics).
+
+    Every law is preloaded. A change (``request``) is validated against the node's whole schema and
+    refused with the rule it breaks, changing nothing; an accepted change waits for the next tick
+    boundary (``apply_pending``), where it takes effect atomically: the parameters change, the laws
+    whose gains changed are rebuilt, and the law that runs next is aligned to the previous output
+    (bumpless). A switch is returned as a record the node publishes (and the bag keeps)."""
+
+    def __init__(self, registry: LawRegistry, schema: ParamSchema, values: Mapping[str, Any], ops=SCALAR):
+        self.registry = registry
+        self.schema = schema
+        self.ops = ops
+        self.values = dict(values)
+        self.laws = registry.build_all(self.values, ops)
+        self.active_name = self.values["controller"]
+        self.pending: dict[str, Any] | None = None
+        schedule = self.values.get("schedule", [])
+        self.schedule = parse_schedule(schedule)
+        self.history: list[dict] = []
+
+    @property
+    def active(self):
+        return self.laws[self.active_name]
+
+    def request(self, changes: Mapping[str, Any]) -> dict[str, Any]:
+        """Validate a change (on top of any change still pending); raises ParameterError with the rule."""
+        base = self.values if self.pending is None else self.pending
+        self.pending = self.schema.validate_change(base, changes)
+        return self.pending
+
+    def due(self, t: float) -> None:
+        """Request the scheduled changes whose time has come (call at each tick, before apply_pending)."""
+        while self.schedule and self.schedule[0][0] <= t + 1e-12:
+            self.request(self.schedule.pop(0)[1])
+
+    def apply_pending(self, tick: int, previous_output=None, align_args=()) -> dict | None:
+        """At a tick boundary: make the pending change effective. Returns the switch record, or None."""
+        if self.pending is None:
+            return None
+        new, old_name = self.pending, self.active_name
+        self.pending = None
+        changed = sorted(k for k in new if new[k] != self.values.get(k))
+        self.values = new
+        for name in self.registry.names:
+            if any(k.startswith(name + ".") for k in changed):
+                self.laws[name] = self.registry.build(new, self.ops, name)
+        self.active_name = new["controller"]
+        if (self.active_name != old_name or any(k.startswith(self.active_name + ".") for k in changed)) \
+                and previous_output is not None:
+            self.active.align(previous_output, *align_args)
+        record = {"tick": tick, "from": old_name, "to": self.active_name, "changed": changed}
+        self.history.append(record)
+        return record
