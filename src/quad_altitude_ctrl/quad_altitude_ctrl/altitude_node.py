@@ -1,8 +1,9 @@
-"""The altitude controller node: ADIFTSMC (eqs 12-17) at the outer rate, publishing Vz."""
+"""The altitude controller node: the active altitude law (ADIFTSMC, eqs 12-17, by default) at the outer
+rate, publishing Vz."""
 
 from __future__ import annotations
 
-from quad_altitude_ctrl.params import ALTITUDE_SCHEMA, altitude_law_from_params
+from quad_altitude_ctrl.params import ALTITUDE_LAWS
 from quad_common import messages
 from quad_common.node_support import OuterLoopNode, main_for
 from quad_common.topics import ACCEL_Z
@@ -10,11 +11,12 @@ from quad_common.topics import ACCEL_Z
 
 class AltitudeNode(OuterLoopNode):
     def __init__(self):
-        super().__init__("altitude_controller", ALTITUDE_SCHEMA, ACCEL_Z)
-        self.law = altitude_law_from_params(self.params)
+        super().__init__("altitude_controller", ALTITUDE_LAWS, ACCEL_Z)
 
-    def compute(self, k, state, ref):
-        vz = self.law.update(state.z, state.vz, ref.z, ref.z_dot, ref.z_ddot, self.outer_dt)
+    def law_inputs(self, state, ref):
+        return state.z, state.vz, ref.z, ref.z_dot, ref.z_ddot
+
+    def output_msg(self, k, vz):
         return messages.accel_msg(self.timing.tick_time_ns(k), 0.0, 0.0, vz)
 
 

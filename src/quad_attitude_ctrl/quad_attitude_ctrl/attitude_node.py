@@ -4,7 +4,7 @@ wrench command stamped t_k."""
 
 from __future__ import annotations
 
-from quad_attitude_ctrl.params import ATTITUDE_SCHEMA, inner_loop_from_params
+from quad_attitude_ctrl.params import ATTITUDE_LAWS, ATTITUDE_SCHEMA, inner_loop_from_params
 from quad_common import messages
 from quad_common.frames import inputs_to_wrench, odometry_to_state
 from quad_common.node_support import QuadNode, TickGate, main_for
@@ -25,8 +25,10 @@ OUTER_INPUTS = INNER_INPUTS + ("accel_z", "accel_xy", "reference")
 
 class AttitudeNode(QuadNode):
     def __init__(self):
-        super().__init__("attitude_controller", ATTITUDE_SCHEMA)
+        super().__init__("attitude_controller", ATTITUDE_SCHEMA, ATTITUDE_LAWS, mutable_extra=("use_observer",))
+        self.enable_switching()
         self.loop = inner_loop_from_params(self.params)
+        self.loop.law = self.switcher.active
         self.arm_length = self.loop.model.arm_length
         self.pub_wrench = self.publisher(WRENCH)
         self.pub_setpoint = self.publisher(ATTITUDE_SETPOINT)
@@ -39,6 +41,9 @@ class AttitudeNode(QuadNode):
                             ("accel_xy", ACCEL_XY), ("reference", REFERENCE)):
             self.subscribe(topic, lambda m, _n=name: self.gate.put(_n, self._tick(m), m))
 
+    def registry_schema(self):
+        return ATTITUDE_SCHEMA
+
     def _tick(self, msg) -> int:
         return self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
 
@@ -48,6 +53,9 @@ class AttitudeNode(QuadNode):
     def on_tick(self, k: int, inputs: dict) -> None:
         if self.status is not None:
             return
+        if self.apply_switch(k) is not None:
+            self.loop.switch_law(self.switcher.active)  # aligned inside, once the setpoint is known
+            self.loop.use_observer = self.switcher.values["use_observer"]
         if "accel_z" in inputs and "accel_xy" in inputs:
             vxy, vz = inputs["accel_xy"].accel.linear, inputs["accel_z"].accel.linear
             self.acceleration = (vxy.x, vxy.y, vz.z)

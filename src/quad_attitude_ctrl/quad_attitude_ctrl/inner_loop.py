@@ -42,7 +42,13 @@ class InnerLoop:
         self.law.reset()
         self.rotor_relative_speed = 0.0  # Omega_r of the previous command
         self.setpoint = None
+        self.next_law = None  # a law switched to, taking over at the next update
+        self.last_output = None  # (u2, u3, u4) of the previous tick
         self.applied_acceleration = (0.0, 0.0, 0.0)
+
+    def switch_law(self, law) -> None:
+        """Run ``law`` from the next tick on, aligned to the current law's last output (bumpless)."""
+        self.next_law = law
 
     def update(self, eta, omega, acceleration_command, psi_reference, disturbance_estimate):
         """One tick. ``acceleration_command`` = (Vx, Vy, Vz), ``psi_reference`` = (psi_d, psi_d', psi_d'').
@@ -60,8 +66,13 @@ class InnerLoop:
         self.applied_acceleration = (vx, vy, vz)
         if not self.use_observer:
             disturbance_estimate = (0.0, 0.0, 0.0)
-        u2, u3, u4 = self.law.update(eta, omega, self.setpoint.angles, self.setpoint.rates,
-                                     self.setpoint.accelerations, disturbance_estimate, self.rotor_relative_speed,
-                                     self.dt)
+        law_inputs = (eta, omega, self.setpoint.angles, self.setpoint.rates, self.setpoint.accelerations,
+                      disturbance_estimate, self.rotor_relative_speed)
+        if self.next_law is not None:
+            if self.last_output is not None:
+                self.next_law.align(self.last_output, *law_inputs)
+            self.law, self.next_law = self.next_law, None
+        u2, u3, u4 = self.law.update(*law_inputs, self.dt)
+        self.last_output = (u2, u3, u4)
         self.rotor_relative_speed = commanded_rotor_relative_speed(m, u1, u2, u3, u4, self.ops)
         return u1, u2, u3, u4

@@ -26,18 +26,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from quad_altitude_ctrl.params import altitude_law_from_params
-from quad_attitude_ctrl.params import inner_loop_from_params
-from quad_bringup.graph_config import RunConfig
+from quad_altitude_ctrl.params import ALTITUDE_LAWS
+from quad_attitude_ctrl.params import ATTITUDE_LAWS, inner_loop_from_params
+from quad_bringup.graph_config import NODE_BY_NAME, RunConfig
 from quad_bringup.metrics import SIGNALS
 from quad_common.frames import VehicleState, inputs_to_wrench, measured, reference_roundtrip, wrench_to_inputs
+from quad_common.laws import LawSwitcher
 from quad_common.mathops import SCALAR
 from quad_common.model import commanded_rotor_relative_speed
 from quad_common.shared_params import model_from_params, timing_from_params
 from quad_observer.params import observer_from_params
 from quad_plant.dynamics import check_limits
 from quad_plant.params import limits_from_params, plant_from_params
-from quad_position_ctrl.params import position_law_from_params
+from quad_position_ctrl.params import POSITION_LAWS
 from quad_reference.params import reference_from_params
 
 COMPLETED = "completed"
@@ -58,10 +59,15 @@ class Cascade:
         self.plant = plant if plant is not None else plant_from_params(plant_values, ops)
         self.limits = limits_from_params(plant_values)
         self.reference = reference_from_params(config.node("reference"))
-        self.altitude = altitude_law_from_params(config.node("altitude_controller"), ops)
-        self.position = position_law_from_params(config.node("position_controller"), ops)
+        # The controllers' laws, switchable like the nodes' (same LawSwitcher, same tick boundaries).
+        self.altitude = self._switcher(ALTITUDE_LAWS, "altitude_controller")
+        self.position = self._switcher(POSITION_LAWS, "position_controller")
+        self.attitude = self._switcher(ATTITUDE_LAWS, "attitude_controller")
         self.observer = observer_from_params(config.node("disturbance_observer"), ops)
         self.inner = inner_loop_from_params(config.node("attitude_controller"), ops)
+        self.inner.law = self.attitude.active
+        self.last_outer_output = {"altitude": None, "position": None}
+        self.switches: list[dict] = []
         self.controller_model = model_from_params(config.node("attitude_controller"))
         self.arm_length = self.controller_model.arm_length
         self.observer_model = model_from_params(config.node("disturbance_observer"))
@@ -72,6 +78,16 @@ class Cascade:
         self.acceleration_command = (0.0, 0.0, 0.0)
         self.held_command = None  # (u1, u2, u3, u4) as the plant and observer received it
         self.status = None
+
+    def _switcher(self, registry, node: str) -> LawSwitcher:
+        return LawSwitcher(registry, NODE_BY_NAME[node].full_schema, self.config.node(node), self.ops)
+
+    def _switch(self, switcher: LawSwitcher, node: str, k: int, t: float, previous=None, align_args=()):
+        switcher.due(t)
+        record = switcher.apply_pending(k, previous, align_args)
+        if record is not None:
+            self.switches.append({"node": node, "time": t, **record})
+        return record
 
     def measure(self) -> VehicleState:
         state = VehicleState(*self.plant.state)
@@ -87,9 +103,13 @@ class Cascade:
         if self.roundtrip:
             ref = reference_roundtrip(ref)
         if self.timing.is_outer_tick(k):
-            vz = self.altitude.update(m.z, m.vz, ref.z, ref.z_dot, ref.z_ddot, self.outer_dt)
-            vx, vy = self.position.update(m.x, m.vx, m.y, m.vy, ref.x, ref.x_dot, ref.x_ddot,
-                                          ref.y, ref.y_dot, ref.y_ddot, self.outer_dt)
+            vx, vy, vz = self.acceleration_command
+            altitude_inputs = (m.z, m.vz, ref.z, ref.z_dot, ref.z_ddot)
+            position_inputs = (m.x, m.vx, m.y, m.vy, ref.x, ref.x_dot, ref.x_ddot, ref.y, ref.y_dot, ref.y_ddot)
+            self._switch(self.altitude, "altitude_controller", k, t, None if k == 0 else vz, altitude_inputs)
+            self._switch(self.position, "position_controller", k, t, None if k == 0 else (vx, vy), position_inputs)
+            vz = self.altitude.active.update(*altitude_inputs, self.outer_dt)
+            vx, vy = self.position.active.update(*position_inputs, self.outer_dt)
             self.acceleration_command = (vx, vy, vz)
         if self.held_command is None:
             held, omega_r = (0.0, 0.0, 0.0), 0.0
@@ -97,6 +117,9 @@ class Cascade:
             held = self.held_command[1:]
             omega_r = commanded_rotor_relative_speed(self.observer_model, *self.held_command, self.ops)
         estimate = self.observer.update(m.phi_dot, m.theta_dot, m.psi_dot, held, omega_r, self.dt)
+        if self._switch(self.attitude, "attitude_controller", k, t) is not None:
+            self.inner.switch_law(self.attitude.active)  # aligned inside, once the setpoint is known
+            self.inner.use_observer = self.attitude.values["use_observer"]
         command = self.inner.update((m.phi, m.theta, m.psi), (m.phi_dot, m.theta_dot, m.psi_dot),
                                     self.acceleration_command, (ref.psi, ref.psi_dot, ref.psi_ddot), estimate)
         if self.roundtrip:

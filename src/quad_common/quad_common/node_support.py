@@ -22,6 +22,7 @@ from pathlib import Path
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
@@ -43,8 +44,8 @@ _PARAM_TYPES = {
 }
 
 
-def _descriptor(p) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=f"{p.description} ({p.rule()})", read_only=True)
+def _descriptor(p, read_only: bool = True) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=f"{p.description} ({p.rule()})", read_only=read_only)
     if p.kind is float and p.low is not None and p.high is not None:
         d.floating_point_range = [FloatingPointRange(from_value=float(p.low), to_value=float(p.high), step=0.0)]
     if p.kind is int and p.low is not None and p.high is not None:
@@ -52,9 +53,10 @@ def _descriptor(p) -> ParameterDescriptor:
     return d
 
 
-def declare_schema(node: Node, schema: ParamSchema) -> dict:
-    """Declare every parameter of ``schema`` (typed, described, read-only while running) and return the
-    validated values. Raises ParameterError naming the node, parameter and rule."""
+def declare_schema(node: Node, schema: ParamSchema, mutable=lambda name: False) -> dict:
+    """Declare every parameter of ``schema`` (typed, described; read-only while running unless
+    ``mutable(name)``) and return the validated values. Raises ParameterError naming the node, parameter
+    and rule."""
     raw = {}
     for p in schema.params:
         if p.kind is list:
@@ -62,10 +64,15 @@ def declare_schema(node: Node, schema: ParamSchema) -> dict:
         else:
             ptype = _PARAM_TYPES[p.kind]
         try:
-            node.declare_parameter(p.name, ptype, _descriptor(p))
+            node.declare_parameter(p.name, ptype, _descriptor(p, read_only=not mutable(p.name)))
         except Exception as err:  # rclpy raises several types for a wrongly typed override
             raise ParameterError(p.name, f"has the wrong type: {err}", node=node.get_name()) from None
-        value = node.get_parameter(p.name).value
+        try:
+            value = node.get_parameter(p.name).value
+        except ParameterUninitializedException:
+            # A ROS parameter file cannot carry an empty array (it has no type), so rcl drops it: an
+            # absent list reads as empty. The bring-up validated the full file before starting us.
+            value = [] if p.kind is list else None
         if value is None:
             raise ParameterError(p.name, f"is missing (expected {p.rule()}: {p.description})", node=node.get_name())
         if p.kind is list:
@@ -77,9 +84,11 @@ def declare_schema(node: Node, schema: ParamSchema) -> dict:
 class QuadNode(Node):
     """Base of every graph node."""
 
-    def __init__(self, name: str, schema: ParamSchema):
+    def __init__(self, name: str, schema: ParamSchema, registry=None, mutable_extra: tuple[str, ...] = ()):
         super().__init__(name)
-        self.params = declare_schema(self, SHARED_SCHEMA + schema)
+        self.registry = registry
+        self.mutable_extra = mutable_extra
+        self.params = declare_schema(self, SHARED_SCHEMA + schema, self.is_mutable)
         self.timing = timing_from_params(self.params)
         self.graph_nodes = tuple(self.params["graph.nodes"])
         self.lockstep = self.params["graph.mode"] == "lockstep"
@@ -190,6 +199,65 @@ class QuadNode(Node):
     def on_watch(self) -> None:
         """Hook: called on the wall-clock watchdog (every 50 ms) once ready."""
 
+    def wait_for_delivery(self, timeout_s: float = 2.0) -> bool:
+        """Wait (at most ``timeout_s`` in all) until the matched subscribers of every reliable topic have
+        acknowledged what this node published; False on a timeout. A node that exits right after its
+        last publish (the plant, at the end of a run) would otherwise take those messages with it."""
+        from rclpy.duration import Duration
+
+        deadline = self._steady.now().nanoseconds + int(timeout_s * 1e9)
+        for _, pub in self._publishers_by_topic.values():
+            left = deadline - self._steady.now().nanoseconds
+            if left <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=left)):
+                return False
+        return True
+
+    # Runtime changes -----------------------------------------------------------------------------------
+
+    def is_mutable(self, name: str) -> bool:
+        """Which parameters may change while running: the active law's name and every law's gains."""
+        if self.registry is None:
+            return False
+        return name == "controller" or name in self.mutable_extra or \
+            any(name.startswith(law + ".") for law in self.registry.names)
+
+    def enable_switching(self):
+        """Preload every law of the node's loop and accept validated runtime changes."""
+        from rcl_interfaces.msg import SetParametersResult
+
+        from quad_common.laws import LawSwitcher
+
+        self.switcher = LawSwitcher(self.registry, SHARED_SCHEMA + self.registry_schema(), self.params)
+
+        def on_set(parameters):
+            changes = {p.name: list(p.value) if isinstance(p.value, (list, tuple)) or hasattr(p.value, "typecode")
+                       else p.value for p in parameters}
+            refused = [n for n in changes if not self.is_mutable(n)]
+            if refused:
+                return SetParametersResult(successful=False, reason=f"'{refused[0]}' is read-only while running")
+            if self.status is not None:
+                return SetParametersResult(successful=False, reason=f"the node has ended ({self.status}): "
+                                           "no change is taken")
+            try:
+                self.switcher.request(changes)
+            except ParameterError as err:
+                return SetParametersResult(successful=False, reason=str(err))
+            return SetParametersResult(successful=True)
+
+        self.add_on_set_parameters_callback(on_set)
+
+    def registry_schema(self) -> ParamSchema:
+        raise NotImplementedError
+
+    def apply_switch(self, k: int, previous_output=None, align_args=()):
+        """At the tick boundary of tick k: scheduled changes, then any pending change; reports a switch."""
+        self.switcher.due(self.timing.tick_time(k))
+        record = self.switcher.apply_pending(k, previous_output, align_args)
+        if record is not None:
+            self.params = self.switcher.values
+            self.report("ok", "switch", time=self.timing.tick_time(k), **record)
+        return record
+
     def summary(self) -> dict:
         return {"node": self.get_name(), "status": self.status or "stopped", "detail": self.status_detail,
                 "last_tick": self.last_tick, "published": dict(self.published), "received": dict(self.received)}
@@ -281,6 +349,12 @@ def run_node(node_class, argv=None) -> int:
         code = node.exit_code
         if code != EXIT_OK:
             node.get_logger().error(f"{node.status}: {node.status_detail}")
+        if rclpy.ok():  # ended by itself (not by a signal, which shuts the context down)
+            try:
+                if not node.wait_for_delivery():
+                    node.get_logger().warning("exiting with published messages not acknowledged by all subscribers")
+            except Exception as err:  # never fatal: the summary still gets written
+                node.get_logger().warning(f"could not wait for delivery: {err}")
         node.write_summary()
     finally:
         if node is not None:
@@ -299,18 +373,25 @@ def main_for(node_class):
 
 class OuterLoopNode(QuadNode):
     """An outer-loop controller (altitude, position): at each outer tick, the state and the reference
-    stamped with that tick go through ``compute(tick, state, reference)``, whose message is published."""
+    stamped with that tick go through the active law of the node's registry; ``law_inputs`` and
+    ``output_msg`` adapt messages to the loop's law interface."""
 
-    def __init__(self, name: str, schema: ParamSchema, output: Topic):
+    def __init__(self, name: str, registry, output: Topic):
         from quad_common.topics import ODOM_OUTER, REFERENCE
 
-        super().__init__(name, schema)
+        self._schema = registry.schema
+        super().__init__(name, self._schema, registry)
+        self.enable_switching()
+        self.last_output = None
         self.pub = self.publisher(output)
         self.outer_dt = self.timing.dt * self.timing.outer_every
         self.gate = TickGate(lambda k: ("odom", "reference"), self._on_tick, realtime=not self.lockstep,
                              trigger="odom")
         self.subscribe(ODOM_OUTER, lambda m: self.gate.put("odom", self._tick(m), m))
         self.subscribe(REFERENCE, lambda m: self.gate.put("reference", self._tick(m), m))
+
+    def registry_schema(self) -> ParamSchema:
+        return self._schema
 
     def _tick(self, msg) -> int:
         return self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
@@ -324,8 +405,10 @@ class OuterLoopNode(QuadNode):
         if self.status is not None or "reference" not in inputs:
             return
         state = odometry_to_state(messages.odometry_fields(inputs["odom"]))
-        reference = self.reference_point(inputs["reference"], k)
-        self.publish(self.pub, self.compute(k, state, reference))
+        law_inputs = self.law_inputs(state, self.reference_point(inputs["reference"], k))
+        self.apply_switch(k, self.last_output, law_inputs)
+        self.last_output = self.switcher.active.update(*law_inputs, self.outer_dt)
+        self.publish(self.pub, self.output_msg(k, self.last_output))
         self.progress(k)
 
     def reference_point(self, msg, k: int):
@@ -333,5 +416,8 @@ class OuterLoopNode(QuadNode):
         j = k - self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
         return messages.reference_point(msg, min(max(j, 0), len(msg.points) - 1))
 
-    def compute(self, k: int, state, reference):
+    def law_inputs(self, state, reference) -> tuple:
+        raise NotImplementedError
+
+    def output_msg(self, k: int, output):
         raise NotImplementedError

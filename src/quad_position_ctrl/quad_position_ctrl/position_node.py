@@ -1,22 +1,23 @@
-"""The horizontal position controller node: RBFNNBC (eqs 26-34) at the outer rate, publishing Vx, Vy."""
+"""The horizontal position controller node: the active position law (RBFNNBC, eqs 26-34, by default) at
+the outer rate, publishing Vx, Vy."""
 
 from __future__ import annotations
 
 from quad_common import messages
 from quad_common.node_support import OuterLoopNode, main_for
 from quad_common.topics import ACCEL_XY
-from quad_position_ctrl.params import POSITION_SCHEMA, position_law_from_params
+from quad_position_ctrl.params import POSITION_LAWS
 
 
 class PositionNode(OuterLoopNode):
     def __init__(self):
-        super().__init__("position_controller", POSITION_SCHEMA, ACCEL_XY)
-        self.law = position_law_from_params(self.params)
+        super().__init__("position_controller", POSITION_LAWS, ACCEL_XY)
 
-    def compute(self, k, state, ref):
-        vx, vy = self.law.update(state.x, state.vx, state.y, state.vy, ref.x, ref.x_dot, ref.x_ddot,
-                                 ref.y, ref.y_dot, ref.y_ddot, self.outer_dt)
-        return messages.accel_msg(self.timing.tick_time_ns(k), vx, vy, 0.0)
+    def law_inputs(self, state, ref):
+        return state.x, state.vx, state.y, state.vy, ref.x, ref.x_dot, ref.x_ddot, ref.y, ref.y_dot, ref.y_ddot
+
+    def output_msg(self, k, output):
+        return messages.accel_msg(self.timing.tick_time_ns(k), output[0], output[1], 0.0)
 
 
 main = main_for(PositionNode)
