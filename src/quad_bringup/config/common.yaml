@@ -22,7 +22,7 @@
       drag_form: signed         # w|w| (opposes motion); "printed" uses w^2 as eqs (4)-(6) print it
     timing:
       # Fig. 2 cascade: plant, observer and attitude every tick; reference, altitude, position every
-      # inner/outer ticks. Chosen from the rate study in docs/results.md.
+      # inner/outer ticks. Chosen from the rate study in docs/study-step-size.md.
       inner_rate_hz: 500.0
       outer_rate_hz: 100.0
     graph:

@@ -135,7 +135,20 @@ def load_run_config(scenario: str | None = "paper", overrides: list[str] = (),
             changed = dict(values[target])
             changed[param] = value
             values[target] = spec.full_schema.validate(changed, node=target, source="the command line (--set)")
+    _check_shared_agree(values)
     return RunConfig(values, files)
+
+
+def _check_shared_agree(values: dict[str, dict[str, Any]]) -> None:
+    """The shared model, timing and graph values must be the same in every node: a plant ticking at
+    another rate than its controllers think would silently break the cascade."""
+    reference = values[NODES[0].name]
+    for spec in NODES[1:]:
+        for name in SHARED_SCHEMA.names:
+            if values[spec.name][name] != reference[name]:
+                raise ParameterError(name, f"differs between nodes {NODES[0].name} ({reference[name]!r}) and "
+                                     f"{spec.name} ({values[spec.name][name]!r}); shared values belong in the "
+                                     "/** section (or --set /**.NAME=VALUE)")
 
 
 def shared_values(config: RunConfig) -> Mapping[str, Any]:

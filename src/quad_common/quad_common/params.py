@@ -30,7 +30,7 @@ class ParameterError(ValueError):
         self.param, self.rule, self.node, self.source = param, rule, node, source
         where = []
         if source:
-            where.append(f"file {source}")
+            where.append(source if source.startswith("the command line") else f"file {source}")
         if node:
             where.append(f"node {node}")
         prefix = (", ".join(where) + ": ") if where else ""

@@ -36,8 +36,6 @@ class Topic:
 # Lockstep needs every message: reliable, and a history deep enough that a slow subscriber never loses
 # one while the sender runs ahead (the plant never runs more than one tick ahead of its command).
 LOCKSTEP_QOS = QosSpec(depth=100)
-# Latched: late joiners (the recorder, replay tools) still get the last value.
-LATCHED_QOS = QosSpec(durability="transient_local", depth=1)
 
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "plant", ("*",), "tick",
               "simulation time; every node runs on use_sim_time")
@@ -45,7 +43,7 @@ ODOM = Topic("/quad/odom", "nav_msgs/msg/Odometry", "plant",
              ("disturbance_observer", "attitude_controller", "recorder"), "tick",
              "pose in world (ENU), twist in base_link (FLU): body velocity and body rates")
 ODOM_OUTER = Topic("/quad/odom_outer", "nav_msgs/msg/Odometry", "plant",
-                   ("altitude_controller", "position_controller"), "outer",
+                   ("reference", "altitude_controller", "position_controller", "recorder"), "outer",
                    "the same odometry, decimated to the outer-loop ticks so outer nodes sleep in between")
 IMU = Topic("/quad/imu", "sensor_msgs/msg/Imu", "plant", ("recorder",), "tick",
             "orientation, body rates and specific force (body frame)")

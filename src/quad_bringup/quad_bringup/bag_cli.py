@@ -1,0 +1,142 @@
+"""``quad bag info | export | recover`` and ``quad plot``: the command-line side of quad_bringup.bag_tools.
+
+    quad bag info RUN_OR_BAG [--json]
+    quad bag export RUN_OR_BAG --format csv|npz [-o OUT]
+    quad bag recover BAG [-o PATH]
+    quad plot RUN_OR_BAG [RUN_OR_BAG ...] [-o DIR] [--labels LABEL ...]
+
+RUN_OR_BAG is a run directory (``runs/<id>``), a bag directory or an ``.mcap`` file (``plot`` also takes an
+exported ``.npz``). Each handler returns the exit code: 0 done, 2 bad input (the reason on stderr).
+:func:`add_commands` registers them on ``quad``'s subparsers; each parser's ``handler`` default is the
+function to call with the parsed arguments. Heavy imports (rosbags, matplotlib) happen in the handlers,
+so ``quad run`` does not pay for them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _fail(err: Exception) -> int:
+    print(f"quad: error: {err}", file=sys.stderr)
+    return 2
+
+
+def cmd_bag_info(args) -> int:
+    from quad_bringup.bag_tools import BagError, bag_info, format_info
+
+    try:
+        info = bag_info(args.path)
+    except BagError as err:
+        return _fail(err)
+    print(json.dumps(info, indent=2) if args.json else format_info(info))
+    return 0
+
+
+def cmd_bag_export(args) -> int:
+    from quad_bringup.bag_tools import BagError, export
+
+    try:
+        report = export(args.path, args.output, args.format)
+    except BagError as err:
+        return _fail(err)
+    for warning in report["warnings"]:
+        print(f"quad: warning: {warning}", file=sys.stderr)
+    rows = f"{report['ticks']} ticks" if report["ticks"] is not None else "no signal log"
+    print(f"wrote {report['out']} ({args.format}: {rows}, {len(report['topics'])} topics, "
+          f"{sum(report['topics'].values())} messages)")
+    return 0
+
+
+def cmd_bag_recover(args) -> int:
+    from quad_bringup.bag_tools import BagError, format_recover_report, recover
+
+    try:
+        report = recover(args.path, args.output)
+    except BagError as err:
+        return _fail(err)
+    print(format_recover_report(report))
+    return 0
+
+
+def _default_plot_dir(paths: list[str]) -> Path:
+    from quad_bringup.bag_tools import resolve_bag
+
+    if len(paths) > 1:
+        return Path("plots-overlay")
+    path = Path(paths[0])
+    if path.suffix == ".npz":
+        return path.with_name(f"{path.stem}_plots")
+    ref = resolve_bag(path)
+    if ref.run_dir is not None and ref.bag_dir is not None and ref.bag_dir.parent == ref.run_dir:
+        return ref.run_dir / "plots"
+    where = ref.bag_dir if ref.bag_dir is not None else ref.mcap_files[0]
+    return where.with_name(f"{where.name.removesuffix('.mcap')}_plots")
+
+
+def cmd_plot(args) -> int:
+    from quad_bringup.bag_tools import BagError
+
+    try:
+        from quad_bringup.plots import plot_overlay, plot_run
+
+        out = Path(args.output) if args.output else _default_plot_dir(args.paths)
+        if len(args.paths) == 1 and not args.labels:
+            written = plot_run(args.paths[0], out)
+        else:
+            written = plot_overlay(args.paths, out, args.labels)
+    except BagError as err:
+        return _fail(err)
+    print(f"wrote {len(written)} figures to {out}: {', '.join(p.name for p in written)}")
+    return 0
+
+
+def add_commands(subparsers) -> None:
+    """Register ``bag`` (info, export, recover) and ``plot`` on ``quad``'s subparsers."""
+    bag = subparsers.add_parser("bag", help="inspect, export and recover recorded bags",
+                                description="Inspect, export and recover recorded runs (rosbag2 layout, MCAP).")
+    verbs = bag.add_subparsers(dest="bag_command", required=True, metavar="{info,export,recover}")
+
+    info = verbs.add_parser("info", help="what `ros2 bag info` prints, plus the run's status and metrics")
+    info.add_argument("path", metavar="RUN_OR_BAG", help="run directory, bag directory or .mcap file")
+    info.add_argument("--json", action="store_true", help="print the information as JSON")
+    info.set_defaults(handler=cmd_bag_info)
+
+    export = verbs.add_parser("export", help="the signal log and raw topics as CSV files or one NPZ archive")
+    export.add_argument("path", metavar="RUN_OR_BAG", help="run directory, bag directory or .mcap file")
+    export.add_argument("-f", "--format", required=True, choices=("csv", "npz"),
+                        help="csv: a directory (signals.csv over ticks, topics/*.csv); npz: one archive")
+    export.add_argument("-o", "--output", metavar="OUT", default=None,
+                        help="output directory (csv) or file (npz); default: <run>/export[.npz]")
+    export.set_defaults(handler=cmd_bag_export)
+
+    rec = verbs.add_parser("recover", help="a complete bag from an MCAP file whose writer died (no footer)")
+    rec.add_argument("path", metavar="BAG", help="bag directory (with or without metadata.yaml) or .mcap file")
+    rec.add_argument("-o", "--output", metavar="PATH", default=None,
+                     help="the new bag directory (default: <bag>_recovered beside the input)")
+    rec.set_defaults(handler=cmd_bag_recover)
+
+    plot = subparsers.add_parser("plot", help="the paper's Figs. 3-7 (and the observer) of runs, as PNG",
+                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    plot.add_argument("paths", nargs="+", metavar="RUN_OR_BAG",
+                      help="one run (its figures) or several (overlaid); .npz exports work too")
+    plot.add_argument("-o", "--output", metavar="DIR", default=None,
+                      help="where the PNG files go (default: <run>/plots, or ./plots-overlay for several runs)")
+    plot.add_argument("--labels", nargs="+", metavar="LABEL", default=None,
+                      help="legend names of the runs, one per RUN_OR_BAG (default: run ids)")
+    plot.set_defaults(handler=cmd_plot)
+
+
+def main(argv=None) -> int:
+    """Stand-alone entry point (``python -m quad_bringup.bag_cli bag info RUN``) until cli.py has it."""
+    parser = argparse.ArgumentParser(prog="quad")
+    add_commands(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return args.handler(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
