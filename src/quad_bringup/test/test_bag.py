@@ -147,9 +147,9 @@ def test_add_topic_errors(tmp_path):
         with pytest.raises(ValueError, match="not in quad_common.topics"):
             writer.add_topic("/not/a/topic")
         # A topic outside the table works when its type and QoS are given.
-        from quad_common.topics import LATCHED_QOS
+        from quad_common.topics import QosSpec
 
-        writer.add_topic("/extra", "std_msgs/msg/Header", LATCHED_QOS)
+        writer.add_topic("/extra", "std_msgs/msg/Header", QosSpec(durability="transient_local", depth=1))
     info = yaml.safe_load((tmp_path / "b" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     extra = [t for t in info["topics_with_message_count"] if t["topic_metadata"]["name"] == "/extra"][0]
     assert yaml.safe_load(extra["topic_metadata"]["offered_qos_profiles"])[0]["durability"] == 1

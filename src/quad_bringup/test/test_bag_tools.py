@@ -35,7 +35,7 @@ from quad_bringup.plots import FIGURES, plot_overlay, plot_run
 from quad_bringup.recorder_node import wait_until_ready
 from quad_common.params import read_parameter_file
 from quad_common.shared_params import model_from_params, timing_from_params
-from quad_common.topics import LATCHED_QOS
+from quad_common.topics import QosSpec
 
 DURATION = 0.6
 TICKS = round(DURATION * 500)
@@ -448,7 +448,7 @@ def test_recover_rejects_an_unknown_message_type(tmp_path):
 def test_export_rejects_a_known_topic_with_another_type(tmp_path):
     bag = tmp_path / "wrong"
     with BagWriter(bag) as writer:
-        writer.add_topic("/quad/odom", "std_msgs/msg/Header", LATCHED_QOS)
+        writer.add_topic("/quad/odom", "std_msgs/msg/Header", QosSpec(durability="transient_local", depth=1))
         for k in range(5):
             writer.write_stamped("/quad/odom", _header_cdr(k))
     with pytest.raises(BagError, match="/quad/odom has type std_msgs/msg/Header, expected nav_msgs/msg/Odometry"):
