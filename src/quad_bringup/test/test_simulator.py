@@ -32,7 +32,7 @@ def test_paper_scenario_completes_with_bounded_states(paper_run):
 
 
 # Bounds set from measurement (docs/results.md): RMSE after the 2 s settling window of the paper run was
-# x 0.0114 m, y 0.0113 m, z 0.0294 m, phi 3.6e-4, theta 5.3e-4, psi 3.2e-5 rad.
+# x 0.0113 m, y 0.0112 m, z 0.0294 m, phi 4.2e-4, theta 4.8e-4, psi 3.2e-5 rad.
 BOUNDS = {"x": 0.02, "y": 0.02, "z": 0.04, "phi": 2e-3, "theta": 2e-3, "psi": 2e-4}
 
 
