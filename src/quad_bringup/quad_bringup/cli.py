@@ -1,6 +1,8 @@
 """``scripts/quad``: the user's entry point.
 
-    quad run [--in-process] [--scenario NAME|FILE] [--set NODE.PARAM=VALUE ...] [--run-id ID]
+    quad run [--in-process | --compose] [--scenario NAME|FILE] [--set NODE.PARAM=VALUE ...] [--run-id ID]
+    quad bag info|export|recover RUN_OR_BAG ...      quad plot RUN_OR_BAG ...
+    quad param list|get|set|describe NODE ... [--run RUN_DIR]
 
 A run writes ``runs/<run-id>/`` with ``params.yaml`` (the effective parameters of every node) and
 ``metrics.json``; a graph run adds the bag (see quad_bringup.graph_run).
@@ -15,7 +17,9 @@ import sys
 import time
 from pathlib import Path
 
+from quad_bringup.bag_cli import add_commands as add_bag_commands
 from quad_bringup.graph_config import load_run_config
+from quad_bringup.param_tool import add_commands as add_param_commands
 from quad_bringup.metrics import compute_metrics, metrics_table
 from quad_common.params import ParameterError
 
@@ -108,15 +112,22 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--runs-dir", default=str(DEFAULT_RUNS_DIR), help="where run directories go")
     run.add_argument("--realtime", action="store_true",
                      help="graph paced by the wall clock (nobody waits) instead of lockstep")
+    run.add_argument("--compose", action="store_true",
+                     help="every graph node and the recorder in one process under one executor (a component "
+                          "container), still over DDS; default: one process per node")
     run.add_argument("--network", action="store_true",
                      help="let DDS discovery leave this machine (default: loopback only)")
     run.add_argument("--quiet", action="store_true", help="no progress line")
+    add_bag_commands(sub)
+    add_param_commands(sub)
     return parser
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        if hasattr(args, "handler"):  # the bag, plot and param commands
+            return args.handler(args)
         if args.command == "run":
             if args.duration is not None:
                 # An override like any other, so params.yaml states the duration the run used.

@@ -10,6 +10,10 @@ Order of events:
    input timeout); a node that dies or a Ctrl-C ends it too;
 6. the nodes are stopped (plant and controllers first, the recorder last so it drains), and
    ``metrics.json`` is computed from the bag and the nodes' exit summaries.
+
+``--compose`` replaces steps 4 and 6's processes by one: quad_bringup.container runs the recorder and
+the six nodes under one executor (same topics, same handshake), stops them itself when the run ends,
+and is stopped like the recorder (SIGINT, then its drain) on Ctrl-C.
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ MODULES = {
     "attitude_controller": "quad_attitude_ctrl.attitude_node",
 }
 GRAPH_NODES = [spec.name for spec in NODES] + ["recorder"]
+CONTAINER = "container"  # the process name of a composed run (``quad run --compose``)
 
 
 def write_node_parameters(config, run_dir: Path, mode: str) -> Path:
@@ -62,6 +67,7 @@ def _read_json(path: Path):
 def run_graph(args) -> int:
     config = load_run_config(args.scenario, args.set)
     mode = "realtime" if getattr(args, "realtime", False) else "lockstep"
+    compose = getattr(args, "compose", False)
     run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
     params_file = write_node_parameters(config, run_dir, mode)
     plant_values = config.node("plant")
@@ -73,28 +79,43 @@ def run_graph(args) -> int:
     tick_start = None
     with allocate_domain_id() as lease, ProcessGroup(run_dir / "logs") as group:
         env = graph_environment(int(lease), network=getattr(args, "network", False))
-        recorder = group.start("recorder", [python, "-m", "quad_bringup.recorder_node", "--ros-args",
-                                            "-p", f"output_dir:={run_dir / 'bag'}"], env=env)
+        # How tools (quad param --run) join this run's graph while it is going.
+        run_info = {"domain_id": int(lease), "network": getattr(args, "network", False), "finished": False}
+        write_json(run_dir / "run.json", run_info)
+        if compose:
+            # Every node and the recorder in one process (quad_bringup.container), same topics.
+            first = group.start(CONTAINER, [python, "-m", "quad_bringup.container", "--ros-args", "--params-file",
+                                            str(params_file), "-p", f"recorder:output_dir:={run_dir / 'bag'}"],
+                                env=env)
+        else:
+            first = group.start("recorder", [python, "-m", "quad_bringup.recorder_node", "--ros-args",
+                                             "-p", f"output_dir:={run_dir / 'bag'}"], env=env)
         try:
-            wait_until_ready(run_dir / "bag", timeout=30.0, pid=recorder.pid,
-                             alive=lambda: recorder.poll() is None)
+            wait_until_ready(run_dir / "bag", timeout=30.0, pid=first.pid,
+                             alive=lambda: first.poll() is None)
         except (TimeoutError, RuntimeError) as err:
-            print(f"quad: recorder did not start: {err}\n{group.describe_failures()}", file=sys.stderr)
+            print(f"quad: {'container' if compose else 'recorder'} did not start: {err}\n"
+                  f"{group.describe_failures()}", file=sys.stderr)
             return 5
-        for spec in NODES:
-            group.start(spec.name, [python, "-m", MODULES[spec.name], "--ros-args", "--params-file",
-                                    str(params_file)], env=env)
+        if not compose:
+            for spec in NODES:
+                group.start(spec.name, [python, "-m", MODULES[spec.name], "--ros-args", "--params-file",
+                                        str(params_file)], env=env)
         try:
             status, detail, tick_start = _supervise(group, run_dir, duration, args.quiet)
         except KeyboardInterrupt:
             status, detail = "interrupted", "Ctrl-C"
             print("\nquad: interrupted; stopping the graph cleanly", file=sys.stderr)
-        # Plant and controllers first; the recorder last, so it drains what is still in flight.
-        group.stop(names=[s.name for s in NODES])
-        group.stop(names=["recorder"], grace_s=10.0)
+        if compose:
+            group.stop(names=[CONTAINER], grace_s=10.0)  # it stops its nodes, then the recorder drains
+        else:
+            # Plant and controllers first; the recorder last, so it drains what is still in flight.
+            group.stop(names=[s.name for s in NODES])
+            group.stop(names=["recorder"], grace_s=10.0)
         exit_codes = {name: group.returncode(name) for name in group.names}
+        write_json(run_dir / "run.json", {**run_info, "finished": True})
     wall_total = time.monotonic() - wall_start
-    return _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args)
+    return _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args, compose)
 
 
 def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool):
@@ -102,9 +123,12 @@ def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool)
     nodes_dir = run_dir / "nodes"
     last_print = 0.0
     tick_start = None
-    plant_log = group.log_path("plant")
+    composed = CONTAINER in group.names
+    plant_log = group.log_path(CONTAINER if composed else "plant")
     while True:
         exited = dict(group.poll())
+        if composed and CONTAINER in exited:
+            return (*_container_outcome(group, nodes_dir, exited[CONTAINER]), tick_start)
         if "plant" in exited:
             summary = _read_json(nodes_dir / "plant.json") or {}
             return summary.get("status", f"plant_exit_{exited['plant']}"), summary.get("detail", ""), tick_start
@@ -125,6 +149,18 @@ def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool)
         time.sleep(0.05)
 
 
+def _container_outcome(group: ProcessGroup, nodes_dir: Path, code: int) -> tuple[str, str]:
+    """(status, detail) of a composed run, from the summaries its nodes wrote before it exited."""
+    summaries = {spec.name: _read_json(nodes_dir / f"{spec.name}.json") or {} for spec in NODES}
+    plant = summaries["plant"]
+    if plant.get("status", "stopped") != "stopped":
+        return plant["status"], plant.get("detail", "")
+    for name, summary in summaries.items():  # a node that ended the run, as a node process exiting would
+        if summary.get("status", "stopped") != "stopped":
+            return f"node_exited:{name}", f"{name} ended with {summary['status']}: {summary.get('detail', '')}"
+    return f"container_exit_{code}", group.tail(CONTAINER, 5)
+
+
 def _progress_line(plant_log: Path) -> str:
     """The plant's last progress line (it logs 'progress t=... rtf=...')."""
     try:
@@ -138,7 +174,8 @@ def _progress_line(plant_log: Path) -> str:
     return lines[-1].split("progress", 1)[1].strip() if lines else ""
 
 
-def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args) -> int:
+def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args,
+            compose=False) -> int:
     nodes_dir = run_dir / "nodes"
     summaries = {p.stem: _read_json(p) for p in sorted(nodes_dir.glob("*.json"))}
     recorder = None
@@ -147,8 +184,8 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
     except (OSError, ValueError):
         pass
     bag_dir = run_dir / "bag"
-    result = {"mode": "graph", "scenario": args.scenario, "exit_status": status, "detail": detail,
-              "wall_time_s": wall_total, "exit_codes": exit_codes}
+    result = {"mode": "graph", "composed": compose, "scenario": args.scenario, "exit_status": status,
+              "detail": detail, "wall_time_s": wall_total, "exit_codes": exit_codes}
     try:
         counts = topic_counts(bag_dir)
     except Exception as err:  # a bag that cannot be read is reported, not raised

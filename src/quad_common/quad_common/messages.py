@@ -2,6 +2,13 @@
 
 The arithmetic of every conversion lives in quad_common.frames (pure, shared with the oracle); this
 module only moves numbers in and out of message fields, so nodes stay thin.
+
+Every builder takes an optional ``out``: a message the same builder returned earlier, refilled in place
+and returned instead of a new one. A node that publishes one message per tick keeps one per publisher
+and saves building the nested message objects every tick (an Odometry is a dozen Python objects and
+two numpy arrays: about 13 us new, 2 us refilled). Publishing serializes the message at once, so
+refilling it for the next tick never alters what was sent. Fields a builder does not set keep the
+values it gave them when it built ``out``.
 """
 
 from __future__ import annotations
@@ -25,17 +32,26 @@ def stamp(ns: int) -> Time:
     return Time(sec=ns // NS, nanosec=ns % NS)
 
 
+def set_stamp(t: Time, ns: int) -> Time:
+    """``t`` set to ``ns`` in place (what :func:`stamp` builds, without building it)."""
+    t.sec, t.nanosec = ns // NS, ns % NS
+    return t
+
+
 def stamp_ns(t: Time) -> int:
     return t.sec * NS + t.nanosec
 
 
-def clock_msg(ns: int) -> Clock:
-    return Clock(clock=stamp(ns))
+def clock_msg(ns: int, out: Clock | None = None) -> Clock:
+    if out is None:
+        return Clock(clock=stamp(ns))
+    set_stamp(out.clock, ns)
+    return out
 
 
-def odometry_msg(fields: OdometryFields, ns: int) -> Odometry:
-    msg = Odometry()
-    msg.header.stamp = stamp(ns)
+def odometry_msg(fields: OdometryFields, ns: int, out: Odometry | None = None) -> Odometry:
+    msg = Odometry() if out is None else out
+    set_stamp(msg.header.stamp, ns)
     msg.header.frame_id = WORLD_FRAME
     msg.child_frame_id = BODY_FRAME
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
@@ -53,9 +69,9 @@ def odometry_fields(msg: Odometry) -> OdometryFields:
     return OdometryFields((p.x, p.y, p.z), (q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z))
 
 
-def imu_msg(fields: OdometryFields, specific_force_body, ns: int) -> Imu:
-    msg = Imu()
-    msg.header.stamp = stamp(ns)
+def imu_msg(fields: OdometryFields, specific_force_body, ns: int, out: Imu | None = None) -> Imu:
+    msg = Imu() if out is None else out
+    set_stamp(msg.header.stamp, ns)
     msg.header.frame_id = BODY_FRAME
     q = msg.orientation
     q.x, q.y, q.z, q.w = fields.orientation
@@ -66,15 +82,21 @@ def imu_msg(fields: OdometryFields, specific_force_body, ns: int) -> Imu:
     return msg
 
 
-def reference_msg(samples, first_ns: int, step_ns: int) -> MultiDOFJointTrajectory:
+def reference_msg(samples, first_ns: int, step_ns: int,
+                  out: MultiDOFJointTrajectory | None = None) -> MultiDOFJointTrajectory:
     """One point per inner tick of the coming outer period; point j applies at first_ns + j step_ns."""
-    msg = MultiDOFJointTrajectory()
-    msg.header.stamp = stamp(first_ns)
+    samples = list(samples)
+    if out is None or len(out.points) != len(samples):
+        out = MultiDOFJointTrajectory()
+        out.points = [MultiDOFJointTrajectoryPoint(transforms=[Transform()], velocities=[Twist()],
+                                                   accelerations=[Twist()], time_from_start=Duration())
+                      for _ in samples]
+    msg = out
+    set_stamp(msg.header.stamp, first_ns)
     msg.header.frame_id = WORLD_FRAME
     msg.joint_names = [REFERENCE_JOINT]
-    points = []
-    for j, s in enumerate(samples):
-        transform, velocity, acceleration = Transform(), Twist(), Twist()
+    for j, (s, point) in enumerate(zip(samples, msg.points)):
+        transform, velocity, acceleration = point.transforms[0], point.velocities[0], point.accelerations[0]
         transform.translation.x, transform.translation.y, transform.translation.z = s.x, s.y, s.z
         r = transform.rotation
         r.x, r.y, r.z, r.w = yaw_to_quaternion(s.psi)
@@ -83,10 +105,8 @@ def reference_msg(samples, first_ns: int, step_ns: int) -> MultiDOFJointTrajecto
         acceleration.linear.x, acceleration.linear.y, acceleration.linear.z = s.x_ddot, s.y_ddot, s.z_ddot
         acceleration.angular.z = s.psi_ddot
         offset = j * step_ns
-        points.append(MultiDOFJointTrajectoryPoint(
-            transforms=[transform], velocities=[velocity], accelerations=[acceleration],
-            time_from_start=Duration(sec=offset // NS, nanosec=offset % NS)))
-    msg.points = points
+        d = point.time_from_start
+        d.sec, d.nanosec = offset // NS, offset % NS
     return msg
 
 
@@ -100,25 +120,26 @@ def reference_point(msg: MultiDOFJointTrajectory, j: int) -> ReferenceSample:
                        acc.linear.x, acc.linear.y, acc.linear.z, acc.angular.z)
 
 
-def accel_msg(ns: int, x: float, y: float, z: float) -> AccelStamped:
-    msg = AccelStamped()
-    msg.header.stamp = stamp(ns)
+def accel_msg(ns: int, x: float, y: float, z: float, out: AccelStamped | None = None) -> AccelStamped:
+    msg = AccelStamped() if out is None else out
+    set_stamp(msg.header.stamp, ns)
     msg.header.frame_id = WORLD_FRAME
     msg.accel.linear.x, msg.accel.linear.y, msg.accel.linear.z = x, y, z
     return msg
 
 
-def vector3_msg(ns: int, frame: str, x: float, y: float, z: float) -> Vector3Stamped:
-    msg = Vector3Stamped()
-    msg.header.stamp = stamp(ns)
+def vector3_msg(ns: int, frame: str, x: float, y: float, z: float,
+                out: Vector3Stamped | None = None) -> Vector3Stamped:
+    msg = Vector3Stamped() if out is None else out
+    set_stamp(msg.header.stamp, ns)
     msg.header.frame_id = frame
     msg.vector.x, msg.vector.y, msg.vector.z = x, y, z
     return msg
 
 
-def wrench_msg(ns: int, w: Wrench, frame: str = BODY_FRAME) -> WrenchStamped:
-    msg = WrenchStamped()
-    msg.header.stamp = stamp(ns)
+def wrench_msg(ns: int, w: Wrench, frame: str = BODY_FRAME, out: WrenchStamped | None = None) -> WrenchStamped:
+    msg = WrenchStamped() if out is None else out
+    set_stamp(msg.header.stamp, ns)
     msg.header.frame_id = frame
     msg.wrench.force.z = w.force_z
     msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = w.torque_x, w.torque_y, w.torque_z
@@ -130,10 +151,10 @@ def wrench_fields(msg: WrenchStamped) -> Wrench:
     return Wrench(f.z, t.x, t.y, t.z)
 
 
-def disturbance_msg(ns: int, values) -> WrenchStamped:
+def disturbance_msg(ns: int, values, out: WrenchStamped | None = None) -> WrenchStamped:
     """The true disturbance (Dx, Dy, Dz) in force, (Dphi, Dtheta, Dpsi) in torque (accelerations)."""
-    msg = WrenchStamped()
-    msg.header.stamp = stamp(ns)
+    msg = WrenchStamped() if out is None else out
+    set_stamp(msg.header.stamp, ns)
     msg.header.frame_id = WORLD_FRAME
     f, t = msg.wrench.force, msg.wrench.torque
     f.x, f.y, f.z, t.x, t.y, t.z = values

@@ -5,8 +5,9 @@ A node subclass only converts messages and calls its law (docs/architecture.md, 
 
 Start-up: a node is *connected* when each of its publishers has matched every subscriber the topic
 table expects among ``graph.nodes``. Reliable writers resend to matched readers, so from then on nothing
-it publishes is lost. It then announces ``ready`` on /diagnostics (transient local); the plant starts
-ticking once every node of the run is ready and its own publishers are connected.
+it publishes is lost. It then announces ``ready`` on /diagnostics (which the plant subscribes to, so the announcement is
+itself delivered reliably); the plant starts ticking once every node of the run is ready and its own
+publishers are connected.
 
 Deadlines run on the wall clock (a steady-time timer), so a node notices a dead peer even though
 simulation time has stopped.
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from collections import Counter
 from pathlib import Path
 
@@ -100,6 +102,7 @@ class QuadNode(Node):
         self.exit_code = EXIT_OK
         self.last_tick = -1
         self._publishers_by_topic: dict[str, tuple[Topic, object]] = {}
+        self._topic_names: dict[object, str] = {}  # publisher -> topic name (pub.topic_name asks rcl each time)
         self._ready_sent = False
         self._diagnostics = self.publisher(DIAGNOSTICS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -113,11 +116,12 @@ class QuadNode(Node):
     def publisher(self, topic: Topic):
         pub = self.create_publisher(messages_type(topic), topic.name, to_rclpy_qos(topic.qos))
         self._publishers_by_topic[topic.name] = (topic, pub)
+        self._topic_names[pub] = topic.name
         return pub
 
     def publish(self, pub, msg) -> None:
         pub.publish(msg)
-        self.published[pub.topic_name] += 1
+        self.published[self._topic_names.get(pub) or pub.topic_name] += 1
 
     def subscribe(self, topic: Topic, callback, raw: bool = False):
         def counted(msg, _name=topic.name):
@@ -150,7 +154,9 @@ class QuadNode(Node):
         """Call when a tick completed: feeds the deadline."""
         self.last_tick = tick
         self.running = True
-        self._last_progress_ns = self._steady.now().nanoseconds
+        # time.monotonic_ns() reads the clock of self._steady (CLOCK_MONOTONIC) without building an
+        # rclpy Time: this runs every tick.
+        self._last_progress_ns = time.monotonic_ns()
 
     def finish(self, status: str, detail: str = "", exit_code: int = EXIT_OK) -> None:
         """End this node's run with a named status (idempotent)."""

@@ -19,6 +19,7 @@ class ObserverNode(QuadNode):
         self.observer = observer_from_params(self.params)
         self.model = model_from_params(self.params)
         self.pub = self.publisher(DISTURBANCE_ESTIMATE)
+        self._msg = None  # refilled every tick (quad_common.messages, ``out``)
         # Tick 0 has no previous command; later ticks need the wrench stamped k - 1.
         self.gate = TickGate(lambda k: ("odom", "wrench") if k > 0 else ("odom",), self.on_tick,
                              realtime=not self.lockstep, trigger="odom")
@@ -44,7 +45,8 @@ class ObserverNode(QuadNode):
             omega_r = commanded_rotor_relative_speed(self.model, *command, SCALAR)
         estimate = self.observer.update(state.phi_dot, state.theta_dot, state.psi_dot, held, omega_r,
                                         self.timing.dt)
-        self.publish(self.pub, messages.vector3_msg(self.timing.tick_time_ns(k), BODY_FRAME, *estimate))
+        self._msg = messages.vector3_msg(self.timing.tick_time_ns(k), BODY_FRAME, *estimate, out=self._msg)
+        self.publish(self.pub, self._msg)
         self.progress(k)
 
 

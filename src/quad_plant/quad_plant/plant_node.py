@@ -32,6 +32,8 @@ class PlantNode(QuadNode):
         self.pub_odom_outer = self.publisher(ODOM_OUTER)
         self.pub_imu = self.publisher(IMU)
         self.pub_disturbance = self.publisher(DISTURBANCE)
+        # One message per topic, refilled every tick (quad_common.messages, ``out``).
+        self._clock_msg = self._odom_msg = self._imu_msg = self._disturbance_msg = None
         self.subscribe(WRENCH, self.on_wrench)
         self.subscribe(DIAGNOSTICS, self.on_diagnostics)
         self.others = set(self.graph_nodes) - {"plant", "recorder"}
@@ -71,19 +73,22 @@ class PlantNode(QuadNode):
         t = self.timing.tick_time(k)
         s = VehicleState(*self.plant.state)
         fields = state_to_odometry(s)
-        self.publish(self.pub_clock, messages.clock_msg(ns))
-        odom = messages.odometry_msg(fields, ns)
+        self._clock_msg = messages.clock_msg(ns, out=self._clock_msg)
+        self.publish(self.pub_clock, self._clock_msg)
+        odom = self._odom_msg = messages.odometry_msg(fields, ns, out=self._odom_msg)
         self.publish(self.pub_odom, odom)
         if self.timing.is_outer_tick(k):
             self.publish(self.pub_odom_outer, odom)
         disturbance = self.plant.disturbance.evaluate(t) if self.plant.disturbance is not None else (0.0,) * 6
-        self.publish(self.pub_disturbance, messages.disturbance_msg(ns, disturbance))
+        self._disturbance_msg = messages.disturbance_msg(ns, disturbance, out=self._disturbance_msg)
+        self.publish(self.pub_disturbance, self._disturbance_msg)
         p = self.plant.params
         d = derivatives(self.plant.coeffs, p.mass, p.gravity, self.plant.state, self.plant.applied_inputs,
                         disturbance, self.plant.omega_r)
         rot = rotation_matrix(s.phi, s.theta, s.psi)
         specific_force = world_to_body(rot, d[3], d[4], d[5] + p.gravity)
-        self.publish(self.pub_imu, messages.imu_msg(fields, specific_force, ns))
+        self._imu_msg = messages.imu_msg(fields, specific_force, ns, out=self._imu_msg)
+        self.publish(self.pub_imu, self._imu_msg)
 
     def on_wrench(self, msg) -> None:
         inputs = wrench_to_inputs(self.plant.params.arm_length, messages.wrench_fields(msg))

@@ -15,6 +15,7 @@ class ReferenceNode(QuadNode):
         super().__init__("reference", REFERENCE_SCHEMA)
         self.trajectory = reference_from_params(self.params)
         self.pub = self.publisher(REFERENCE)
+        self._msg = None  # refilled every outer tick (quad_common.messages, ``out``)
         self.step_ns = self.timing.tick_time_ns(1)
         self.subscribe(ODOM_OUTER, self.on_outer_tick)
 
@@ -24,7 +25,8 @@ class ReferenceNode(QuadNode):
             return
         tick_time = self.timing.tick_time
         samples = [self.trajectory.evaluate(tick_time(k + j)) for j in range(self.timing.outer_every)]
-        self.publish(self.pub, messages.reference_msg(samples, self.timing.tick_time_ns(k), self.step_ns))
+        self._msg = messages.reference_msg(samples, self.timing.tick_time_ns(k), self.step_ns, out=self._msg)
+        self.publish(self.pub, self._msg)
         self.progress(k)
 
 

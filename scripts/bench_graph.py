@@ -1,0 +1,427 @@
+#!/usr/bin/env python3
+"""Benchmarks of the DDS node graph (``quad run``), in one session so the ratios are comparable.
+Prints figures; asserts nothing.
+
+(a) the paper scenario (``--duration``, default 15 s) through the full graph in lockstep at the default
+    rates (500 Hz inner / 100 Hz outer), one process per node: the real-time factor of the tick phase
+    (simulated time / the plant summary's ``run_wall_time_s``) and, separately, the wall time of the
+    whole run including start-up (processes, discovery, handshake) and the bag's metrics;
+(b) the same at a 1 kHz inner rate (``--set "/**.timing.inner_rate_hz=1000"``; skip with --skip-1khz);
+(c) composed mode (``quad run --compose``: every node and the recorder in one process, one executor)
+    at the default rates;
+(d) a bare DDS chain with the hops of the graph's critical path and nothing else: per tick
+    plant -> observer -> attitude -> plant, and every ``outer_every`` ticks plant -> reference ->
+    altitude/position -> attitude; the graph's message types and QoS, trivial math, one process per
+    hop-node, each an EventsExecutor, no recorder. Its ticks/s is the floor the transport and executor
+    set; the ratio graph ticks/s / chain ticks/s is how close the graph gets to it;
+(e) total resident memory of the graph's processes: the sum of VmRSS (/proc/<pid>/status) over the
+    node processes (and Pss from smaps_rollup, which does not count shared pages once per process),
+    sampled in the middle of the tick phase, multi-process against composed.
+
+The CPU column is the CPU time the run's child processes used (getrusage RUSAGE_CHILDREN), per tick:
+on a shared, noisy machine wall times move with the load and CPU times much less.
+
+    .venv/bin/python scripts/bench_graph.py [--duration 15] [--skip-1khz]
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import os
+import resource
+import shutil
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+VENV = REPO / ".venv"
+
+try:
+    import quad_bringup  # noqa: F401
+except ImportError:  # not run from the project venv: use the source tree
+    sys.path[:0] = [str(p) for p in sorted((REPO / "src").glob("*/")) if (p / "setup.py").is_file()]
+
+# ament_index (package share dirs) lives in the venv prefix, as scripts/quad sets up.
+if str(VENV) not in os.environ.get("AMENT_PREFIX_PATH", "").split(":"):
+    os.environ["AMENT_PREFIX_PATH"] = ":".join(p for p in (str(VENV), os.environ.get("AMENT_PREFIX_PATH")) if p)
+
+OUTER_EVERY_DEFAULT = 5  # 500 Hz / 100 Hz
+
+
+# --------------------------------------------------------------------------------------------------
+# Resident memory of the run's processes, sampled from a thread while the run goes on
+
+
+def _children_of(pid: int) -> list[int]:
+    out = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat", "rb") as f:
+                stat = f.read()
+        except OSError:
+            continue
+        rest = stat[stat.rfind(b")") + 2:].split()
+        if len(rest) >= 2 and rest[0] != b"Z" and int(rest[1]) == pid:
+            out.append(int(entry))
+    return out
+
+
+def _kib(path: str, key: str) -> int | None:
+    try:
+        with open(path) as f:
+            for line in f:
+                if line.startswith(key):
+                    return int(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
+def _process_name(pid: int) -> str:
+    try:
+        argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return str(pid)
+    argv = [a.decode(errors="replace") for a in argv]
+    if "-m" in argv:
+        return argv[argv.index("-m") + 1].rsplit(".", 1)[-1]
+    return Path(argv[0]).name
+
+
+class RssSampler(threading.Thread):
+    """Every ``period`` s: the VmRSS and Pss of each child process of this one."""
+
+    def __init__(self, period: float = 0.25):
+        super().__init__(daemon=True)
+        self.period = period
+        self.samples: list[tuple[float, dict[str, tuple[int, int]]]] = []  # (t, {name: (rss, pss) KiB})
+        self._halt = threading.Event()
+
+    def run(self) -> None:
+        me = os.getpid()
+        while not self._halt.wait(self.period):
+            sample = {}
+            for pid in _children_of(me):
+                rss = _kib(f"/proc/{pid}/status", "VmRSS:")
+                pss = _kib(f"/proc/{pid}/smaps_rollup", "Pss:")
+                if rss is not None:
+                    sample[f"{_process_name(pid)}[{pid}]"] = (rss, pss or 0)
+            self.samples.append((time.monotonic(), sample))
+
+    def stop(self) -> None:
+        self._halt.set()
+        self.join()
+
+    def mid_tick_phase(self, tick_wall_s: float | None) -> dict[str, tuple[int, int]]:
+        """The sample nearest the middle of the tick phase: it ends when the process count first drops
+        from its maximum (the plant, or the container, exits) and lasts ``tick_wall_s``."""
+        full = [(t, s) for t, s in self.samples if s]
+        if not full:
+            return {}
+        most = max(len(s) for _, s in full)
+        at_most = [(t, s) for t, s in full if len(s) == most]
+        end = at_most[-1][0]
+        mid = end - (tick_wall_s or 0.0) / 2
+        return min(at_most, key=lambda ts: abs(ts[0] - mid))[1]
+
+
+# --------------------------------------------------------------------------------------------------
+# Graph runs through the CLI
+
+
+def run_graph(label: str, runs_dir: Path, duration: float, extra: list[str]) -> dict:
+    from quad_bringup.cli import main
+
+    run_id = label.replace(" ", "-")
+    sampler = RssSampler()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    sampler.start()
+    start = time.monotonic()
+    with contextlib.redirect_stdout(io.StringIO()):
+        code = main(["run", "--duration", str(duration), "--runs-dir", str(runs_dir), "--quiet", "--run-id", run_id,
+                     *extra])
+    outer_wall = time.monotonic() - start
+    sampler.stop()
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    metrics = json.loads((runs_dir / run_id / "metrics.json").read_text())
+    rss = sampler.mid_tick_phase(metrics.get("run_wall_time_s"))
+    return {
+        "label": label, "code": code, "status": metrics.get("exit_status"), "lost": metrics.get("messages_lost"),
+        "ticks": metrics.get("ticks") or 0, "tick_wall_s": metrics.get("run_wall_time_s"),
+        "rtf": metrics.get("real_time_factor"), "wall_s": metrics.get("wall_time_s", outer_wall),
+        "cpu_s": (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime),
+        "rss_kib": sum(r for r, _ in rss.values()), "pss_kib": sum(p for _, p in rss.values()),
+        "processes": rss,
+        "lost_topics": {t: v for t, v in metrics.get("messages", {}).items() if v["published"] != v["recorded"]},
+        "recorder_wall_s": (metrics.get("recorder") or {}).get("wall_time_s"),
+    }
+
+
+# --------------------------------------------------------------------------------------------------
+# The bare chain: one process per hop-node (this script with --chain-node ROLE)
+
+CHAIN_ROLES = ("observer", "attitude", "reference", "altitude", "position", "plant")  # the plant last
+
+
+def chain_node_main(role: str, ticks: int, outer_every: int, sync_dir: Path) -> int:
+    import rclpy
+    from rclpy.clock import Clock, ClockType
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+    from rclpy.task import Future
+
+    from quad_common import messages
+    from quad_common.frames import OdometryFields, ReferenceSample, Wrench
+    from quad_common.node_support import TickGate, messages_type
+    from quad_common.topics import (
+        ACCEL_XY,
+        ACCEL_Z,
+        BODY_FRAME,
+        DISTURBANCE_ESTIMATE,
+        LOCKSTEP_QOS,
+        ODOM,
+        ODOM_OUTER,
+        REFERENCE,
+        WRENCH,
+        to_rclpy_qos,
+    )
+
+    qos = to_rclpy_qos(LOCKSTEP_QOS)
+    rate_hz = 500.0 * outer_every / OUTER_EVERY_DEFAULT
+
+    def ns(k: int) -> int:
+        return int(round(k * 1e9 / rate_hz))
+
+    def tick_of(msg) -> int:
+        return int(round(messages.stamp_ns(msg.header.stamp) * rate_hz * 1e-9))
+
+    # (publishes: [(topic, expected subscribers)], subscribes: [(topic, input name)])
+    wiring = {
+        "plant": ([(ODOM, 2), (ODOM_OUTER, 3)], [(WRENCH, "wrench")]),
+        "observer": ([(DISTURBANCE_ESTIMATE, 1)], [(ODOM, "odom")]),
+        "reference": ([(REFERENCE, 3)], [(ODOM_OUTER, "odom_outer")]),
+        "altitude": ([(ACCEL_Z, 1)], [(ODOM_OUTER, "odom"), (REFERENCE, "reference")]),
+        "position": ([(ACCEL_XY, 1)], [(ODOM_OUTER, "odom"), (REFERENCE, "reference")]),
+        "attitude": ([(WRENCH, 1)], [(ODOM, "odom"), (DISTURBANCE_ESTIMATE, "estimate"), (ACCEL_Z, "accel_z"),
+                                     (ACCEL_XY, "accel_xy"), (REFERENCE, "reference")]),
+    }
+    # One message per output, built once; a tick only restamps it and changes one number.
+    sample = ReferenceSample(*([0.0] * 12))
+    templates = {
+        ODOM.name: lambda: messages.odometry_msg(OdometryFields((0.0,) * 3, (0.0, 0.0, 0.0, 1.0), (0.0,) * 3,
+                                                                (0.0,) * 3), 0),
+        ODOM_OUTER.name: lambda: messages.odometry_msg(OdometryFields((0.0,) * 3, (0.0, 0.0, 0.0, 1.0), (0.0,) * 3,
+                                                                      (0.0,) * 3), 0),
+        DISTURBANCE_ESTIMATE.name: lambda: messages.vector3_msg(0, BODY_FRAME, 0.0, 0.0, 0.0),
+        WRENCH.name: lambda: messages.wrench_msg(0, Wrench(0.0, 0.0, 0.0, 0.0)),
+        REFERENCE.name: lambda: messages.reference_msg([sample] * outer_every, 0, ns(1)),
+        ACCEL_Z.name: lambda: messages.accel_msg(0, 0.0, 0.0, 0.0),
+        ACCEL_XY.name: lambda: messages.accel_msg(0, 0.0, 0.0, 0.0),
+    }
+
+    rclpy.init(args=["chain"])
+    node = Node(f"chain_{role}")
+    outputs, publishers = wiring[role]
+    pubs = {t.name: (node.create_publisher(messages_type(t), t.name, qos), n, templates[t.name]()) for t, n in outputs}
+    done = Future()
+    state = {"value": 0.0, "started": None}
+
+    def send(topic, k: int, value: float = 0.0) -> None:
+        pub, _, msg = pubs[topic.name]
+        msg.header.stamp = messages.stamp(ns(k))
+        if topic is ODOM or topic is ODOM_OUTER:
+            msg.pose.pose.position.x = value
+        elif topic is WRENCH:
+            msg.wrench.force.z = value
+        pub.publish(msg)
+
+    if role == "plant":
+        def publish_state(k: int) -> None:
+            send(ODOM, k, state["value"])
+            if k % outer_every == 0:
+                send(ODOM_OUTER, k, state["value"])
+
+        def on_wrench(msg) -> None:
+            k = tick_of(msg)
+            state["value"] += 1e-3 * msg.wrench.force.z  # the "integration"
+            if k + 1 >= ticks:
+                elapsed = time.perf_counter() - state["started"]
+                (sync_dir / "result.json").write_text(json.dumps({"ticks": ticks, "elapsed_s": elapsed}))
+                done.set_result(True)
+                return
+            publish_state(k + 1)
+
+        node.create_subscription(messages_type(WRENCH), WRENCH.name, on_wrench, qos)
+
+        def start_when_ready() -> None:
+            if state["started"] is not None:
+                return
+            others = [r for r in CHAIN_ROLES if r != "plant"]
+            if all((sync_dir / f"{r}.ready").exists() for r in others) and all(
+                    p.get_subscription_count() >= n for p, n, _ in pubs.values()):
+                state["started"] = time.perf_counter()
+                publish_state(0)
+
+        node.create_timer(0.02, start_when_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    else:
+        if role == "observer":
+            def on_inputs(k, inputs):
+                send(DISTURBANCE_ESTIMATE, k)
+            gate = TickGate(lambda k: ("odom",), on_inputs)
+        elif role == "reference":
+            def on_inputs(k, inputs):
+                send(REFERENCE, k)
+            gate = TickGate(lambda k: ("odom_outer",), on_inputs)
+        elif role in ("altitude", "position"):
+            out = ACCEL_Z if role == "altitude" else ACCEL_XY
+
+            def on_inputs(k, inputs):
+                send(out, k)
+            gate = TickGate(lambda k: ("odom", "reference"), on_inputs)
+        else:  # attitude
+            outer = ("odom", "estimate", "accel_z", "accel_xy", "reference")
+
+            def on_inputs(k, inputs):
+                send(WRENCH, k, 0.5 + inputs["odom"].pose.pose.position.x)
+            gate = TickGate(lambda k: outer if k % outer_every == 0 else ("odom", "estimate"), on_inputs)
+        for topic, name in publishers:
+            node.create_subscription(messages_type(topic), topic.name,
+                                     lambda m, _n=name: gate.put(_n, tick_of(m), m), qos)
+
+        def announce_ready() -> None:
+            ready = sync_dir / f"{role}.ready"
+            if not ready.exists() and all(p.get_subscription_count() >= n for p, n, _ in pubs.values()):
+                ready.write_text("")
+
+        node.create_timer(0.02, announce_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    executor = EventsExecutor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok() and not done.done():
+            executor.spin_until_future_complete(done, timeout_sec=0.5)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def run_chain(work_dir: Path, ticks: int, outer_every: int = OUTER_EVERY_DEFAULT, timeout_s: float = 600.0) -> dict:
+    from quad_bringup.dds import allocate_domain_id, graph_environment
+    from quad_bringup.launcher import ProcessGroup
+
+    sync_dir = work_dir / "chain"
+    sync_dir.mkdir(parents=True)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.monotonic()
+    with allocate_domain_id() as lease, ProcessGroup(sync_dir / "logs") as group:
+        env = graph_environment(int(lease))
+        for role in CHAIN_ROLES:
+            group.start(role, [sys.executable, str(Path(__file__).resolve()), "--chain-node", role, "--ticks",
+                               str(ticks), "--outer-every", str(outer_every), "--sync-dir", str(sync_dir)], env=env)
+        try:
+            group.wait("plant", timeout=timeout_s)
+        except TimeoutError:
+            pass
+        failures = group.describe_failures()
+        group.stop()
+    wall = time.monotonic() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    try:
+        result = json.loads((sync_dir / "result.json").read_text())
+    except (OSError, ValueError):
+        print(f"chain: no result\n{failures}", file=sys.stderr)
+        return {"ticks": 0, "tick_wall_s": None, "wall_s": wall, "cpu_s": 0.0}
+    return {"ticks": result["ticks"], "tick_wall_s": result["elapsed_s"], "wall_s": wall,
+            "cpu_s": (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)}
+
+
+# --------------------------------------------------------------------------------------------------
+
+
+def _f(value, fmt: str) -> str:
+    return "-" if value is None else format(value, fmt)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--duration", type=float, default=15.0, help="simulated seconds per graph run (default 15)")
+    parser.add_argument("--skip-1khz", action="store_true", help="skip (b), the 1 kHz inner-rate run")
+    parser.add_argument("--keep", metavar="DIR", default=None,
+                        help="keep the run directories in DIR (default: a temporary directory, removed)")
+    parser.add_argument("--chain-node", help=argparse.SUPPRESS)
+    parser.add_argument("--ticks", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--outer-every", type=int, default=OUTER_EVERY_DEFAULT, help=argparse.SUPPRESS)
+    parser.add_argument("--sync-dir", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.chain_node:
+        return chain_node_main(args.chain_node, args.ticks, args.outer_every, Path(args.sync_dir))
+
+    work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench-graph-"))
+    work.mkdir(parents=True, exist_ok=True)
+    print(f"nproc {len(os.sched_getaffinity(0))}, load average {os.getloadavg()[0]:.2f} at start; "
+          f"paper scenario, {args.duration:g} s simulated per graph run; runs in {work}")
+    try:
+        runs = []
+        plan = [("(a) multi-process 500 Hz", []),
+                ("(b) multi-process 1 kHz", ["--set", "/**.timing.inner_rate_hz=1000"]),
+                ("(c) composed 500 Hz", ["--compose"])]
+        for label, extra in plan:
+            if args.skip_1khz and "1 kHz" in label:
+                continue
+            print(f"running {label} ...", file=sys.stderr, flush=True)
+            runs.append(run_graph(label.split(" ", 1)[1], work, args.duration, extra) | {"key": label[:3]})
+        ticks = int(round(args.duration * 500.0))
+        print("running (d) bare chain ...", file=sys.stderr, flush=True)
+        chain = run_chain(work, ticks)
+        load_end = os.getloadavg()[0]
+    finally:
+        if not args.keep:
+            shutil.rmtree(work, ignore_errors=True)
+
+    chain_tps = chain["ticks"] / chain["tick_wall_s"] if chain["tick_wall_s"] else None
+    print()
+    print("| run | status | ticks | tick phase [s] | RTF | ticks/s | wall incl. start-up [s] | CPU/tick [ms] "
+          "| graph/chain ticks/s | RSS total [MiB] | Pss total [MiB] | processes |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in runs:
+        tps = r["ticks"] / r["tick_wall_s"] if r["tick_wall_s"] else None
+        ratio = tps / chain_tps if tps and chain_tps and "1 kHz" not in r["label"] else None
+        status = r["status"] + ("" if r["lost"] == 0 else f", {r['lost']} lost")
+        print(f"| {r['key']} {r['label']} | {status} | {r['ticks']} | {_f(r['tick_wall_s'], '.2f')} "
+              f"| {_f(r['rtf'], '.2f')} | {_f(tps, '.0f')} | {_f(r['wall_s'], '.1f')} "
+              f"| {_f(1e3 * r['cpu_s'] / r['ticks'] if r['ticks'] else None, '.2f')} | {_f(ratio, '.2f')} "
+              f"| {r['rss_kib'] / 1024:.0f} | {r['pss_kib'] / 1024:.0f} | {len(r['processes'])} |")
+    print(f"| (d) bare chain, 6 hop-nodes | {'completed' if chain_tps else 'failed'} | {chain['ticks']} "
+          f"| {_f(chain['tick_wall_s'], '.2f')} | {_f(chain_tps / 500.0 if chain_tps else None, '.2f')} "
+          f"| {_f(chain_tps, '.0f')} | {chain['wall_s']:.1f} "
+          f"| {_f(1e3 * chain['cpu_s'] / chain['ticks'] if chain['ticks'] else None, '.2f')} | 1.00 | - | - | 6 |")
+    print()
+    print("RTF: simulated time / tick-phase wall time (plant summary's run_wall_time_s); for the chain, at "
+          "500 ticks per simulated second. graph/chain: ticks/s of the run over the chain's (500 Hz runs "
+          "only: the chain has the 500 Hz/100 Hz hop pattern). RSS/Pss: sum over the run's processes, "
+          "sampled mid tick phase.")
+    for r in runs:
+        if r["processes"]:
+            parts = ", ".join(f"{name.split('[')[0]} {rss / 1024:.0f}"
+                              for name, (rss, _) in sorted(r["processes"].items()))
+            print(f"  {r['key']} VmRSS [MiB]: {parts}")
+    for r in runs:
+        if r["lost_topics"]:
+            print(f"  {r['key']} published != recorded: {r['lost_topics']} (recorder ran {r['recorder_wall_s']} s)")
+    print(f"load average {load_end:.2f} at the end")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,144 @@
+"""``quad param list|get|set|describe NODE ...``: the parameters of a running node, over the standard
+parameter services (there is no ``ros2 param`` on PyPI).
+
+The tool joins the run's DDS domain: ``--run RUN_DIR`` reads it from the run's ``run.json``; without it,
+the environment's ROS_DOMAIN_ID is used. A refused ``set`` prints the node's reason and exits 1.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import yaml
+
+TIMEOUT_S = 10.0
+
+
+class ToolError(RuntimeError):
+    pass
+
+
+def _join_domain(run_dir: str | None) -> None:
+    from quad_bringup.dds import graph_environment
+
+    if run_dir is None:
+        return
+    info_path = Path(run_dir) / "run.json"
+    try:
+        info = json.loads(info_path.read_text())
+    except (OSError, ValueError) as err:
+        raise ToolError(f"{info_path}: cannot read the run's domain ({err}); is the run still going?") from None
+    if info.get("finished"):
+        raise ToolError(f"run {run_dir} has finished: its nodes are gone")
+    os.environ.update({k: v for k, v in graph_environment(info["domain_id"], info.get("network", False)).items()})
+
+
+def _value_text(value) -> str:
+    from rcl_interfaces.msg import ParameterType
+
+    kinds = {ParameterType.PARAMETER_BOOL: "bool_value", ParameterType.PARAMETER_INTEGER: "integer_value",
+             ParameterType.PARAMETER_DOUBLE: "double_value", ParameterType.PARAMETER_STRING: "string_value",
+             ParameterType.PARAMETER_DOUBLE_ARRAY: "double_array_value",
+             ParameterType.PARAMETER_STRING_ARRAY: "string_array_value",
+             ParameterType.PARAMETER_INTEGER_ARRAY: "integer_array_value",
+             ParameterType.PARAMETER_BOOL_ARRAY: "bool_array_value"}
+    if value.type == ParameterType.PARAMETER_NOT_SET:
+        return "(not set)"
+    v = getattr(value, kinds[value.type])
+    return str(list(v)) if not isinstance(v, (bool, int, float, str)) else str(v)
+
+
+def _coerce(value, ptype):
+    """A YAML-parsed value converted to the declared type where that is lossless (8 -> 8.0)."""
+    from rcl_interfaces.msg import ParameterType
+
+    if ptype == ParameterType.PARAMETER_DOUBLE and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if ptype == ParameterType.PARAMETER_DOUBLE_ARRAY and isinstance(value, list):
+        return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
+    return value
+
+
+def run(args) -> int:
+    import rclpy
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    _join_domain(args.run)
+    rclpy.init(args=None)
+    node = rclpy.create_node("quad_param_tool")
+    try:
+        client = AsyncParameterClient(node, args.node)
+        if not client.wait_for_services(timeout_sec=TIMEOUT_S):
+            raise ToolError(f"node {args.node!r} does not answer (no parameter services within {TIMEOUT_S} s)")
+
+        def call(future):
+            rclpy.spin_until_future_complete(node, future, timeout_sec=TIMEOUT_S)
+            if not future.done():
+                raise ToolError(f"node {args.node!r} did not reply within {TIMEOUT_S} s")
+            return future.result()
+
+        if args.action == "list":
+            names = sorted(call(client.list_parameters()).result.names)
+            print("\n".join(names))
+            return 0
+        if args.action == "get":
+            values = call(client.get_parameters(args.names)).values
+            for name, value in zip(args.names, values):
+                print(f"{name}: {_value_text(value)}")
+            return 0 if all(v.type != 0 for v in values) else 1
+        if args.action == "describe":
+            for d in call(client.describe_parameters(args.names)).descriptors:
+                ro = " (read-only while running)" if d.read_only else ""
+                print(f"{d.name}: {d.description}{ro}")
+            return 0
+        # set
+        try:
+            value = yaml.safe_load(args.value)
+        except yaml.YAMLError as err:
+            raise ToolError(f"value {args.value!r} is not valid YAML: {err}") from None
+        types = call(client.get_parameter_types([args.name])).types
+        if not types or types[0] == 0:
+            raise ToolError(f"node {args.node!r} has no parameter {args.name!r}")
+        value = _coerce(value, types[0])
+        try:
+            parameter = Parameter(args.name, value=value)
+        except (TypeError, ValueError) as err:
+            raise ToolError(f"value {args.value!r} cannot be a parameter value: {err}") from None
+        result = call(client.set_parameters([parameter])).results[0]
+        if not result.successful:
+            print(f"refused: {result.reason}", file=sys.stderr)
+            return 1
+        print(f"set {args.node} {args.name} = {value!r} (takes effect at the next tick)")
+        return 0
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def add_commands(subparsers) -> None:
+    p = subparsers.add_parser("param", help="list, get, set or describe parameters of a running node")
+    p.add_argument("--run", default=None, help="the run directory whose graph to talk to (default: ROS_DOMAIN_ID)")
+    actions = p.add_subparsers(dest="action", required=True)
+    for name in ("list",):
+        actions.add_parser(name).add_argument("node")
+    for name in ("get", "describe"):
+        a = actions.add_parser(name)
+        a.add_argument("node")
+        a.add_argument("names", nargs="+")
+    s = actions.add_parser("set")
+    s.add_argument("node")
+    s.add_argument("name")
+    s.add_argument("value", help="parsed as YAML: 2.5, true, [1, 2, 3], bsmc")
+    p.set_defaults(handler=_handle)
+
+
+def _handle(args) -> int:
+    try:
+        return run(args)
+    except ToolError as err:
+        print(f"quad param: {err}", file=sys.stderr)
+        return 2
