@@ -18,6 +18,11 @@ an undamped oscillator, which is why it is not the default (a test shows it does
 Additions the paper does not state: a boundary layer ``phi`` on sgn(S) (0 restores the pure sign), and an
 upper bound on each adaptive gain (projection): with leakage alone, a2's e'^2 regressor can wind up
 during a large transient.
+
+Bumpless switch (``align``, not in the paper): the output is Vz = base - K sat(S/phi) with
+K = a0 + a1 |e| + a2 e'^2, and sigma enters only through S = e' + lambda sigma. ``align`` raises a0 (within
+its bound) if K is too small to reach the previous output, then sets sigma so that sat(S/phi) gives it
+exactly; with phi = 0 (pure sign) it sets a0 so that K equals the needed magnitude and S to its sign.
 """
 
 from __future__ import annotations
@@ -85,3 +90,28 @@ class AltitudeADIFTSMC:
         )
         self.surface = surface
         return vz
+
+    def align(self, previous_vz, z, z_dot, z_d, z_d_dot, z_d_ddot) -> None:
+        """Seed sigma (and, if needed, a0) so that the next ``update`` with these arguments returns
+        ``previous_vz`` (exact unless the needed a0 exceeds its bound: then the closest output)."""
+        g, ops = self.gains, self.ops
+        e = z - z_d
+        e_dot = z_dot - z_d_dot
+        shaped = g.beta_z * ops.sig(e, g.exponent_q / g.exponent_r)
+        sigma_rate = (e_dot if g.surface_reading == "corrected" else e) + shaped
+        base = z_d_ddot - g.lambda_z * sigma_rate - self.b3 * z_dot
+        needed = base - previous_vz  # = K * direction(S)
+        a0, a1, a2 = self.adaptive_gains
+        state_part = a1 * abs(e) + a2 * e_dot * e_dot
+        a0_needed = abs(needed) - state_part
+        if g.boundary_layer > 0.0:
+            a0 = ops.clip(ops.maximum(a0, a0_needed), 0.0, g.gain_limits[0])  # only ever raised
+            k = a0 + state_part
+            active = k > 1e-12
+            direction = ops.where(active, ops.clip(needed / ops.where(active, k, 1.0), -1.0, 1.0), 0.0)
+            surface = g.boundary_layer * direction
+        else:
+            a0 = ops.clip(a0_needed, 0.0, g.gain_limits[0])
+            surface = 1e-6 * ops.sign(needed)  # any S with the sign of the needed term
+        self.adaptive_gains = (a0, a1, a2)
+        self.sigma = (surface - e_dot) / g.lambda_z

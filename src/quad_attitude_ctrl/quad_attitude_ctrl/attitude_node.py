@@ -32,6 +32,7 @@ class AttitudeNode(QuadNode):
         self.arm_length = self.loop.model.arm_length
         self.pub_wrench = self.publisher(WRENCH)
         self.pub_setpoint = self.publisher(ATTITUDE_SETPOINT)
+        self._wrench_msg = self._setpoint_msg = None  # refilled every tick (quad_common.messages, ``out``)
         self.acceleration = (0.0, 0.0, 0.0)
         self.reference = None  # the latest reference message and the tick of its first point
         self.reference_tick = 0
@@ -73,8 +74,12 @@ class AttitudeNode(QuadNode):
                                    (state.phi_dot, state.theta_dot, state.psi_dot), self.acceleration,
                                    (ref.psi, ref.psi_dot, ref.psi_ddot), estimate)
         ns = self.timing.tick_time_ns(k)
-        self.publish(self.pub_wrench, messages.wrench_msg(ns, inputs_to_wrench(self.arm_length, *command)))
-        self.publish(self.pub_setpoint, messages.vector3_msg(ns, WORLD_FRAME, *self.loop.setpoint.angles))
+        self._wrench_msg = messages.wrench_msg(ns, inputs_to_wrench(self.arm_length, *command),
+                                               out=self._wrench_msg)
+        self.publish(self.pub_wrench, self._wrench_msg)
+        self._setpoint_msg = messages.vector3_msg(ns, WORLD_FRAME, *self.loop.setpoint.angles,
+                                                  out=self._setpoint_msg)
+        self.publish(self.pub_setpoint, self._setpoint_msg)
         self.progress(k)
 
 

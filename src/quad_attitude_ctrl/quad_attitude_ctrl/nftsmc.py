@@ -15,6 +15,7 @@ reached in finite time. Deviations from the printed text (docs/paper-notes.md):
   default; ``singular_term_epsilon > 0`` includes it regularised as (|e'| + eps)^{1-r};
 * g = diag(l/Ix, l/Iy, 1/Iz): the printed l/Iz contradicts eq (6)'s a3 = 1/Iz.
 Table 1: rho = diag(5, 5, 8), Lam = I, q = 2, r = 5/3. K and Ups are not given; K = Ups = 10 I.
+The law has no integrator or adaptive state, so ``align`` (bumpless switch) has nothing to seed.
 """
 
 from __future__ import annotations
@@ -57,6 +58,10 @@ class AttitudeNFTSMC:
 
     def reset(self) -> None:
         self.surface = (0.0, 0.0, 0.0)
+
+    def align(self, previous_output, *args) -> None:
+        """Bumpless switch: no integrator or adaptive state, so nothing to seed (the interface of every
+        attitude law: ``align(previous_output, *update_args_without_dt)``)."""
 
     def update(self, eta, omega, eta_d, eta_d_dot, eta_d_ddot, disturbance_estimate, rotor_relative_speed, dt):
         """One inner tick: returns (u2, u3, u4). ``dt`` is the interval the command is held for (this law

@@ -14,6 +14,10 @@ Unstated choices: the network input X = (e, eps) (the errors the update law is d
 c_j = (c_j, c_j) with Table 1's c = 0, 0.1, ..., 0.5 and width b = 2, zero initial weights, leakage
 tau = 0.01. With these centres and width every basis function is close to 1 near the origin, so the
 network acts mostly as an adaptive bias (documented in docs/paper-notes.md).
+
+Bumpless switch (``align``, not in the paper): the output is V = -e - K eps - W^T xi, so the weights are
+moved by the smallest change (least norm) that makes W^T xi give the previous output exactly:
+W += xi (target - W^T xi) / ||xi||^2 (xi > 0 always; left alone if ||xi|| underflows).
 """
 
 from __future__ import annotations
@@ -65,6 +69,21 @@ class _AxisNetwork:
         self.network_output = network
         return command
 
+    def align(self, previous, chi, chi_dot, chi_d, chi_d_dot):
+        ops = self.ops
+        e = chi - chi_d
+        eps = chi_dot - (chi_d_dot - self.virtual_gain * e)
+        exp, k = ops.exp, self.inv_two_b_sq
+        basis = [exp(-((e - c) * (e - c) + (eps - c) * (eps - c)) * k) for c in self.centres]
+        network, norm_sq = 0.0, 0.0
+        for w, xi in zip(self.weights, basis):
+            network = network + w * xi
+            norm_sq = norm_sq + xi * xi
+        target = -e - self.error_gain * eps - previous  # the W^T xi that reproduces the previous output
+        active = norm_sq > 1e-300
+        step = ops.where(active, (target - network) / ops.where(active, norm_sq, 1.0), 0.0)
+        self.weights = [w + step * xi for w, xi in zip(self.weights, basis)]
+
 
 class PositionRBFNNBC:
     """The horizontal position law. ``update`` runs once per outer sample and returns (Vx, Vy)."""
@@ -80,3 +99,8 @@ class PositionRBFNNBC:
     def update(self, x, x_dot, y, y_dot, x_d, x_d_dot, x_d_ddot, y_d, y_d_dot, y_d_ddot, dt):
         # chi_d'' enters only through the network's target (eq 30), not the law itself.
         return self.axes[0].update(x, x_dot, x_d, x_d_dot, dt), self.axes[1].update(y, y_dot, y_d, y_d_dot, dt)
+
+    def align(self, previous_output, x, x_dot, y, y_dot, x_d, x_d_dot, x_d_ddot, y_d, y_d_dot, y_d_ddot) -> None:
+        """Seed the weights so that the next ``update`` with these arguments returns ``previous_output``."""
+        self.axes[0].align(previous_output[0], x, x_dot, x_d, x_d_dot)
+        self.axes[1].align(previous_output[1], y, y_dot, y_d, y_d_dot)
