@@ -18,9 +18,9 @@ import time
 from pathlib import Path
 
 from quad_bringup.bag_cli import add_commands as add_bag_commands
-from quad_bringup.graph_config import load_run_config
-from quad_bringup.param_tool import add_commands as add_param_commands
+from quad_bringup.graph_config import SCHEMES, active_controllers, load_run_config
 from quad_bringup.metrics import compute_metrics, metrics_table
+from quad_bringup.param_tool import add_commands as add_param_commands
 from quad_common.params import ParameterError
 
 DEFAULT_RUNS_DIR = Path("runs")  # relative to the working directory, as `ros2 bag record` does
@@ -69,7 +69,7 @@ def write_json(path: Path, data) -> None:
 def run_in_process(args) -> int:
     from quad_bringup.simulator import COMPLETED, simulate
 
-    config = load_run_config(args.scenario, args.set)
+    config = load_run_config(args.scenario, args.set, scheme=args.scheme)
     run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
     (run_dir / "params.yaml").write_text(config.dump())
 
@@ -85,6 +85,8 @@ def run_in_process(args) -> int:
     summary = {
         "mode": "in-process",
         "scenario": args.scenario,
+        "scheme": args.scheme,
+        "controllers": active_controllers(config),
         "exit_status": result.status,
         "end_time_s": result.end_time,
         "ticks": result.ticks,
@@ -105,6 +107,9 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="fly a scenario and record it")
     run.add_argument("--in-process", action="store_true", help="run the in-process oracle, not the DDS graph")
     run.add_argument("--scenario", default="paper", help="shipped scenario name or a YAML file (default: paper)")
+    run.add_argument("--scheme", default=None, choices=sorted(SCHEMES),
+                     help="controller preset: which law runs in each loop (default: the parameter files', "
+                          "i.e. proposed)")
     run.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                      help="override one parameter (value parsed as YAML); repeatable")
     run.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")

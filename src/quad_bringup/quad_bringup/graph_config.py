@@ -58,6 +58,37 @@ NODES: tuple[NodeSpec, ...] = (
 NODE_BY_NAME = {n.name: n for n in NODES}
 
 
+# Schemes: which law runs in each loop, and whether the attitude law compensates the observer's
+# estimate. The paper compares its scheme against [40] (AB / ABFTSMC) and [45] (ISMC / BSMC); PID is the
+# cascade practitioners would pick. Presets are plain overrides, applied before the user's --set.
+SCHEMES: dict[str, tuple[str, ...]] = {
+    "proposed": ("altitude_controller.controller=adiftsmc", "position_controller.controller=rbfnnbc",
+                 "attitude_controller.controller=nftsmc", "attitude_controller.use_observer=true"),
+    "ab-abftsmc": ("altitude_controller.controller=ab", "position_controller.controller=ab",
+                   "attitude_controller.controller=abftsmc", "attitude_controller.use_observer=false"),
+    "ismc-bsmc": ("altitude_controller.controller=ismc", "position_controller.controller=ismc",
+                  "attitude_controller.controller=bsmc", "attitude_controller.use_observer=false"),
+    "pid": ("altitude_controller.controller=pid", "position_controller.controller=pid",
+            "attitude_controller.controller=pid", "attitude_controller.use_observer=false"),
+}
+
+
+def active_controllers(config: RunConfig) -> dict:
+    """Which law each loop starts with, and whether the observer's estimate is compensated."""
+    return {"altitude": config.node("altitude_controller")["controller"],
+            "position": config.node("position_controller")["controller"],
+            "attitude": config.node("attitude_controller")["controller"],
+            "use_observer": config.node("attitude_controller")["use_observer"]}
+
+
+def scheme_overrides(scheme: str | None) -> tuple[str, ...]:
+    if scheme is None:
+        return ()
+    if scheme not in SCHEMES:
+        raise ParameterError("--scheme", f"unknown scheme {scheme!r} (known: {', '.join(SCHEMES)})")
+    return SCHEMES[scheme]
+
+
 def resolve_scenario(name_or_path: str | None) -> Path | None:
     """A scenario is a ROS parameter file of overrides: a shipped name (``paper``) or a path."""
     if name_or_path is None:
@@ -107,8 +138,10 @@ class RunConfig:
 
 
 def load_run_config(scenario: str | None = "paper", overrides: list[str] = (),
-                    config_dir: Path = CONFIG_DIR) -> RunConfig:
-    """Load and validate every node's parameters: config files, then the scenario, then overrides."""
+                    config_dir: Path = CONFIG_DIR, scheme: str | None = None) -> RunConfig:
+    """Load and validate every node's parameters: config files, then the scenario, then the scheme's
+    presets, then overrides."""
+    overrides = [*scheme_overrides(scheme), *overrides]
     scenario_path = resolve_scenario(scenario)
     if scenario_path is not None:
         sections = read_parameter_file(scenario_path)  # validates the file's shape early

@@ -27,7 +27,7 @@ from quad_bringup.bag import topic_counts
 from quad_bringup.bag_signals import IncompleteBag, signal_log
 from quad_bringup.cli import make_run_dir, write_json
 from quad_bringup.dds import allocate_domain_id, graph_environment
-from quad_bringup.graph_config import NODES, load_run_config
+from quad_bringup.graph_config import NODES, active_controllers, load_run_config
 from quad_bringup.launcher import ProcessGroup
 from quad_bringup.metrics import compute_metrics, metrics_table
 from quad_bringup.recorder_node import read_summary, wait_until_ready
@@ -65,7 +65,7 @@ def _read_json(path: Path):
 
 
 def run_graph(args) -> int:
-    config = load_run_config(args.scenario, args.set)
+    config = load_run_config(args.scenario, args.set, scheme=args.scheme)
     mode = "realtime" if getattr(args, "realtime", False) else "lockstep"
     compose = getattr(args, "compose", False)
     run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
@@ -184,7 +184,8 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
     except (OSError, ValueError):
         pass
     bag_dir = run_dir / "bag"
-    result = {"mode": "graph", "composed": compose, "scenario": args.scenario, "exit_status": status,
+    result = {"mode": "graph", "composed": compose, "scenario": args.scenario, "scheme": args.scheme,
+              "controllers": active_controllers(config), "exit_status": status,
               "detail": detail, "wall_time_s": wall_total, "exit_codes": exit_codes}
     try:
         counts = topic_counts(bag_dir)
