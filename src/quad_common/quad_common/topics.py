@@ -37,8 +37,8 @@ class Topic:
 # one while the sender runs ahead (the plant never runs more than one tick ahead of its command).
 LOCKSTEP_QOS = QosSpec(depth=100)
 
-CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "plant", ("*",), "tick",
-              "simulation time; every node runs on use_sim_time")
+CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "plant", ("*",), "outer",
+              "simulation time, at the outer ticks and the last tick; every node runs on use_sim_time")
 ODOM = Topic("/quad/odom", "nav_msgs/msg/Odometry", "plant",
              ("disturbance_observer", "attitude_controller", "recorder"), "tick",
              "pose in world (ENU), twist in base_link (FLU): body velocity and body rates")

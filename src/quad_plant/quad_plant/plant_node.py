@@ -73,8 +73,11 @@ class PlantNode(QuadNode):
         t = self.timing.tick_time(k)
         s = VehicleState(*self.plant.state)
         fields = state_to_odometry(s)
-        self._clock_msg = messages.clock_msg(ns, out=self._clock_msg)
-        self.publish(self.pub_clock, self._clock_msg)
+        if self.timing.is_outer_tick(k) or k >= self.total_ticks:
+            # /clock at the outer rate (as `ros2 bag play --clock` publishes at a fixed rate): every node's
+            # time source wakes on it, and lockstep itself runs on message stamps, not on the clock.
+            self._clock_msg = messages.clock_msg(ns, out=self._clock_msg)
+            self.publish(self.pub_clock, self._clock_msg)
         odom = self._odom_msg = messages.odometry_msg(fields, ns, out=self._odom_msg)
         self.publish(self.pub_odom, odom)
         if self.timing.is_outer_tick(k):
