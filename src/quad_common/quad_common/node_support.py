@@ -331,12 +331,30 @@ def messages_type(topic: Topic):
 
 def run_node(node_class, argv=None) -> int:
     """Entry point body: init, spin with the EventsExecutor until the node finishes or is signalled,
-    write the exit summary, shut down. Returns the process exit code."""
-    from rclpy.experimental import EventsExecutor
+    wait until what it published is delivered, write the exit summary, shut down. Returns the process
+    exit code.
 
-    rclpy.init(args=argv if argv is not None else sys.argv)
+    SIGINT and SIGTERM end the spin without shutting the ROS context down first (rclpy's own handlers
+    would), so a node stopped by Ctrl-C still hands its last messages to the recorder: nothing it
+    counted as published is lost. A second signal stops at once."""
+    import signal
+
+    from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = EXIT_OK
+    signals: list[int] = []
+
+    def on_signal(signum, frame):
+        if signals:
+            raise KeyboardInterrupt
+        signals.append(signum)
+        if node is not None and not node.done.done():
+            node.done.set_result("stopped")
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         try:
             node = node_class()
@@ -348,14 +366,14 @@ def run_node(node_class, argv=None) -> int:
         try:
             # With no timeout, the EventsExecutor of rclpy 7.1 never returns and busy-waits even after
             # the future completes (measured); a bounded wait in a loop returns as soon as it does.
-            while rclpy.ok() and not node.done.done():
+            while rclpy.ok() and not node.done.done() and not signals:
                 executor.spin_until_future_complete(node.done, timeout_sec=0.5)
         except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
             pass
         code = node.exit_code
         if code != EXIT_OK:
             node.get_logger().error(f"{node.status}: {node.status_detail}")
-        if rclpy.ok():  # ended by itself (not by a signal, which shuts the context down)
+        if rclpy.ok():
             try:
                 if not node.wait_for_delivery():
                     node.get_logger().warning("exiting with published messages not acknowledged by all subscribers")
@@ -365,8 +383,9 @@ def run_node(node_class, argv=None) -> int:
     finally:
         if node is not None:
             node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return code
 
 
