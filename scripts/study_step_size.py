@@ -35,6 +35,7 @@ except ImportError:  # not run from the project venv: use the source tree
     sys.path[:0] = [str(p) for p in sorted((REPO / "src").glob("*/")) if (p / "setup.py").is_file()]
 
 import numpy as np  # noqa: E402
+from generated_doc import write_keeping_conclusions  # noqa: E402  (beside this script)
 
 from quad_bringup.graph_config import load_run_config  # noqa: E402
 from quad_bringup.metrics import STATE_SIGNALS, compute_metrics  # noqa: E402
@@ -46,7 +47,6 @@ OBSERVER_AXES = ("phi", "theta", "psi")
 SUBSTEPS = (1, 2, 4, 10)
 REFERENCE_SUBSTEPS = 20
 RATES = ((250, 50), (500, 100), (1000, 100), (1000, 200), (2000, 200))
-CONCLUSIONS_MARKER = "<!-- conclusions: hand-written below this line; kept when the file is regenerated -->"
 COMMAND = ".venv/bin/python scripts/study_step_size.py"
 
 
@@ -201,16 +201,7 @@ def main(argv=None) -> int:
     body = "\n\n".join([head] + sections) + "\n"
     print(body)
     if not args.no_write:
-        conclusions = f"\n## Conclusions\n\n{CONCLUSIONS_MARKER}\n\n(to be written)\n"
-        if args.output.is_file():
-            old = args.output.read_text()
-            cut = old.find(CONCLUSIONS_MARKER)
-            if cut >= 0:
-                start_of_heading = old.rfind("\n## Conclusions", 0, cut)
-                conclusions = old[start_of_heading if start_of_heading >= 0 else cut:]
-        args.output.parent.mkdir(parents=True, exist_ok=True)
-        args.output.write_text(body + conclusions)
-        print(f"wrote {args.output}", file=sys.stderr)
+        write_keeping_conclusions(args.output, body)
     return 0
 
 

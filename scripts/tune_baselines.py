@@ -63,6 +63,7 @@ except ImportError:  # not run from the project venv: use the source tree
     sys.path[:0] = [str(p) for p in sorted((REPO / "src").glob("*/")) if (p / "setup.py").is_file()]
 
 import numpy as np  # noqa: E402
+from generated_doc import write_keeping_conclusions  # noqa: E402  (beside this script)
 
 from quad_altitude_ctrl.baselines import AltitudeABGains, AltitudeISMCGains, AltitudePIDGains  # noqa: E402
 from quad_attitude_ctrl.baselines import ABFTSMCGains, AttitudePIDGains, BSMCGains  # noqa: E402
@@ -73,7 +74,6 @@ from quad_common.params import ParameterError  # noqa: E402
 from quad_position_ctrl.baselines import PositionABGains, PositionISMCGains, PositionPIDGains  # noqa: E402
 
 COMMAND = ".venv/bin/python scripts/tune_baselines.py"
-CONCLUSIONS_MARKER = "<!-- conclusions: hand-written below this line; kept when the file is regenerated -->"
 BUDGET = 100  # simulations per scheme
 STEP_START, STEP_MIN, K_BOUND = 1.0, 0.125, 4.0
 MIN_GAIN = 0.005  # a trial must lower J by at least 0.5 % to be accepted (flat directions eat no budget)
@@ -467,16 +467,7 @@ def main(argv=None) -> int:
     if diffs:
         print("config files out of sync with the tuned values:\n  " + "\n  ".join(diffs), file=sys.stderr)
     if not args.no_write:
-        conclusions = f"\n## Conclusions\n\n{CONCLUSIONS_MARKER}\n\n(to be written)\n"
-        if args.output.is_file():
-            old = args.output.read_text()
-            cut = old.find(CONCLUSIONS_MARKER)
-            if cut >= 0:
-                heading = old.rfind("\n## Conclusions", 0, cut)
-                conclusions = old[heading if heading >= 0 else cut:]
-        args.output.parent.mkdir(parents=True, exist_ok=True)
-        args.output.write_text(body + conclusions)
-        print(f"wrote {args.output}", file=sys.stderr)
+        write_keeping_conclusions(args.output, body)
     return 0
 
 
