@@ -40,16 +40,10 @@ class AttitudeNode(QuadNode):
                              self.on_tick, realtime=not self.lockstep, trigger="odom")
         for name, topic in (("odom", ODOM), ("estimate", DISTURBANCE_ESTIMATE), ("accel_z", ACCEL_Z),
                             ("accel_xy", ACCEL_XY), ("reference", REFERENCE)):
-            self.subscribe(topic, lambda m, _n=name: self.gate.put(_n, self._tick(m), m))
+            self.subscribe(topic, lambda m, _n=name: self.gate.put(_n, self.tick_of(m), m))
 
     def registry_schema(self):
         return ATTITUDE_SCHEMA
-
-    def _tick(self, msg) -> int:
-        return self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
-
-    def waiting_for(self) -> list[str]:
-        return self.gate.missing()
 
     def on_tick(self, k: int, inputs: dict) -> None:
         if self.status is not None:
@@ -62,7 +56,7 @@ class AttitudeNode(QuadNode):
             self.acceleration = (vxy.x, vxy.y, vz.z)
         if "reference" in inputs:
             self.reference = inputs["reference"]
-            self.reference_tick = self._tick(self.reference)
+            self.reference_tick = self.tick_of(self.reference)
         if self.reference is None:
             return  # real-time mode before the first reference: nothing to track yet
         j = min(max(k - self.reference_tick, 0), len(self.reference.points) - 1)

@@ -169,9 +169,14 @@ class QuadNode(Node):
         if not self.done.done():
             self.done.set_result(status)
 
+    def tick_of(self, msg) -> int:
+        """The tick a stamped message belongs to."""
+        return self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
+
     def waiting_for(self) -> list[str]:
-        """Inputs the node is waiting for (for deadline reports); override in lockstep nodes."""
-        return []
+        """Inputs the node is waiting for (for deadline reports): what its tick gate still lacks."""
+        gate = getattr(self, "gate", None)
+        return gate.missing() if gate is not None else []
 
     def arm_deadline(self) -> None:
         """Start the input deadline now (the plant does so when it publishes tick 0)."""
@@ -412,17 +417,11 @@ class OuterLoopNode(QuadNode):
         self.outer_dt = self.timing.dt * self.timing.outer_every
         self.gate = TickGate(lambda k: ("odom", "reference"), self._on_tick, realtime=not self.lockstep,
                              trigger="odom")
-        self.subscribe(ODOM_OUTER, lambda m: self.gate.put("odom", self._tick(m), m))
-        self.subscribe(REFERENCE, lambda m: self.gate.put("reference", self._tick(m), m))
+        self.subscribe(ODOM_OUTER, lambda m: self.gate.put("odom", self.tick_of(m), m))
+        self.subscribe(REFERENCE, lambda m: self.gate.put("reference", self.tick_of(m), m))
 
     def registry_schema(self) -> ParamSchema:
         return self._schema
-
-    def _tick(self, msg) -> int:
-        return self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
-
-    def waiting_for(self) -> list[str]:
-        return self.gate.missing()
 
     def _on_tick(self, k: int, inputs: dict) -> None:
         from quad_common.frames import odometry_to_state
@@ -438,7 +437,7 @@ class OuterLoopNode(QuadNode):
 
     def reference_point(self, msg, k: int):
         """The point of a reference message that applies at tick k."""
-        j = k - self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
+        j = k - self.tick_of(msg)
         return messages.reference_point(msg, min(max(j, 0), len(msg.points) - 1))
 
     def law_inputs(self, state, reference) -> tuple:

@@ -23,14 +23,8 @@ class ObserverNode(QuadNode):
         # Tick 0 has no previous command; later ticks need the wrench stamped k - 1.
         self.gate = TickGate(lambda k: ("odom", "wrench") if k > 0 else ("odom",), self.on_tick,
                              realtime=not self.lockstep, trigger="odom")
-        self.subscribe(ODOM, lambda m: self.gate.put("odom", self._tick(m), m))
-        self.subscribe(WRENCH, lambda m: self.gate.put("wrench", self._tick(m) + 1, m))
-
-    def _tick(self, msg) -> int:
-        return self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
-
-    def waiting_for(self) -> list[str]:
-        return self.gate.missing()
+        self.subscribe(ODOM, lambda m: self.gate.put("odom", self.tick_of(m), m))
+        self.subscribe(WRENCH, lambda m: self.gate.put("wrench", self.tick_of(m) + 1, m))
 
     def on_tick(self, k: int, inputs: dict) -> None:
         if self.status is not None:

@@ -98,7 +98,7 @@ class PlantNode(QuadNode):
         if not self.lockstep:
             self.latest_inputs = inputs
             return
-        k = self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
+        k = self.tick_of(msg)
         if k != self.tick or not self.started or self.status is not None:
             return  # not the command this tick waits for (a late duplicate, or after the end)
         self.advance(inputs)

@@ -20,7 +20,7 @@ class ReferenceNode(QuadNode):
         self.subscribe(ODOM_OUTER, self.on_outer_tick)
 
     def on_outer_tick(self, msg) -> None:
-        k = self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
+        k = self.tick_of(msg)
         if k <= self.last_tick:
             return
         tick_time = self.timing.tick_time
