@@ -217,11 +217,14 @@ class QuadNode(Node):
         from rclpy.duration import Duration
 
         deadline = self._steady.now().nanoseconds + int(timeout_s * 1e9)
-        for _, pub in self._publishers_by_topic.values():
-            left = deadline - self._steady.now().nanoseconds
-            if left <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=left)):
-                return False
-        return True
+        delivered = True
+        # Every publisher gets its wait: one whose reader is gone (the plant's /diagnostics subscription
+        # after the plant exited) must not cut short the wait of the others.
+        ordered = sorted(self._publishers_by_topic.values(), key=lambda tp: tp[0] is DIAGNOSTICS)  # data first
+        for _, pub in ordered:
+            left = max(deadline - self._steady.now().nanoseconds, 1)
+            delivered = pub.wait_for_all_acked(Duration(nanoseconds=left)) and delivered
+        return delivered
 
     # Runtime changes -----------------------------------------------------------------------------------
 
