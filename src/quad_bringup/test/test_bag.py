@@ -19,6 +19,7 @@ from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 
 from quad_bringup.bag import BagWriter, read_messages, stamp_ns_from_cdr, topic_counts
+from quad_common.topics import BY_NAME
 
 N = 300
 DT_NS = 1_000_000  # 1 kHz ticks
@@ -110,7 +111,7 @@ def test_metadata_yaml_is_rosbag2_jazzy_layout(bag_dir):
     assert topics["/quad/odom"]["message_count"] == N
     qos = yaml.safe_load(topics["/clock"]["topic_metadata"]["offered_qos_profiles"])
     # Version-8 encoding: enums as integers (rmw values): keep_last=1, reliable=1, volatile=2.
-    assert qos[0]["history"] == 1 and qos[0]["depth"] == 100
+    assert qos[0]["history"] == 1 and qos[0]["depth"] == BY_NAME["/clock"].qos.depth  # the table's offer
     assert qos[0]["reliability"] == 1 and qos[0]["durability"] == 2
 
 

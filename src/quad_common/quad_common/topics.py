@@ -19,7 +19,11 @@ class QosSpec:
     reliability: str = "reliable"  # or "best_effort"
     durability: str = "volatile"  # or "transient_local"
     history: str = "keep_last"  # or "keep_all"
-    depth: int = 100
+    # A reliable keep-last writer drops a sample its slowest reader has not yet acknowledged once
+    # `depth` newer ones exist. The plant is paced by the controllers, not by the recorder, so a
+    # recorder starved of CPU (two graphs on two cores) can fall behind: 1000 samples is 2 s at 500 Hz
+    # (with 100, such a run lost 6 of 201 samples).
+    depth: int = 1000
 
 
 @dataclass(frozen=True)
@@ -34,8 +38,8 @@ class Topic:
 
 
 # Lockstep needs every message: reliable, and a history deep enough that a slow subscriber never loses
-# one while the sender runs ahead (the plant never runs more than one tick ahead of its command).
-LOCKSTEP_QOS = QosSpec(depth=100)
+# one while the sender runs ahead (see QosSpec.depth).
+LOCKSTEP_QOS = QosSpec()
 
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "plant", ("*",), "outer",
               "simulation time, at the outer ticks and the last tick; every node runs on use_sim_time")
