@@ -129,14 +129,13 @@ class Cascade:
             self.held_command = wrench_to_inputs(self.observer_model.arm_length, wrench)
         else:
             self.held_command = command
-        disturbance = self.plant.disturbance.evaluate(t) if self.plant.disturbance is not None else (0.0,) * 6
-        sp = self.inner.setpoint
-        signals = (t, *m, ref.x, ref.y, ref.z, ref.psi, ref.x_dot, ref.y_dot, ref.z_dot, ref.psi_dot,
-                   ref.x_ddot, ref.y_ddot, ref.z_ddot, ref.psi_ddot, sp.angles[0], sp.angles[1],
-                   *self.acceleration_command, *command, *estimate, *disturbance)
         self.plant.step(t, self.dt, *command)
         self.tick = k + 1
-        return signals
+        sp = self.inner.setpoint
+        # The plant evaluated D(t_k) at the start of its step: log that value instead of a second evaluation.
+        return (t, *m, ref.x, ref.y, ref.z, ref.psi, ref.x_dot, ref.y_dot, ref.z_dot, ref.psi_dot,
+                ref.x_ddot, ref.y_ddot, ref.z_ddot, ref.psi_ddot, sp.angles[0], sp.angles[1],
+                *self.acceleration_command, *command, *estimate, *self.plant.disturbance_value)
 
     def check(self):
         """The plant's limit status after the last step (None / codes array), or a command fault."""
