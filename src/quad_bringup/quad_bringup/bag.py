@@ -20,11 +20,11 @@ the kernel, which survives the death of the process; it is not an fsync (a power
 
 from __future__ import annotations
 
-import struct
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from quad_common.cdr import stamp_ns as stamp_ns_from_cdr  # noqa: F401  (the recorder's and tools' name)
 from quad_common.topics import BY_NAME, QosSpec
 
 #: Chunk size at which a chunk is closed and flushed. Smaller loses less at a crash and costs a
@@ -33,36 +33,6 @@ from quad_common.topics import BY_NAME, QosSpec
 DEFAULT_CHUNK_BYTES = 256 * 1024
 #: rosbag2 metadata version written: the Jazzy format (integer QoS enums).
 BAG_VERSION = 8
-
-_STAMP_LE = struct.Struct("<iI")
-_STAMP_BE = struct.Struct(">iI")
-# CDR encapsulation identifiers (RTPS 10.2 / XTypes 7.6.3.1.2) whose body starts with the first member
-# aligned at offset 0: plain CDR and final XCDR2. Parameter lists and delimited (appendable) XCDR2 put
-# a header before the first member, so a stamp cannot be read at a fixed offset.
-_PLAIN_ENCAPSULATIONS = {0x00: False, 0x01: True, 0x06: False, 0x07: True}  # id -> little endian
-
-
-def stamp_ns_from_cdr(data: bytes | bytearray | memoryview) -> int:
-    """The header stamp of a serialized message, in nanoseconds.
-
-    Every type in ``quad_common.topics`` starts with a ``std_msgs/Header`` (whose first member is the
-    stamp) or a ``builtin_interfaces/Time``, so the stamp is the ``int32 sec, uint32 nanosec`` pair
-    right after the 4-byte encapsulation header, in the byte order the header's second byte announces.
-
-    Raises:
-        ValueError: too short, an encapsulation without a fixed layout, or a stamp that cannot be a
-            log time (negative, or nanoseconds out of range).
-    """
-    if len(data) < 12:
-        raise ValueError(f"serialized message of {len(data)} bytes is too short for a stamp")
-    little = _PLAIN_ENCAPSULATIONS.get(data[1]) if data[0] == 0 else None
-    if little is None:
-        raise ValueError(f"unsupported CDR encapsulation 0x{data[0]:02x}{data[1]:02x}")
-    sec, nanosec = (_STAMP_LE if little else _STAMP_BE).unpack_from(data, 4)
-    if sec < 0 or nanosec >= 1_000_000_000:
-        raise ValueError(f"stamp {sec} s {nanosec} ns is not a valid log time")
-    return sec * 1_000_000_000 + nanosec
-
 
 _INFINITE = (9223372036, 854775807)  # RMW_DURATION_INFINITE as rmw reports it (sec, nsec)
 

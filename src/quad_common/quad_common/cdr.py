@@ -1,0 +1,163 @@
+"""The graph's messages read straight from their serialized (CDR) bytes.
+
+Why: a subscription that hands Python a message object pays rclpy's C-to-Python conversion, which
+builds every nested message and array of it: measured 55 us for an Odometry (a dozen objects and two
+36-element covariance arrays) and 116 us for a five-point MultiDOFJointTrajectory, against a 2 ms tick
+shared by seven processes on two cores. A node subscribes with ``raw=True`` instead and takes the few
+numbers its law needs from the bytes with one ``struct`` call per block: a few microseconds. The values
+are the same IEEE doubles the publisher wrote, so the graph stays bit-identical to the oracle.
+
+Layout (OMG DDS-XTypes 1.3, 7.4.3 "extended CDR"; what rmw_fastrtps writes): a 4-byte encapsulation
+header (``00 01`` = plain CDR little endian), then the members in declaration order, each primitive
+aligned to its size relative to the end of that header. A string is a uint32 length (counting the
+terminating NUL) and its bytes; a sequence is a uint32 count and its elements. XCDR2 (``00 06`` /
+``00 07``) caps alignment at 4 bytes; the big-endian forms (``00 00``, ``00 06``) are read as well, since
+rosbags and other writers produce them.
+
+Each decoder returns ``(stamp_ns, values)``; anything malformed raises :class:`CdrError` naming what
+is wrong, so a node can reject the message instead of crashing.
+"""
+
+from __future__ import annotations
+
+import struct
+
+from quad_common.frames import OdometryFields, ReferenceSample, quaternion_to_yaw
+
+NS = 1_000_000_000
+
+# encapsulation id (second byte; the first is 0) -> (little endian, largest alignment)
+_ENCAPSULATIONS = {0x00: (False, 8), 0x01: (True, 8), 0x06: (False, 4), 0x07: (True, 4)}
+
+
+class CdrError(ValueError):
+    """Bytes that are not a well-formed serialized message of the expected type."""
+
+
+class _Reader:
+    """A cursor over one serialized message (alignment counted from the end of the 4-byte header)."""
+
+    __slots__ = ("data", "pos", "max_align", "_prefix")
+
+    _structs: dict[str, struct.Struct] = {}
+
+    def __init__(self, data, type_name: str):
+        if len(data) < 4 or data[0] != 0 or data[1] not in _ENCAPSULATIONS:
+            head = bytes(data[:2]).hex() or "nothing"
+            raise CdrError(f"{type_name}: not plain CDR (encapsulation {head}, {len(data)} bytes)")
+        little, self.max_align = _ENCAPSULATIONS[data[1]]
+        self._prefix = "<" if little else ">"
+        self.data = data
+        self.pos = 4
+
+    def _unpack(self, fmt: str, size: int, align: int):
+        align = min(align, self.max_align)
+        misalign = (self.pos - 4) % align
+        if misalign:
+            self.pos += align - misalign
+        key = self._prefix + fmt
+        s = self._structs.get(key)
+        if s is None:
+            s = self._structs[key] = struct.Struct(key)
+        try:
+            values = s.unpack_from(self.data, self.pos)
+        except struct.error:
+            raise CdrError(f"message ends at byte {len(self.data)}, inside a field at byte {self.pos}") from None
+        self.pos += size
+        return values
+
+    def doubles(self, n: int) -> tuple[float, ...]:
+        return self._unpack(f"{n}d", 8 * n, 8)
+
+    def count(self) -> int:
+        """A string length or sequence count, checked against what is left of the message."""
+        (n,) = self._unpack("I", 4, 4)
+        if n > len(self.data) - self.pos:
+            raise CdrError(f"length {n} at byte {self.pos - 4} runs past the end of the message "
+                           f"({len(self.data)} bytes)")
+        return n
+
+    def skip_string(self) -> None:
+        n = self.count()  # not `self.pos += self.count()`: that adds to the position before the count
+        self.pos += n
+
+    def stamp(self) -> int:
+        """A builtin_interfaces/Time, in nanoseconds (the first member of every std_msgs/Header)."""
+        sec, nanosec = self._unpack("iI", 8, 4)
+        if nanosec >= NS:
+            raise CdrError(f"stamp nanoseconds {nanosec} out of range")
+        return sec * NS + nanosec
+
+
+def stamp_ns(data) -> int:
+    """The header stamp of any message whose first member is a Header or a Time (every type of
+    ``quad_common.topics``), in nanoseconds. A negative stamp is refused: it cannot be a log time."""
+    ns = _Reader(data, "stamped message").stamp()
+    if ns < 0:
+        raise CdrError(f"stamp {ns} ns is negative")
+    return ns
+
+
+def odometry(data) -> tuple[int, OdometryFields]:
+    """nav_msgs/Odometry: pose (position, orientation) and twist (linear, angular) as OdometryFields,
+    the covariances skipped."""
+    r = _Reader(data, "nav_msgs/msg/Odometry")
+    ns = r.stamp()
+    r.skip_string()  # header.frame_id
+    r.skip_string()  # child_frame_id
+    v = r.doubles(7 + 36 + 6 + 36)  # pose.pose, pose.covariance, twist.twist, twist.covariance (read
+    # to its end, so a message cut short is refused rather than half used)
+    return ns, OdometryFields(v[0:3], v[3:7], v[43:46], v[46:49])
+
+
+def vector3_stamped(data) -> tuple[int, tuple[float, float, float]]:
+    """geometry_msgs/Vector3Stamped: (x, y, z)."""
+    r = _Reader(data, "geometry_msgs/msg/Vector3Stamped")
+    ns = r.stamp()
+    r.skip_string()
+    return ns, r.doubles(3)
+
+
+def accel_stamped(data) -> tuple[int, tuple[float, ...]]:
+    """geometry_msgs/AccelStamped: (linear x, y, z, angular x, y, z)."""
+    r = _Reader(data, "geometry_msgs/msg/AccelStamped")
+    ns = r.stamp()
+    r.skip_string()
+    return ns, r.doubles(6)
+
+
+def wrench_stamped(data) -> tuple[int, tuple[float, ...]]:
+    """geometry_msgs/WrenchStamped: (force x, y, z, torque x, y, z)."""
+    r = _Reader(data, "geometry_msgs/msg/WrenchStamped")
+    ns = r.stamp()
+    r.skip_string()
+    return ns, r.doubles(6)
+
+
+def reference_points(data) -> tuple[int, list[ReferenceSample]]:
+    """trajectory_msgs/MultiDOFJointTrajectory as :func:`quad_common.messages.reference_msg` writes it:
+    per point, the first transform, velocity and acceleration (what ``messages.reference_point``
+    reads), as ReferenceSamples. A point without one of them is refused."""
+    r = _Reader(data, "trajectory_msgs/msg/MultiDOFJointTrajectory")
+    ns = r.stamp()
+    r.skip_string()  # header.frame_id
+    for _ in range(r.count()):  # joint_names
+        r.skip_string()
+    samples = []
+    for j in range(r.count()):
+        n = r.count()
+        if n == 0:
+            raise CdrError(f"reference point {j} has no transform")
+        t = r.doubles(7 * n)[:7]  # translation, rotation (x, y, z, w)
+        n = r.count()
+        if n == 0:
+            raise CdrError(f"reference point {j} has no velocity")
+        vel = r.doubles(6 * n)[:6]  # linear, angular
+        n = r.count()
+        if n == 0:
+            raise CdrError(f"reference point {j} has no acceleration")
+        acc = r.doubles(6 * n)[:6]
+        r._unpack("iI", 8, 4)  # time_from_start: the point's tick comes from its index
+        samples.append(ReferenceSample(t[0], t[1], t[2], quaternion_to_yaw(t[3], t[4], t[5], t[6]),
+                                       vel[0], vel[1], vel[2], vel[5], acc[0], acc[1], acc[2], acc[5]))
+    return ns, samples
