@@ -32,16 +32,13 @@ from __future__ import annotations
 import importlib
 import signal
 import sys
-import time
 import traceback
 
 import rclpy
-from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
-from rclpy.task import Future
 
-from quad_bringup.recorder_node import Recorder, RecorderError, _drain, _StopRequest
+from quad_bringup.recorder_node import Recorder, RecorderError, SpinUntilStopped, _drain, _StopRequest
 from quad_common.node_support import EXIT_OK, EXIT_PARAMETERS
 from quad_common.params import ParameterError
 
@@ -55,51 +52,11 @@ COMPONENTS = {
     "attitude_controller": "quad_attitude_ctrl.attitude_node:AttitudeNode",
 }
 EXIT_CALLBACK_ERROR = 1
-SPIN_SLICE_S = 0.1  # how often the container looks for a signal and the bag flush is due
 
 
 def component_class(name: str):
     module, _, cls = COMPONENTS[name].partition(":")
     return getattr(importlib.import_module(module), cls)
-
-
-class _RunEnd:
-    """Completes ``future`` when the run ends: a node finished (at once, from its ``done`` future) or a
-    signal arrived (seen by a wall-clock timer on the recorder, which also flushes the bag).
-
-    Why a future and a timer rather than a flag checked between bounded spins: in rclpy 7.1 the
-    EventsExecutor's ``spin_until_future_complete(f, timeout_sec)`` honours the timeout only when its
-    queue runs dry, and a lockstep graph keeps it busy, so such a loop would not see a signal until the
-    plant finished (measured). Done callbacks and timers run inside the spin, so they always do.
-    """
-
-    def __init__(self, recorder: Recorder, nodes: list, stop: _StopRequest):
-        self.future = Future()
-        self.recorder = recorder
-        self.stop = stop
-        self._last_flush = time.monotonic()
-        for node in nodes:
-            node.done.add_done_callback(self._end)
-        self.timer = recorder.create_timer(SPIN_SLICE_S, self._watch,
-                                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-
-    def _end(self, reason) -> None:
-        if not self.future.done():
-            self.future.set_result(reason)
-
-    def _watch(self) -> None:
-        if self.stop.count:
-            self._end("signal")
-        now = time.monotonic()
-        if now - self._last_flush >= self.recorder.flush_period_s:
-            self.recorder.bag.flush()
-            self._last_flush = now
-
-    def spin(self, executor) -> None:
-        while not self.stop.count and not self.future.done() and rclpy.ok():
-            # Bounded, although the bound only applies when idle (see above and run_node).
-            executor.spin_until_future_complete(self.future, timeout_sec=SPIN_SLICE_S)
-        self.recorder.destroy_timer(self.timer)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -134,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         recorder.write_ready_file()
         recorder.get_logger().info(f"composed {len(nodes) + 1} nodes: recorder, {', '.join(COMPONENTS)}")
         try:
-            _RunEnd(recorder, nodes, stop).spin(executor)
+            SpinUntilStopped(recorder, stop, [node.done for node in nodes]).spin(executor)
         except Exception:
             error = traceback.format_exc()
             recorder.get_logger().error(f"a callback raised; stopping the run:\n{error}")

@@ -42,10 +42,12 @@ import traceback
 from pathlib import Path
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from quad_bringup.bag import DEFAULT_CHUNK_BYTES, BagWriter, stamp_ns_from_cdr
 from quad_common.topics import ALL_TOPICS, BY_NAME, QosSpec, Topic, to_rclpy_qos
@@ -185,17 +187,49 @@ class _StopRequest:
         self.count += 1
 
 
-def _spin_until_stopped(node: Recorder, executor, stop: _StopRequest) -> None:
-    # spin_once with a short timeout rather than spin(): the signal flag and the periodic flush are
-    # checked between events, and stopping does not need rclpy.shutdown() (which would end the
-    # subscriptions before the drain).
-    last_flush = time.monotonic()
-    while not stop.count and rclpy.ok():
-        executor.spin_once(timeout_sec=0.1)
+SPIN_SLICE_S = 0.1  # how often the spin looks for a signal and whether the bag flush is due
+
+
+class SpinUntilStopped:
+    """Spins the recorder (and, composed, the graph's nodes) until a signal arrives or one of ``ends``
+    completes (a composed node's ``done``); a wall-clock timer on the recorder sees the signal and
+    flushes the bag every ``flush_period_s``.
+
+    Why a future and a timer rather than a flag checked between bounded spins: in rclpy 7.1 the
+    EventsExecutor's ``spin_until_future_complete(f, timeout_sec)`` honours the timeout only when its
+    queue runs dry, and a lockstep graph keeps it busy, so such a loop would not see a signal until the
+    plant finished (measured). Done callbacks and timers run inside the spin, so they always do. And
+    not ``spin_once`` per message in a Python loop: at about 3000 messages a second that loop's
+    bookkeeping (``rclpy.ok()``, the clock, the flush check) was 10-15 % of the recorder's CPU (py-spy).
+    """
+
+    def __init__(self, recorder: Recorder, stop: _StopRequest, ends=()):
+        self.future = Future()
+        self.recorder = recorder
+        self.stop = stop
+        self._last_flush = time.monotonic()
+        for end in ends:
+            end.add_done_callback(self._end)
+        self.timer = recorder.create_timer(SPIN_SLICE_S, self._watch,
+                                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _end(self, reason) -> None:
+        if not self.future.done():
+            self.future.set_result(reason)
+
+    def _watch(self) -> None:
+        if self.stop.count:
+            self._end("signal")
         now = time.monotonic()
-        if now - last_flush >= node.flush_period_s:
-            node.bag.flush()
-            last_flush = now
+        if now - self._last_flush >= self.recorder.flush_period_s:
+            self.recorder.bag.flush()
+            self._last_flush = now
+
+    def spin(self, executor) -> None:
+        while not self.stop.count and not self.future.done() and rclpy.ok():
+            # Bounded, although the bound only applies when idle (see above and run_node).
+            executor.spin_until_future_complete(self.future, timeout_sec=SPIN_SLICE_S)
+        self.recorder.destroy_timer(self.timer)
 
 
 def _drain(node: Recorder, executor, stop: _StopRequest) -> None:
@@ -227,7 +261,7 @@ def main(args: list[str] | None = None) -> int:
     node.write_ready_file()
     error = None
     try:
-        _spin_until_stopped(node, executor, stop)
+        SpinUntilStopped(node, stop).spin(executor)
         _drain(node, executor, stop)
     except Exception:
         error = traceback.format_exc()

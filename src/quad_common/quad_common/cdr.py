@@ -89,13 +89,21 @@ class _Reader:
         return sec * NS + nanosec
 
 
+_STAMP = {True: struct.Struct("<iI"), False: struct.Struct(">iI")}
+
+
 def stamp_ns(data) -> int:
     """The header stamp of any message whose first member is a Header or a Time (every type of
-    ``quad_common.topics``), in nanoseconds. A negative stamp is refused: it cannot be a log time."""
-    ns = _Reader(data, "stamped message").stamp()
-    if ns < 0:
-        raise CdrError(f"stamp {ns} ns is negative")
-    return ns
+    ``quad_common.topics``), in nanoseconds. A negative stamp is refused: it cannot be a log time.
+    (The recorder calls this for every message: hence a direct path, not a :class:`_Reader`.)"""
+    encapsulation = _ENCAPSULATIONS.get(data[1]) if len(data) >= 12 and data[0] == 0 else None
+    if encapsulation is None:
+        _Reader(data, "stamped message")  # raises, naming the encapsulation
+        raise CdrError(f"stamped message of {len(data)} bytes is too short for a stamp")
+    sec, nanosec = _STAMP[encapsulation[0]].unpack_from(data, 4)
+    if sec < 0 or nanosec >= NS:
+        raise CdrError(f"stamp {sec} s {nanosec} ns is not a valid log time")
+    return sec * NS + nanosec
 
 
 def odometry(data) -> tuple[int, OdometryFields]:

@@ -132,5 +132,5 @@ def test_a_reference_point_without_a_transform_is_refused():
 
 
 def test_negative_stamp_is_not_a_log_time():
-    with pytest.raises(cdr.CdrError, match="negative"):
+    with pytest.raises(cdr.CdrError, match="not a valid log time"):
         cdr.stamp_ns(b"\x00\x01\x00\x00" + struct.pack("<iI", -1, 0))
