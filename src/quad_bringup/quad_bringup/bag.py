@@ -25,7 +25,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from quad_common.topics import BY_NAME, QosSpec
+from quad_common.topics import BY_NAME, LOCKSTEP_QOS, QosSpec
 
 #: Chunk size at which a chunk is closed and flushed. Smaller loses less at a crash and costs a
 #: chunk index entry (about 60 bytes) plus one write per chunk; at 700-byte odometry messages,
@@ -87,6 +87,40 @@ def rosbags_qos(spec: QosSpec):
         liveliness=QosLiveliness.AUTOMATIC,
         liveliness_lease_duration=infinite,
         avoid_ros_namespace_conventions=False,
+    )
+
+
+# rmw's enum values as rosbag2 records them (versions up to 8; later versions write the names).
+_HISTORY = {1: "keep_last", 2: "keep_all", "keep_last": "keep_last", "keep_all": "keep_all"}
+_RELIABILITY = {1: "reliable", 2: "best_effort", "reliable": "reliable", "best_effort": "best_effort"}
+_DURABILITY = {1: "transient_local", 2: "volatile", "transient_local": "transient_local", "volatile": "volatile"}
+
+
+def qos_from_offered(profiles, default: QosSpec = LOCKSTEP_QOS) -> QosSpec:
+    """The QoS to republish a topic with, from the ``offered_qos_profiles`` recorded for it (a list of
+    mappings, integer or named enums), the inverse of :func:`rosbags_qos`.
+
+    One offer is taken as it is. Several publishers offering different profiles are merged so that
+    every subscriber any of them matched still matches: reliable and transient-local only when every
+    offer is, keep-all when any offer is, the deepest keep-last depth. A policy left at the system
+    default (0) or unknown takes ``default``'s value; so does a missing or empty list.
+    """
+    offers = [p for p in profiles or () if isinstance(p, dict)]
+    if not offers:
+        return default
+
+    def policy(table, key, fallback):
+        return [table.get(offer.get(key), fallback) for offer in offers]
+
+    reliabilities = policy(_RELIABILITY, "reliability", default.reliability)
+    durabilities = policy(_DURABILITY, "durability", default.durability)
+    histories = policy(_HISTORY, "history", default.history)
+    depths = [d for d in (offer.get("depth") for offer in offers) if isinstance(d, int) and d > 0]
+    return QosSpec(
+        reliability="reliable" if all(r == "reliable" for r in reliabilities) else "best_effort",
+        durability="transient_local" if all(d == "transient_local" for d in durabilities) else "volatile",
+        history="keep_all" if "keep_all" in histories else "keep_last",
+        depth=max(depths) if depths else default.depth,
     )
 
 

@@ -4,6 +4,8 @@
     quad bag export RUN_OR_BAG --format csv|npz [-o OUT]
     quad bag recover BAG [-o PATH]
     quad plot RUN_OR_BAG [RUN_OR_BAG ...] [-o DIR] [--labels LABEL ...]
+    quad replay RUN_OR_BAG [--rate R] [--loop] [--topics T ...] [--clock [HZ]] ...   (quad_bringup.replay)
+    quad replay --check NODE RUN [--set NODE.PARAM=VALUE ...] [--tolerance TOL]    (quad_bringup.replay_check)
 
 RUN_OR_BAG is a run directory (``runs/<id>``), a bag directory or an ``.mcap`` file (``plot`` also takes an
 exported ``.npz``). Each handler returns the exit code: 0 done, 2 bad input (the reason on stderr).
@@ -94,8 +96,48 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def cmd_replay(args) -> int:
+    """``quad replay``: play a bag (exit 0 done, 2 bad input, 3 interrupted or not all acknowledged), or
+    with ``--check`` a controller regression (quad_bringup.replay_check: 0 match, 1 mismatch)."""
+    if args.check is not None:
+        from quad_bringup.replay_check import cmd_check
+
+        playback = {"--rate": args.rate != 1.0, "--loop": args.loop, "--topics": args.topics,
+                    "--exclude-topics": args.exclude_topics, "--remap": args.remap,
+                    "--start-offset": args.start_offset, "--start-paused": args.start_paused,
+                    "--clock": args.clock is not None, "--wait-for-subscribers": args.wait_for_subscribers,
+                    "--domain-id": args.domain_id is not None}
+        given = [name for name, value in playback.items() if value]
+        if given:
+            return _fail(ValueError(f"{', '.join(given)}: playback options do not apply with --check (it feeds the "
+                                    f"node every recorded input, tick by tick, in a domain of its own)"))
+        return cmd_check(args)
+    from quad_bringup.bag_tools import BagError
+    from quad_bringup.replay import Player, PlayOptions, format_report, load_recording
+
+    if args.set:
+        return _fail(ValueError("--set only applies with --check (a replay sends recorded messages unchanged)"))
+    options = PlayOptions(rate=args.rate, loop=args.loop, topics=args.topics, exclude_topics=args.exclude_topics,
+                          remap=args.remap, start_offset_s=args.start_offset, start_paused=args.start_paused,
+                          clock_hz=args.clock, wait_for_subscribers=args.wait_for_subscribers,
+                          keyboard=not args.disable_keyboard_controls)
+    try:
+        player = Player(load_recording(args.path), options, log=lambda text: print(text, file=sys.stderr, flush=True))
+        if args.domain_id is not None:
+            from quad_bringup.dds import applied_environment, graph_environment
+
+            with applied_environment(graph_environment(args.domain_id)):
+                report = player.run()
+        else:
+            report = player.run()
+    except (BagError, ValueError) as err:
+        return _fail(err)
+    print(format_report(report))
+    return 0 if not report.interrupted and report.acknowledged else 3
+
+
 def add_commands(subparsers) -> None:
-    """Register ``bag`` (info, export, recover) and ``plot`` on ``quad``'s subparsers."""
+    """Register ``bag`` (info, export, recover), ``plot`` and ``replay`` on ``quad``'s subparsers."""
     bag = subparsers.add_parser("bag", help="inspect, export and recover recorded bags",
                                 description="Inspect, export and recover recorded runs (rosbag2 layout, MCAP).")
     verbs = bag.add_subparsers(dest="bag_command", required=True, metavar="{info,export,recover}")
@@ -128,6 +170,44 @@ def add_commands(subparsers) -> None:
     plot.add_argument("--labels", nargs="+", metavar="LABEL", default=None,
                       help="legend names of the runs, one per RUN_OR_BAG (default: run ids)")
     plot.set_defaults(handler=cmd_plot)
+
+    replay = subparsers.add_parser(
+        "replay", help="republish a recorded run with its timing and QoS, or --check a controller against it",
+        description="Republish a bag's messages (raw CDR) with their recorded timing and QoS, like `ros2 bag "
+                    "play`; with --check NODE, run that controller node on the recorded inputs and compare "
+                    "its outputs with the recorded ones. Give RUN_OR_BAG first: --clock and --topics take "
+                    "optional or several values.")
+    replay.add_argument("path", metavar="RUN_OR_BAG", help="run directory, bag directory or .mcap file")
+    replay.add_argument("-r", "--rate", type=float, default=1.0, help="playback speed factor (default 1)")
+    replay.add_argument("-l", "--loop", action="store_true", help="play again from the start when done (Ctrl-C "
+                        "stops)")
+    replay.add_argument("--topics", nargs="+", metavar="TOPIC", default=None, help="play only these topics")
+    replay.add_argument("--exclude-topics", nargs="+", metavar="TOPIC", default=None, help="play all but these")
+    replay.add_argument("-m", "--remap", action="append", default=[], metavar="FROM:=TO",
+                        help="publish topic FROM under the name TO; repeatable")
+    replay.add_argument("--start-offset", type=float, default=0.0, metavar="SECONDS",
+                        help="start this many seconds (of recorded time) after the first message")
+    replay.add_argument("-p", "--start-paused", action="store_true",
+                        help="start paused; resume with the space key or the ~/resume (or ~/toggle_paused) "
+                             "service of node quad_replay")
+    replay.add_argument("--clock", type=float, nargs="?", const=40.0, default=None, metavar="HZ",
+                        help="publish /clock at HZ (default 40) from the replay's time, instead of the bag's /clock")
+    replay.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
+                        help="before the first message, wait (up to 30 s) until every topic has N subscribers")
+    replay.add_argument("--disable-keyboard-controls", action="store_true", help="no space-to-pause on a terminal")
+    replay.add_argument("--domain-id", type=int, default=None, metavar="ID",
+                        help="DDS domain ID with the loopback-only profile (default: the environment's "
+                             "ROS_DOMAIN_ID and DDS settings)")
+    check = replay.add_argument_group("controller regression (--check)")
+    check.add_argument("--check", metavar="NODE", default=None,
+                       help="altitude, position, observer, attitude or reference (or the node's full name)")
+    check.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+                       help="override one of the checked node's parameters (as `quad run --set`); repeatable")
+    check.add_argument("--tolerance", type=float, default=1e-9,
+                       help="largest absolute difference per field that still counts as a match (default 1e-9)")
+    check.add_argument("--timeout", type=float, default=20.0, metavar="SECONDS",
+                       help="give up when the node sends nothing new for this long (default 20)")
+    replay.set_defaults(handler=cmd_replay)
 
 
 def main(argv=None) -> int:

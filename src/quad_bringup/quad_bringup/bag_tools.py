@@ -642,7 +642,7 @@ def _published_counts(run_dir: Path | None) -> dict[str, int] | None:
 
 # -- Info ----------------------------------------------------------------------------------------------
 
-def _parse_qos_text(text: str | None):
+def parse_qos_text(text: str | None):
     try:
         return yaml.safe_load(text) if text else None
     except yaml.YAMLError:
@@ -678,7 +678,7 @@ def bag_info(path: str | Path) -> dict:
             topics.append({"name": tm["name"], "type": tm["type"], "count": int(entry["message_count"]),
                            "serialization_format": tm.get("serialization_format", ""),
                            "type_description_hash": tm.get("type_description_hash", ""),
-                           "offered_qos_profiles": _parse_qos_text(tm.get("offered_qos_profiles"))})
+                           "offered_qos_profiles": parse_qos_text(tm.get("offered_qos_profiles"))})
         info = {"message_count": int(md["message_count"]), "start_ns": start, "duration_ns": duration,
                 "end_ns": start + duration, "storage_identifier": md["storage_identifier"],
                 "ros_distro": md.get("ros_distro"), "version": md.get("version"), "topics": topics,
@@ -712,7 +712,7 @@ def bag_info(path: str | Path) -> dict:
             topics.append({"name": topic, "type": schema.name if schema else tm.get("type", ""), "count": n,
                            "serialization_format": channel.message_encoding,
                            "type_description_hash": tm.get("type_description_hash", ""),
-                           "offered_qos_profiles": _parse_qos_text(channel.metadata.get("offered_qos_profiles"))})
+                           "offered_qos_profiles": parse_qos_text(channel.metadata.get("offered_qos_profiles"))})
         start = st["start_ns"] or 0
         end = st["end_ns"] if st["end_ns"] is not None else start
         info = {"message_count": st["message_count"], "start_ns": start, "duration_ns": end - start,

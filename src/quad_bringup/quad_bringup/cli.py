@@ -2,6 +2,7 @@
 
     quad run [--in-process | --compose] [--scenario NAME|FILE] [--set NODE.PARAM=VALUE ...] [--run-id ID]
     quad bag info|export|recover RUN_OR_BAG ...      quad plot RUN_OR_BAG ...
+    quad replay RUN_OR_BAG [--rate R] [--loop] ...   quad replay --check NODE RUN [--set ...]
     quad param list|get|set|describe NODE ... [--run RUN_DIR]
 
 A run writes ``runs/<run-id>/`` with ``params.yaml`` (the effective parameters of every node) and
@@ -131,7 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        if hasattr(args, "handler"):  # the bag, plot and param commands
+        if hasattr(args, "handler"):  # the bag, plot, replay and param commands
             return args.handler(args)
         if args.command == "run":
             if args.duration is not None:

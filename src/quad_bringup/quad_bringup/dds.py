@@ -58,6 +58,7 @@ run that must reach another machine (hardware in the loop).
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import fcntl
 import os
@@ -252,6 +253,25 @@ def graph_environment(domain_id: int, network: bool = False) -> dict[str, str]:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
         env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(fastdds_profile_path())
     return env
+
+
+@contextlib.contextmanager
+def applied_environment(env: dict[str, str]):
+    """Overlay ``env`` on this process's ``os.environ`` for the ``with`` block (restored afterwards).
+
+    For a tool that joins a domain from its own process (``quad replay``): rcl and Fast DDS read
+    ``ROS_DOMAIN_ID`` and the profile variables when a context and its participant are created.
+    """
+    saved = {key: os.environ.get(key) for key in env}
+    os.environ.update(env)
+    try:
+        yield
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
 
 
 def udp_sockets_of(pid: int) -> list[tuple[str, int]]:

@@ -32,7 +32,6 @@ start if it exists), ``topics`` (string array, optional: restrict to these names
 
 from __future__ import annotations
 
-import importlib
 import json
 import os
 import signal
@@ -48,6 +47,7 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from quad_bringup.bag import DEFAULT_CHUNK_BYTES, BagWriter, stamp_ns_from_cdr
+from quad_common.node_support import message_class
 from quad_common.topics import ALL_TOPICS, BY_NAME, QosSpec, Topic, to_rclpy_qos
 
 READY_FILE = "recorder.ready"
@@ -70,11 +70,6 @@ def _write_json_atomically(path: Path, data: dict) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
     os.replace(tmp, path)  # readers see the old file or the whole new one, never half of it
-
-
-def _message_class(type_name: str):
-    pkg, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
 def subscription_qos(topic: Topic):
@@ -118,7 +113,7 @@ class Recorder(Node):
         self._started = time.monotonic()
         for topic in self.topics:
             self.bag.add_topic(topic.name, topic.type_name, topic.qos)
-            self.create_subscription(_message_class(topic.type_name), topic.name,
+            self.create_subscription(message_class(topic.type_name), topic.name,
                                      self._callback_for(topic.name), subscription_qos(topic), raw=True)
         self.get_logger().info(f"recording {len(self.topics)} topics into {self.output_dir}")
 

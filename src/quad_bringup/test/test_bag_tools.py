@@ -24,7 +24,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 import quad_bringup
 import quad_common
-from quad_bringup import bag_cli, cli
+from quad_bringup import bag_cli
 from quad_bringup.bag import BagWriter
 from quad_bringup.bag_signals import signal_log
 from quad_bringup.bag_tools import BagError, bag_info, export, format_info, recover, resolve_bag
@@ -44,12 +44,9 @@ TICKS = round(DURATION * 500)
 # -- fixtures ----------------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory) -> Path:
+def run_dir(record_graph_run) -> Path:
     """One small graph run for the whole module (about 7 s of start-up, 0.6 s of flight)."""
-    runs = tmp_path_factory.mktemp("runs")
-    code = cli.main(["run", "--duration", str(DURATION), "--runs-dir", str(runs), "--run-id", "r", "--quiet"])
-    assert code == 0, (runs / "r" / "metrics.json").read_text()
-    return runs / "r"
+    return record_graph_run(DURATION)
 
 
 @pytest.fixture(scope="module")
