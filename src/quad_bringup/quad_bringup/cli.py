@@ -3,6 +3,7 @@
     quad run [--in-process | --compose] [--scenario NAME|FILE] [--set NODE.PARAM=VALUE ...] [--run-id ID]
     quad bag info|export|recover RUN_OR_BAG ...      quad plot RUN_OR_BAG ...
     quad param list|get|set|describe NODE ... [--run RUN_DIR]
+    quad compare [--schemes S ...] [--in-process] [--duration S] [--out DIR] [--update-docs]
 
 A run writes ``runs/<run-id>/`` with ``params.yaml`` (the effective parameters of every node) and
 ``metrics.json``; a graph run adds the bag (see quad_bringup.graph_run).
@@ -18,6 +19,7 @@ import time
 from pathlib import Path
 
 from quad_bringup.bag_cli import add_commands as add_bag_commands
+from quad_bringup.compare import add_commands as add_compare_commands
 from quad_bringup.graph_config import SCHEMES, active_controllers, load_run_config
 from quad_bringup.metrics import compute_metrics, metrics_table
 from quad_bringup.param_tool import add_commands as add_param_commands
@@ -95,6 +97,10 @@ def run_in_process(args) -> int:
         **metrics,
     }
     write_json(run_dir / "metrics.json", summary)
+    if getattr(args, "save_signals", False):  # quad compare plots the oracle's runs from this file
+        import numpy as np
+
+        np.savez(run_dir / "signals.npz", **result.log)
     print(metrics_table(metrics))
     print(f"status {result.status} at t = {result.end_time:.3f} s; real-time factor {result.real_time_factor:.1f}")
     print(f"wrote {run_dir}")
@@ -125,13 +131,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress line")
     add_bag_commands(sub)
     add_param_commands(sub)
+    add_compare_commands(sub)
     return parser
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        if hasattr(args, "handler"):  # the bag, plot and param commands
+        if hasattr(args, "handler"):  # the bag, plot, param and compare commands
             return args.handler(args)
         if args.command == "run":
             if args.duration is not None:

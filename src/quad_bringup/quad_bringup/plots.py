@@ -52,10 +52,10 @@ def load_log(path: str | Path) -> tuple[dict, str]:
     return log, context.label
 
 
-def _figure(rows: int, title: str):
+def _figure(rows: int, title: str, dpi: int = _DPI):
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(8.0, max(3.6, 1.9 * rows + 0.8)), dpi=_DPI, layout="constrained")
+    fig = Figure(figsize=(8.0, max(3.6, 1.9 * rows + 0.8)), dpi=dpi, layout="constrained")
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     fig.suptitle(title)
     for ax in axes:
@@ -70,7 +70,7 @@ def _save(fig, out_dir: Path, name: str) -> Path:
     return path
 
 
-def _draw(runs: list[tuple[dict, str]], out_dir: Path, title: str) -> list[Path]:
+def _draw(runs: list[tuple[dict, str]], out_dir: Path, title, dpi: int = _DPI) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     single = len(runs) == 1
     colors = [f"C{i % 10}" for i in range(len(runs))]
@@ -80,7 +80,7 @@ def _draw(runs: list[tuple[dict, str]], out_dir: Path, title: str) -> list[Path]
         return base if single else f"{base} ({run_label})"
 
     def tracking(name, panels, desired_name):
-        fig, axes = _figure(len(panels), title(name))
+        fig, axes = _figure(len(panels), title(name), dpi)
         for ax, (actual, desired, unit) in zip(axes, panels):
             for (log, run_label), color in zip(runs, colors):
                 ax.plot(log["t"], log[actual], color=color, lw=1.3, label=label(actual, run_label))
@@ -91,7 +91,7 @@ def _draw(runs: list[tuple[dict, str]], out_dir: Path, title: str) -> list[Path]
         written.append(_save(fig, out_dir, name))
 
     def errors(name, panels):
-        fig, axes = _figure(len(panels), title(name))
+        fig, axes = _figure(len(panels), title(name), dpi)
         for ax, (axis, unit) in zip(axes, panels):
             for (log, run_label), color in zip(runs, colors):
                 ax.plot(log["t"], tracking_error(log, axis), color=color, lw=1.2, label=run_label)
@@ -107,7 +107,7 @@ def _draw(runs: list[tuple[dict, str]], out_dir: Path, title: str) -> list[Path]
              "desired")
     errors("fig6_yaw_error", [("psi", "rad")])
 
-    fig, axes = _figure(4, title("fig7_control_inputs"))
+    fig, axes = _figure(4, title("fig7_control_inputs"), dpi)
     for ax, (u, unit) in zip(axes, [("u1", "N"), ("u2", "N"), ("u3", "N"), ("u4", "N m")]):
         for (log, run_label), color in zip(runs, colors):
             ax.plot(log["t"], log[u], color=color, lw=1.0, label=run_label)
@@ -116,7 +116,7 @@ def _draw(runs: list[tuple[dict, str]], out_dir: Path, title: str) -> list[Path]
             ax.legend(loc="best", fontsize="small")
     written.append(_save(fig, out_dir, "fig7_control_inputs"))
 
-    fig, axes = _figure(3, title("observer"))
+    fig, axes = _figure(3, title("observer"), dpi)
     for ax, axis in zip(axes, ("phi", "theta", "psi")):
         for (log, run_label), color in zip(runs, colors):
             ax.plot(log["t"], log[f"d_hat_{axis}"], color=color, lw=1.3, label=label(f"d_hat_{axis} (FDO)", run_label))
@@ -150,9 +150,10 @@ def plot_run(path: str | Path, out_dir: str | Path) -> list[Path]:
     return _draw([(log, run_label)], Path(out_dir), lambda name: f"{_TITLES[name]}: {run_label}")
 
 
-def plot_overlay(paths: Sequence[str | Path], out_dir: str | Path, labels: Sequence[str] | None = None) -> list[Path]:
+def plot_overlay(paths: Sequence[str | Path], out_dir: str | Path, labels: Sequence[str] | None = None,
+                 dpi: int = _DPI) -> list[Path]:
     """Write the figures with every run of ``paths`` overlaid; ``labels`` name them in the legends
-    (default: each run's id)."""
+    (default: each run's id); ``dpi`` sets the resolution (quad compare uses 100 for docs/figures)."""
     if not paths:
         raise BagError("no run to plot")
     if labels is not None and len(labels) != len(paths):
@@ -165,4 +166,4 @@ def plot_overlay(paths: Sequence[str | Path], out_dir: str | Path, labels: Seque
     names = [r[1] for r in runs]
     if len(set(names)) != len(names):  # same run ids from different places: number them
         runs = [(log, f"{name} [{i + 1}]") for i, (log, name) in enumerate(runs)]
-    return _draw(runs, Path(out_dir), lambda name: f"{_TITLES[name]}: " + " vs ".join(r[1] for r in runs))
+    return _draw(runs, Path(out_dir), lambda name: f"{_TITLES[name]}: " + " vs ".join(r[1] for r in runs), dpi)

@@ -99,6 +99,28 @@ def test_draws_respect_the_ranges(config):
     assert len(np.unique(d.mass_scale)) == 50
 
 
+def test_a_randomised_member_flies_exactly_its_drawn_values(config, random_batch):
+    """Member m of a randomised batch is the scalar run configured with m's drawn values (disturbance
+    amplitude, frequency and phase per axis, mass and inertia scales, initial state): the draws are what
+    the plant flies, nothing is drawn twice or applied to the wrong axis. Same bound as the unrandomised
+    case above (math vs NumPy round-off)."""
+    spec = dataclasses.replace(RANDOM, initial_attitude_offset_rad=(-0.05, 0.05))
+    batch = simulate_batch(config, spec, size=2, seed=11)
+    d = batch.draws
+    for m in range(2):
+        overrides = [f"plant.disturbance.{name}={[float(v) for v in values[:, m]]}" for name, values in
+                     (("amplitude", d.amplitude), ("frequency_rad_s", d.frequency_rad_s), ("phase_rad", d.phase_rad))]
+        overrides += [f"plant.uncertainty.mass_scale={float(d.mass_scale[m])}",
+                      f"plant.uncertainty.inertia_scale={float(d.inertia_scale[m])}",
+                      f"plant.initial_state={[float(v) for v in d.initial_state[:, m]]}"]
+        scalar = compute_metrics(simulate(load_run_config("paper", DURATION + overrides), message_roundtrip=False).log)
+        for axis in AXES:
+            assert batch.rmse[axis][m] == pytest.approx(scalar["tracking"][axis]["rmse"], rel=1e-9, abs=0.0)
+    # The attitude offsets land on phi, theta, psi; velocities and rates keep the configured 0.001.
+    assert np.all(d.initial_state[6:9] != 0.001)
+    assert np.all(d.initial_state[3:6] == 0.001) and np.all(d.initial_state[9:] == 0.001)
+
+
 def test_same_seed_reproduces_exactly(config, random_batch):
     again = simulate_batch(config, RANDOM, size=3, seed=11)
     _assert_same(random_batch, again)

@@ -1,41 +1,24 @@
-"""Baseline horizontal position laws the paper compares against, in their standard forms (implementation
-notes, section 7; docs/tuning.md for the gains). The same forms as the altitude baselines
-(quad_altitude_ctrl.baselines), per horizontal axis chi in {x, y} with the nominal model's drag b1, b2:
-chi'' = b chi' + V + D (eqs 1-2). Every gain is a pair (x, y).
+"""Baseline horizontal position laws the paper compares against (implementation notes, section 7;
+docs/tuning.md for the gains): the per-axis laws of quad_common.axis_laws, the same ones the altitude
+baselines fly (quad_altitude_ctrl.baselines), once per horizontal axis chi in {x, y} with the nominal
+model's drag b1, b2: chi'' = b chi' + V + D (eqs 1-2). Every gain is a pair (x, y).
 
 Interface (as RBFNNBC): ``reset()``, ``update(x, x_dot, y, y_dot, x_d, x_d_dot, x_d_ddot, y_d, y_d_dot,
 y_d_ddot, dt) -> (Vx, Vy)`` and, for a bumpless runtime switch, ``align((Vx_prev, Vy_prev), x, x_dot, y,
-y_dot, x_d, x_d_dot, x_d_ddot, y_d, y_d_dot, y_d_ddot)``: called with the arguments the first ``update``
-after the switch will get, it seeds each axis's integrator or adaptive state so that this first output
-equals the previous one (or comes as close as the state allows). States advance after use.
+y_dot, x_d, x_d_dot, x_d_ddot, y_d, y_d_dot, y_d_ddot)``, which aligns each axis law (forms, states and
+alignment: quad_common.axis_laws).
 
-* :class:`PositionAB`, adaptive backstepping after [40] (Labbadi and Cherkaoui 2019)::
-
-      e1 = chi - chi_d,  alpha1 = chi_d' - c1 e1,  e2 = chi' - alpha1
-      V  = chi_d'' - c1 (e2 - c1 e1) - b chi' - e1 - c2hat e2,   c2hat' = gamma e2^2, c2hat in [c2(0), c2_max]
-
-  align: c2hat = (rest - V_prev) / e2, clipped to [c2_initial, c2_max]; unchanged where e2 = 0.
-* :class:`PositionISMC`, integral sliding mode after [45]::
-
-      s = e' + k1 e + k2 int(e),   V = chi_d'' - b chi' - k1 e' - k2 e - k3 s - k4 sat(s / phi)
-
-  align: int(e) solved exactly (the output is strictly monotone in it).
-* :class:`PositionPID`, cascaded PID (PX4 style)::
-
-      v_sp = chi_d' - kp_pos e,  ev = v_sp - chi',  V = chi_d'' + kp_vel ev + I - kd_vel dchi'/dt,
-      I' = ki_vel ev clamped to |I| <= integral_limit
-
-  model-free (no drag term); D on the measured velocity by backward difference (0 on the first sample).
-  align: I = V_prev - (the other terms), clamped; the derivative restarts.
+* :class:`PositionAB`: adaptive backstepping after [40] (:class:`quad_common.axis_laws.ABAxis`);
+* :class:`PositionISMC`: integral sliding mode after [45] (:class:`quad_common.axis_laws.ISMCAxis`);
+* :class:`PositionPID`: the PX4-style cascaded PID (:class:`quad_common.axis_laws.PIDAxis`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from quad_common.axis_laws import ABAxis, ISMCAxis, PIDAxis
 from quad_common.mathops import SCALAR
-
-_ALIGN_TINY = 1e-9
 
 
 def _pair(name, value):
@@ -81,31 +64,6 @@ class PositionABGains:
             raise ValueError(f"AB needs c2_initial <= c2_max, got {self.c2_initial} > {self.c2_max}")
 
 
-class _ABAxis:
-    def __init__(self, c1, rate, c2_initial, c2_max, b, ops):
-        self.c1, self.rate, self.c2_initial, self.c2_max, self.b, self.ops = c1, rate, c2_initial, c2_max, b, ops
-        self.c2_hat = c2_initial
-
-    def _terms(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot):
-        c1 = self.c1
-        e1 = chi - chi_d
-        e2 = chi_dot - (chi_d_dot - c1 * e1)
-        return e2, chi_d_ddot - c1 * (e2 - c1 * e1) - self.b * chi_dot - e1
-
-    def update(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot, dt):
-        e2, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
-        v = rest - self.c2_hat * e2
-        self.c2_hat = self.ops.minimum(self.c2_hat + dt * self.rate * e2 * e2, self.c2_max)
-        return v
-
-    def align(self, previous, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot):
-        ops = self.ops
-        e2, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
-        active = abs(e2) > _ALIGN_TINY
-        seeded = ops.clip((rest - previous) / ops.where(active, e2, 1.0), self.c2_initial, self.c2_max)
-        self.c2_hat = ops.where(active, seeded, self.c2_hat)
-
-
 class PositionAB(_TwoAxisLaw):
     """Adaptive backstepping after [40], per horizontal axis."""
 
@@ -115,7 +73,7 @@ class PositionAB(_TwoAxisLaw):
 
     def _make_axes(self):
         g = self.gains
-        return tuple(_ABAxis(g.c1[i], g.adaptation_rate[i], g.c2_initial[i], g.c2_max[i], self.drag[i], self.ops)
+        return tuple(ABAxis(g.c1[i], g.adaptation_rate[i], g.c2_initial[i], g.c2_max[i], self.drag[i], self.ops)
                      for i in range(2))
 
 
@@ -137,34 +95,6 @@ class PositionISMCGains:
             raise ValueError("ISMC needs k1, k2, k3, boundary_layer > 0 and k4 >= 0")
 
 
-class _ISMCAxis:
-    def __init__(self, k1, k2, k3, k4, phi, b, ops):
-        self.k1, self.k2, self.k3, self.k4, self.phi, self.b, self.ops = k1, k2, k3, k4, phi, b, ops
-        self.integral = 0.0
-        self.surface = 0.0
-
-    def _terms(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot):
-        e, e_dot = chi - chi_d, chi_dot - chi_d_dot
-        return e, e_dot, chi_d_ddot - self.b * chi_dot - self.k1 * e_dot - self.k2 * e
-
-    def update(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot, dt):
-        e, e_dot, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
-        s = e_dot + self.k1 * e + self.k2 * self.integral
-        v = rest - self.k3 * s - self.k4 * self.ops.sat(s / self.phi)
-        self.integral = self.integral + dt * e
-        self.surface = s
-        return v
-
-    def align(self, previous, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot):
-        ops = self.ops
-        e, e_dot, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
-        required = rest - previous  # = k3 s + k4 sat(s/phi), strictly increasing in s
-        edge = self.k3 * self.phi + self.k4
-        s = ops.where(abs(required) <= edge, required / (self.k3 + self.k4 / self.phi),
-                      (required - self.k4 * ops.sign(required)) / self.k3)
-        self.integral = (s - e_dot - self.k1 * e) / self.k2
-
-
 class PositionISMC(_TwoAxisLaw):
     """Integral sliding mode after [45], per horizontal axis."""
 
@@ -174,7 +104,7 @@ class PositionISMC(_TwoAxisLaw):
 
     def _make_axes(self):
         g = self.gains
-        return tuple(_ISMCAxis(g.k1[i], g.k2[i], g.k3[i], g.k4[i], g.boundary_layer, self.drag[i], self.ops)
+        return tuple(ISMCAxis(g.k1[i], g.k2[i], g.k3[i], g.k4[i], g.boundary_layer, self.drag[i], self.ops)
                      for i in range(2))
 
 
@@ -201,29 +131,6 @@ class PositionPIDGains:
             raise ValueError("PID needs 0 <= velocity_derivative_gain < 1 (sampled D-term stability)")
 
 
-class _PIDAxis:
-    def __init__(self, kp, kv, ki, kd, limit, ops):
-        self.kp, self.kv, self.ki, self.kd, self.limit, self.ops = kp, kv, ki, kd, limit, ops
-        self.integral = 0.0
-        self.previous_velocity = None
-
-    def _velocity_error(self, chi, chi_dot, chi_d, chi_d_dot):
-        return chi_d_dot - self.kp * (chi - chi_d) - chi_dot
-
-    def update(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot, dt):
-        ev = self._velocity_error(chi, chi_dot, chi_d, chi_d_dot)
-        derivative = 0.0 if self.previous_velocity is None else (chi_dot - self.previous_velocity) / dt
-        v = chi_d_ddot + self.kv * ev + self.integral - self.kd * derivative
-        self.integral = self.ops.clip(self.integral + dt * self.ki * ev, -self.limit, self.limit)
-        self.previous_velocity = chi_dot
-        return v
-
-    def align(self, previous, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot):
-        ev = self._velocity_error(chi, chi_dot, chi_d, chi_d_dot)
-        self.integral = self.ops.clip(previous - chi_d_ddot - self.kv * ev, -self.limit, self.limit)
-        self.previous_velocity = chi_dot
-
-
 class PositionPID(_TwoAxisLaw):
     """Cascaded position P / velocity PID (PX4 style), per horizontal axis."""
 
@@ -233,5 +140,5 @@ class PositionPID(_TwoAxisLaw):
 
     def _make_axes(self):
         g = self.gains
-        return tuple(_PIDAxis(g.position_gain[i], g.velocity_gain[i], g.velocity_integral_gain[i],
+        return tuple(PIDAxis(g.position_gain[i], g.velocity_gain[i], g.velocity_integral_gain[i],
                               g.velocity_derivative_gain[i], g.integral_limit[i], self.ops) for i in range(2))

@@ -1,0 +1,161 @@
+"""Per-axis baseline laws shared by the altitude and the horizontal-position loops.
+
+The altitude channel (eq 3) and each horizontal channel (eqs 1-2) have the same form,
+chi'' = b chi' + V + D, with the nominal model's drag b (b3 for z, b1 and b2 for x and y). The
+baselines the paper compares against act on one such channel, so each is written once here, for one
+axis with scalar gains; quad_altitude_ctrl.baselines flies one axis, quad_position_ctrl.baselines two
+(implementation notes, section 7; docs/tuning.md for the gains).
+
+Interface of every axis law: ``reset()``, ``update(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot, dt) -> V``
+and, for a bumpless runtime switch, ``align(previous, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)``:
+called with the arguments the first ``update`` after the switch will get, it seeds the law's integrator
+or adaptive state so that this first output equals ``previous`` (or comes as close as the state allows).
+States advance after use (forward Euler), so ``align`` followed by ``update`` returns the seeded output.
+Every value may be a scalar or, with ``ops=ARRAY``, an array over batch members.
+
+* :class:`ABAxis`: adaptive backstepping after [40] (Labbadi and Cherkaoui, Aerosp. Sci. Technol. 93
+  (2019) 105306), as the notes give it::
+
+      e1 = chi - chi_d,  alpha1 = chi_d' - c1 e1,  e2 = chi' - alpha1
+      V  = chi_d'' - c1 (e2 - c1 e1) - b chi' - e1 - c2hat e2,   c2hat' = gamma e2^2
+
+  The closed loop is e1' = e2 - c1 e1, e2' = -e1 - c2hat e2 + D. c2hat only grows; it starts at
+  ``c2_initial`` (the notes measured the literal start at 0 badly detuned) and is clipped at ``c2_max``.
+  align: c2hat = (rest - V_prev) / e2, clipped to [c2_initial, c2_max] (exact inside the range,
+  otherwise the closest achievable output); unchanged where e2 = 0, where c2hat does not act.
+* :class:`ISMCAxis`: integral sliding mode after [45] (not identified; the notes' standard form)::
+
+      s = e' + k1 e + k2 int(e),   V = chi_d'' - b chi' - k1 e' - k2 e - k3 s - k4 sat(s / phi)
+
+  so that s' = -k3 s - k4 sat(s/phi) + D. align: the output is strictly decreasing in int(e), so the
+  value that reproduces V_prev always exists and is exact (s from the inverse of k3 s + k4 sat(s/phi),
+  then int(e) = (s - e' - k1 e) / k2).
+* :class:`PIDAxis`: the cascaded PID practitioners fly (PX4's multicopter position controller)::
+
+      v_sp = chi_d' - kp_pos e                           position P -> velocity setpoint
+      ev   = v_sp - chi'
+      V    = chi_d'' + kp_vel ev + I - kd_vel dchi'/dt     velocity PID -> acceleration (+ feedforward)
+      I'   = ki_vel ev, |I| <= integral_limit              anti-windup: the integrator is clamped
+
+  The derivative acts on the measured velocity (no setpoint kick), by a backward difference over the
+  sample (0 on the first sample). Model-free, as practitioners use it: no drag term. align: I = V_prev
+  minus the other terms, clamped to the limit (exact inside it); the derivative restarts.
+"""
+
+from __future__ import annotations
+
+from quad_common.mathops import SCALAR
+
+# Below this |regressor| an adaptive gain has no effect on the output, so align leaves it alone.
+ALIGN_TINY = 1e-9
+
+
+def seeded_gain(ops, current, base, previous_output, regressor, low, high):
+    """The adaptive gain k in ``output = base - k * regressor`` that reproduces ``previous_output``,
+    clipped to [low, high] (the output is linear in k, so the clipped value is the closest achievable);
+    ``current`` where the regressor is (almost) zero and k cannot change the output."""
+    active = abs(regressor) > ALIGN_TINY
+    safe = ops.where(active, regressor, 1.0)
+    return ops.where(active, ops.clip((base - previous_output) / safe, low, high), current)
+
+
+def sliding_value_for(ops, required, k3, k4, phi):
+    """The s that solves k3 s + k4 sat(s / phi) = required (strictly increasing, piecewise linear)."""
+    edge = k3 * phi + k4  # the value at s = phi
+    inside = required / (k3 + k4 / phi)
+    outside = (required - k4 * ops.sign(required)) / k3
+    return ops.where(abs(required) <= edge, inside, outside)
+
+
+class ABAxis:
+    """Adaptive backstepping after [40], one axis."""
+
+    def __init__(self, c1, adaptation_rate, c2_initial, c2_max, drag, ops=SCALAR):
+        self.c1, self.adaptation_rate, self.c2_initial, self.c2_max = c1, adaptation_rate, c2_initial, c2_max
+        self.drag, self.ops = drag, ops
+        self.reset()
+
+    def reset(self) -> None:
+        self.c2_hat = self.c2_initial
+
+    def _terms(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot):
+        c1 = self.c1
+        e1 = chi - chi_d
+        e2 = chi_dot - (chi_d_dot - c1 * e1)
+        rest = chi_d_ddot - c1 * (e2 - c1 * e1) - self.drag * chi_dot - e1  # V without -c2hat e2
+        return e2, rest
+
+    def update(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot, dt):
+        e2, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
+        v = rest - self.c2_hat * e2
+        self.c2_hat = self.ops.minimum(self.c2_hat + dt * self.adaptation_rate * e2 * e2, self.c2_max)
+        return v
+
+    def align(self, previous, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot) -> None:
+        e2, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
+        self.c2_hat = seeded_gain(self.ops, self.c2_hat, rest, previous, e2, self.c2_initial, self.c2_max)
+
+
+class ISMCAxis:
+    """Integral sliding mode after [45], one axis."""
+
+    def __init__(self, k1, k2, k3, k4, boundary_layer, drag, ops=SCALAR):
+        self.k1, self.k2, self.k3, self.k4, self.boundary_layer = k1, k2, k3, k4, boundary_layer
+        self.drag, self.ops = drag, ops
+        self.reset()
+
+    def reset(self) -> None:
+        self.integral = 0.0
+        self.surface = 0.0
+
+    def _terms(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot):
+        e, e_dot = chi - chi_d, chi_dot - chi_d_dot
+        rest = chi_d_ddot - self.drag * chi_dot - self.k1 * e_dot - self.k2 * e  # V without the s terms
+        return e, e_dot, rest
+
+    def update(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot, dt):
+        e, e_dot, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
+        s = e_dot + self.k1 * e + self.k2 * self.integral
+        v = rest - self.k3 * s - self.k4 * self.ops.sat(s / self.boundary_layer)
+        self.integral = self.integral + dt * e
+        self.surface = s
+        return v
+
+    def align(self, previous, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot) -> None:
+        e, e_dot, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
+        s = sliding_value_for(self.ops, rest - previous, self.k3, self.k4, self.boundary_layer)
+        self.integral = (s - e_dot - self.k1 * e) / self.k2
+
+
+class PIDAxis:
+    """Cascaded position P / velocity PID (PX4 style), one axis."""
+
+    def __init__(self, position_gain, velocity_gain, velocity_integral_gain, velocity_derivative_gain,
+                 integral_limit, ops=SCALAR):
+        self.position_gain, self.velocity_gain = position_gain, velocity_gain
+        self.velocity_integral_gain, self.velocity_derivative_gain = velocity_integral_gain, velocity_derivative_gain
+        self.integral_limit, self.ops = integral_limit, ops
+        self.reset()
+
+    def reset(self) -> None:
+        self.integral = 0.0  # in acceleration units (the I term itself)
+        self.previous_velocity = None
+
+    def _velocity_error(self, chi, chi_dot, chi_d, chi_d_dot):
+        velocity_setpoint = chi_d_dot - self.position_gain * (chi - chi_d)
+        return velocity_setpoint - chi_dot
+
+    def update(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot, dt):
+        ev = self._velocity_error(chi, chi_dot, chi_d, chi_d_dot)
+        derivative = 0.0 if self.previous_velocity is None else (chi_dot - self.previous_velocity) / dt
+        v = chi_d_ddot + self.velocity_gain * ev + self.integral - self.velocity_derivative_gain * derivative
+        self.integral = self.ops.clip(self.integral + dt * self.velocity_integral_gain * ev, -self.integral_limit,
+                                      self.integral_limit)
+        self.previous_velocity = chi_dot
+        return v
+
+    def align(self, previous, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot) -> None:
+        ev = self._velocity_error(chi, chi_dot, chi_d, chi_d_dot)
+        self.integral = self.ops.clip(previous - chi_d_ddot - self.velocity_gain * ev, -self.integral_limit,
+                                      self.integral_limit)
+        self.previous_velocity = chi_dot
