@@ -14,15 +14,16 @@ terminating NUL) and its bytes; a sequence is a uint32 count and its elements. X
 ``00 07``) caps alignment at 4 bytes; the big-endian forms (``00 00``, ``00 06``) are read as well, since
 rosbags and other writers produce them.
 
-Each decoder returns ``(stamp_ns, values)``; anything malformed raises :class:`CdrError` naming what
-is wrong, so a node can reject the message instead of crashing.
+Each decoder returns ``(stamp_ns, values)``, the values flat and in the order of the message's field
+table in ``quad_common.validation`` (so they are checked as they are); anything malformed raises
+:class:`CdrError` naming what is wrong, so a node can reject the message instead of crashing.
 """
 
 from __future__ import annotations
 
 import struct
 
-from quad_common.frames import OdometryFields, ReferenceSample, quaternion_to_yaw
+from quad_common.frames import OdometryFields
 
 NS = 1_000_000_000
 
@@ -106,52 +107,61 @@ def stamp_ns(data) -> int:
     return sec * NS + nanosec
 
 
-def odometry(data) -> tuple[int, OdometryFields]:
-    """nav_msgs/Odometry: pose (position, orientation) and twist (linear, angular) as OdometryFields,
-    the covariances skipped."""
+def odometry(data) -> tuple[int, tuple[float, ...]]:
+    """nav_msgs/Odometry: the 13 values pose.pose.position (3), pose.pose.orientation (x, y, z, w),
+    twist.twist.linear (3), twist.twist.angular (3); the covariances are skipped."""
     r = _Reader(data, "nav_msgs/msg/Odometry")
     ns = r.stamp()
     r.skip_string()  # header.frame_id
     r.skip_string()  # child_frame_id
     v = r.doubles(7 + 36 + 6 + 36)  # pose.pose, pose.covariance, twist.twist, twist.covariance (read
     # to its end, so a message cut short is refused rather than half used)
-    return ns, OdometryFields(v[0:3], v[3:7], v[43:46], v[46:49])
+    return ns, v[0:7] + v[43:49]
+
+
+def odometry_fields(values) -> OdometryFields:
+    """The 13 values of :func:`odometry` as OdometryFields."""
+    return OdometryFields(values[0:3], values[3:7], values[7:10], values[10:13])
 
 
 def vector3_stamped(data) -> tuple[int, tuple[float, float, float]]:
-    """geometry_msgs/Vector3Stamped: (x, y, z)."""
+    """geometry_msgs/Vector3Stamped: vector (x, y, z)."""
     r = _Reader(data, "geometry_msgs/msg/Vector3Stamped")
     ns = r.stamp()
     r.skip_string()
     return ns, r.doubles(3)
 
 
-def accel_stamped(data) -> tuple[int, tuple[float, ...]]:
-    """geometry_msgs/AccelStamped: (linear x, y, z, angular x, y, z)."""
+def accel_stamped(data) -> tuple[int, tuple[float, float, float]]:
+    """geometry_msgs/AccelStamped: accel.linear (x, y, z), what the graph's virtual commands use (the
+    angular part is read, so a short message is refused, and dropped)."""
     r = _Reader(data, "geometry_msgs/msg/AccelStamped")
     ns = r.stamp()
     r.skip_string()
-    return ns, r.doubles(6)
+    return ns, r.doubles(6)[:3]
 
 
 def wrench_stamped(data) -> tuple[int, tuple[float, ...]]:
-    """geometry_msgs/WrenchStamped: (force x, y, z, torque x, y, z)."""
+    """geometry_msgs/WrenchStamped: wrench.force (x, y, z), wrench.torque (x, y, z)."""
     r = _Reader(data, "geometry_msgs/msg/WrenchStamped")
     ns = r.stamp()
     r.skip_string()
     return ns, r.doubles(6)
 
 
-def reference_points(data) -> tuple[int, list[ReferenceSample]]:
+def reference_points(data) -> tuple[int, list[tuple[float, ...]]]:
     """trajectory_msgs/MultiDOFJointTrajectory as :func:`quad_common.messages.reference_msg` writes it:
-    per point, the first transform, velocity and acceleration (what ``messages.reference_point``
-    reads), as ReferenceSamples. A point without one of them is refused."""
+    per point the 15 values transforms[0].translation (3), transforms[0].rotation (x, y, z, w),
+    velocities[0].linear (3), velocities[0].angular.z, accelerations[0].linear (3),
+    accelerations[0].angular.z (what ``messages.reference_point`` reads; turn them into a
+    ReferenceSample with :func:`quad_common.frames.reference_sample`). A point without a transform,
+    velocity or acceleration is refused."""
     r = _Reader(data, "trajectory_msgs/msg/MultiDOFJointTrajectory")
     ns = r.stamp()
     r.skip_string()  # header.frame_id
     for _ in range(r.count()):  # joint_names
         r.skip_string()
-    samples = []
+    points = []
     for j in range(r.count()):
         n = r.count()
         if n == 0:
@@ -160,12 +170,11 @@ def reference_points(data) -> tuple[int, list[ReferenceSample]]:
         n = r.count()
         if n == 0:
             raise CdrError(f"reference point {j} has no velocity")
-        vel = r.doubles(6 * n)[:6]  # linear, angular
+        vel = r.doubles(6 * n)  # linear, angular
         n = r.count()
         if n == 0:
             raise CdrError(f"reference point {j} has no acceleration")
-        acc = r.doubles(6 * n)[:6]
+        acc = r.doubles(6 * n)
         r._unpack("iI", 8, 4)  # time_from_start: the point's tick comes from its index
-        samples.append(ReferenceSample(t[0], t[1], t[2], quaternion_to_yaw(t[3], t[4], t[5], t[6]),
-                                       vel[0], vel[1], vel[2], vel[5], acc[0], acc[1], acc[2], acc[5]))
-    return ns, samples
+        points.append(t + vel[0:3] + vel[5:6] + acc[0:3] + acc[5:6])
+    return ns, points

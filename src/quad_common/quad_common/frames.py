@@ -178,6 +178,13 @@ def quaternion_to_yaw(qx: float, qy: float, qz: float, qw: float) -> float:
     return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
+def reference_sample(v) -> ReferenceSample:
+    """A reference point's 15 message values (translation x, y, z; rotation x, y, z, w; linear velocity
+    x, y, z; yaw rate; linear acceleration x, y, z; yaw acceleration) as a ReferenceSample."""
+    return ReferenceSample(v[0], v[1], v[2], quaternion_to_yaw(v[3], v[4], v[5], v[6]),
+                           v[7], v[8], v[9], v[10], v[11], v[12], v[13], v[14])
+
+
 def reference_roundtrip(sample):
     """A reference sample as the nodes receive it: psi_d travels as a yaw quaternion; every other value
     is carried as is. Returns a sample of the same type."""

@@ -21,7 +21,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from quad_common.frames import OdometryFields, ReferenceSample, Wrench, quaternion_to_yaw, yaw_to_quaternion
+from quad_common.frames import OdometryFields, ReferenceSample, Wrench, reference_sample, yaw_to_quaternion
 from quad_common.topics import BODY_FRAME, WORLD_FRAME
 
 NS = 1_000_000_000
@@ -110,14 +110,17 @@ def reference_msg(samples, first_ns: int, step_ns: int,
     return msg
 
 
-def reference_point(msg: MultiDOFJointTrajectory, j: int) -> ReferenceSample:
-    """Point j of a reference message."""
+def reference_point_values(msg: MultiDOFJointTrajectory, j: int) -> tuple[float, ...]:
+    """The 15 values of point j (as quad_common.cdr.reference_points reads them from bytes)."""
     point = msg.points[j]
     tr, vel, acc = point.transforms[0], point.velocities[0], point.accelerations[0]
-    r = tr.rotation
-    return ReferenceSample(tr.translation.x, tr.translation.y, tr.translation.z, quaternion_to_yaw(r.x, r.y, r.z, r.w),
-                       vel.linear.x, vel.linear.y, vel.linear.z, vel.angular.z,
-                       acc.linear.x, acc.linear.y, acc.linear.z, acc.angular.z)
+    t, r, v, a = tr.translation, tr.rotation, vel.linear, acc.linear
+    return (t.x, t.y, t.z, r.x, r.y, r.z, r.w, v.x, v.y, v.z, vel.angular.z, a.x, a.y, a.z, acc.angular.z)
+
+
+def reference_point(msg: MultiDOFJointTrajectory, j: int) -> ReferenceSample:
+    """Point j of a reference message."""
+    return reference_sample(reference_point_values(msg, j))
 
 
 def accel_msg(ns: int, x: float, y: float, z: float, out: AccelStamped | None = None) -> AccelStamped:

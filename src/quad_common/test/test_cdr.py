@@ -12,7 +12,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from quad_common import cdr, messages
-from quad_common.frames import OdometryFields, ReferenceSample, Wrench
+from quad_common.frames import OdometryFields, ReferenceSample, Wrench, reference_sample
 
 value = st.floats(allow_nan=False, allow_infinity=False, width=64)
 any_value = st.floats(width=64)  # NaN and inf decode too: rejecting them is the receiver's job
@@ -35,7 +35,7 @@ def test_odometry_matches_rclpy(ns, v, f1, f2):
     got_ns, got = cdr.odometry(data)
     want = messages.odometry_fields(deserialize_message(data, Odometry))
     assert got_ns == ns
-    for a, b in zip(got, want):
+    for a, b in zip(cdr.odometry_fields(got), want, strict=True):
         assert same(a, b)
 
 
@@ -48,7 +48,7 @@ def test_small_stamped_messages_match_rclpy(ns, v, f):
     accel.accel.angular.x, accel.accel.angular.y, accel.accel.angular.z = v[3:]
     data = serialize_message(accel)
     back = deserialize_message(data, AccelStamped).accel
-    assert cdr.accel_stamped(data) == (ns, (back.linear.x, back.linear.y, back.linear.z, *v[3:]))
+    assert cdr.accel_stamped(data) == (ns, (back.linear.x, back.linear.y, back.linear.z))
     wrench = messages.disturbance_msg(ns, v)
     wrench.header.frame_id = f
     data = serialize_message(wrench)
@@ -69,7 +69,11 @@ def test_reference_points_match_messages_reference_point(ns, n, data):
     got_ns, got = cdr.reference_points(raw)
     back = deserialize_message(raw, MultiDOFJointTrajectory)
     assert got_ns == ns
-    assert got == [messages.reference_point(back, j) for j in range(n)]
+    assert got == [messages.reference_point_values(back, j) for j in range(n)]
+    assert [reference_sample(v) for v in got] == [messages.reference_point(back, j) for j in range(n)]
+    finite = [s for s in samples if all(math.isfinite(c) for c in s)]
+    assert all(abs(math.remainder(reference_sample(v).psi - s.psi, 2 * math.pi)) < 1e-9
+               for v, s in zip(got, samples) if s in finite)
 
 
 def test_big_endian_and_xcdr2_layouts_decode():
