@@ -10,6 +10,7 @@ from quad_common.topics import ACCEL_Z
 
 
 class AltitudeNode(OuterLoopNode):
+    safe_output = 0.0  # Vz = 0: the attitude node's eq (9) then asks for hover thrust
     def __init__(self):
         super().__init__("altitude_controller", ALTITUDE_LAWS, ACCEL_Z)
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 from quad_attitude_ctrl.params import ATTITUDE_LAWS, ATTITUDE_SCHEMA, inner_loop_from_params
 from quad_common import messages
 from quad_common.frames import inputs_to_wrench, odometry_to_state
-from quad_common.node_support import QuadNode, TickGate, main_for
+from quad_common.node_support import QuadNode, TickGate, any_unavailable, main_for
 from quad_common.topics import (
     ACCEL_XY,
     ACCEL_Z,
@@ -40,13 +40,19 @@ class AttitudeNode(QuadNode):
                              self.on_tick, realtime=not self.lockstep, trigger="odom")
         for name, topic in (("odom", ODOM), ("estimate", DISTURBANCE_ESTIMATE), ("accel_z", ACCEL_Z),
                             ("accel_xy", ACCEL_XY), ("reference", REFERENCE)):
-            self.subscribe(topic, lambda m, _n=name: self.gate.put(_n, self.tick_of(m), m))
+            self.gate_input(name, topic)
+        # The safe output, until a first command exists: level hover thrust m g with zero torques.
+        model = self.loop.model
+        self.command = (model.mass * model.gravity, 0.0, 0.0, 0.0)
 
     def registry_schema(self):
         return ATTITUDE_SCHEMA
 
     def on_tick(self, k: int, inputs: dict) -> None:
         if self.status is not None:
+            return
+        if any_unavailable(inputs):  # an input rejected before any good one: hold the last command
+            self.publish_command(k)
             return
         if self.apply_switch(k) is not None:
             self.loop.switch_law(self.switcher.active)  # aligned inside, once the setpoint is known
@@ -64,15 +70,18 @@ class AttitudeNode(QuadNode):
         state = odometry_to_state(messages.odometry_fields(inputs["odom"]))
         est = inputs.get("estimate")
         estimate = (est.vector.x, est.vector.y, est.vector.z) if est is not None else (0.0, 0.0, 0.0)
-        command = self.loop.update((state.phi, state.theta, state.psi),
-                                   (state.phi_dot, state.theta_dot, state.psi_dot), self.acceleration,
-                                   (ref.psi, ref.psi_dot, ref.psi_ddot), estimate)
+        self.command = self.loop.update((state.phi, state.theta, state.psi),
+                                        (state.phi_dot, state.theta_dot, state.psi_dot), self.acceleration,
+                                        (ref.psi, ref.psi_dot, ref.psi_ddot), estimate)
+        self.publish_command(k)
+
+    def publish_command(self, k: int) -> None:
         ns = self.timing.tick_time_ns(k)
-        self._wrench_msg = messages.wrench_msg(ns, inputs_to_wrench(self.arm_length, *command),
+        self._wrench_msg = messages.wrench_msg(ns, inputs_to_wrench(self.arm_length, *self.command),
                                                out=self._wrench_msg)
         self.publish(self.pub_wrench, self._wrench_msg)
-        self._setpoint_msg = messages.vector3_msg(ns, WORLD_FRAME, *self.loop.setpoint.angles,
-                                                  out=self._setpoint_msg)
+        angles = self.loop.setpoint.angles if self.loop.setpoint is not None else (0.0, 0.0, 0.0)
+        self._setpoint_msg = messages.vector3_msg(ns, WORLD_FRAME, *angles, out=self._setpoint_msg)
         self.publish(self.pub_setpoint, self._setpoint_msg)
         self.progress(k)
 

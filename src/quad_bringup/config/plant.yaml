@@ -30,3 +30,10 @@ plant:
       max_abs_position_m: 50.0    # chosen: the paper's references stay within 1 m
       max_rate_rad_s: 50.0        # chosen: Euler-angle rate bound, far above a tracking flight's rates
       max_speed_m_s: 50.0         # chosen: the paper's references need about 1 m/s
+    failsafe:                     # chosen: what the plant does when the command stops (docs/faults.md)
+      deadline_s: 2.0             # chosen: wall clock; above the nodes' 1 s stall report, far above a tick
+                                  #   on a loaded 2-core machine, below graph.input_timeout_s (5 s)
+      hold_s: 0.05                # chosen: hold the last command 50 ms (sim time): held torques spin the
+                                  #   vehicle up; 0.5 s of hold ended a run in tilt_limit (docs/faults.md)
+      hover_s: 0.5                # chosen: then 0.5 s of level hover thrust m g, zero torques (which leave the
+                                  #   paper's 2 rad/s^2 disturbance unopposed: about 0.25 rad of tilt); then node_lost

@@ -3,6 +3,7 @@
     quad run [--in-process | --compose] [--scenario NAME|FILE] [--set NODE.PARAM=VALUE ...] [--run-id ID]
     quad bag info|export|recover RUN_OR_BAG ...      quad plot RUN_OR_BAG ...
     quad param list|get|set|describe NODE ... [--run RUN_DIR]
+    quad faults [--only FAULT ...]                  (the fault-injection suite, a table of outcomes)
 
 A run writes ``runs/<run-id>/`` with ``params.yaml`` (the effective parameters of every node) and
 ``metrics.json``; a graph run adds the bag (see quad_bringup.graph_run).
@@ -18,6 +19,7 @@ import time
 from pathlib import Path
 
 from quad_bringup.bag_cli import add_commands as add_bag_commands
+from quad_bringup.faults import add_commands as add_fault_commands
 from quad_bringup.graph_config import SCHEMES, active_controllers, load_run_config
 from quad_bringup.metrics import compute_metrics, metrics_table
 from quad_bringup.param_tool import add_commands as add_param_commands
@@ -125,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress line")
     add_bag_commands(sub)
     add_param_commands(sub)
+    add_fault_commands(sub)
     return parser
 
 

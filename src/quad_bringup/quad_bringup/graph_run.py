@@ -11,6 +11,14 @@ Order of events:
 6. the nodes are stopped (plant and controllers first, the recorder last so it drains), and
    ``metrics.json`` is computed from the bag and the nodes' exit summaries.
 
+A process that dies (docs/faults.md): a graph node that exits once the plant is ticking is recorded
+(name, exit code or signal, wall time) and the plant is left to run its failsafe, which ends the run
+with ``node_lost`` (bounded: the supervisor stops waiting after the failsafe's deadline and phases plus
+``graph.input_timeout_s``); before the plant ticks it ends the run at once (``node_exited:<name>``).
+The plant dying ends the run with ``plant_lost``; the recorder dying with ``recorder_lost`` (its bag is
+left for ``quad bag recover``). ``metrics.json`` lists these under ``deaths``, with the simulation time
+the graph had reached.
+
 ``--compose`` replaces steps 4 and 6's processes by one: quad_bringup.container runs the recorder and
 the six nodes under one executor (same topics, same handshake), stops them itself when the run ends,
 and is stopped like the recorder (SIGINT, then its drain) on Ctrl-C.
@@ -19,6 +27,7 @@ and is stopped like the recorder (SIGINT, then its drain) on Ctrl-C.
 from __future__ import annotations
 
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -33,6 +42,7 @@ from quad_bringup.metrics import compute_metrics, metrics_table
 from quad_bringup.recorder_node import read_summary, wait_until_ready
 from quad_common.params import dump_parameter_file
 from quad_common.shared_params import model_from_params, timing_from_params
+from quad_common.validation import Bounds
 
 MODULES = {
     "plant": "quad_plant.plant_node",
@@ -57,7 +67,7 @@ def write_node_parameters(config, run_dir: Path, mode: str) -> Path:
     return path
 
 
-def _read_json(path: Path):
+def read_json(path: Path):
     try:
         return json.loads(path.read_text())
     except (OSError, ValueError):
@@ -101,8 +111,12 @@ def run_graph(args) -> int:
             for spec in NODES:
                 group.start(spec.name, [python, "-m", MODULES[spec.name], "--ros-args", "--params-file",
                                         str(params_file)], env=env)
+        run_info["processes"] = {name: group.pid(name) for name in group.names}  # for tools (quad faults)
+        write_json(run_dir / "run.json", run_info)
+        deaths: list[dict] = []
         try:
-            status, detail, tick_start = _supervise(group, run_dir, duration, args.quiet)
+            status, detail, tick_start = _supervise(group, run_dir, duration, args.quiet, deaths,
+                                                    _failsafe_budget_s(plant_values))
         except KeyboardInterrupt:
             status, detail = "interrupted", "Ctrl-C"
             print("\nquad: interrupted; stopping the graph cleanly", file=sys.stderr)
@@ -115,30 +129,76 @@ def run_graph(args) -> int:
         exit_codes = {name: group.returncode(name) for name in group.names}
         write_json(run_dir / "run.json", {**run_info, "finished": True})
     wall_total = time.monotonic() - wall_start
-    return _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args, compose)
+    return _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args, compose,
+                   deaths)
 
 
-def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool):
-    """Wait for the plant to end the run; watch for nodes that die. Returns (status, detail, t_start)."""
+def _failsafe_budget_s(plant_values) -> float:
+    """Wall time the supervisor gives the plant, after a node died, to end the run itself: the failsafe's
+    deadline, its two phases (simulation time, run at about real time) and the input deadline as slack."""
+    return (plant_values["failsafe.deadline_s"] + plant_values["failsafe.hold_s"] + plant_values["failsafe.hover_s"]
+            + plant_values["graph.input_timeout_s"])
+
+
+def describe_exit(code: int) -> str:
+    """'killed by SIGKILL' for a negative return code, 'exited with N' otherwise."""
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exited with {code}"
+
+
+def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool, deaths: list[dict],
+               failsafe_budget_s: float = 0.0):
+    """Wait for the plant to end the run; watch for processes that die (recorded into ``deaths``).
+    Returns (status, detail, t_start)."""
     nodes_dir = run_dir / "nodes"
     last_print = 0.0
     tick_start = None
     composed = CONTAINER in group.names
     plant_log = group.log_path(CONTAINER if composed else "plant")
+    wall0 = time.monotonic()
+    plant_ticking = False
+    give_up_at = None  # set when a node died while the plant ticks: the plant's failsafe must end the run
     while True:
         exited = dict(group.poll())
+        now = time.monotonic()
+        for name, code in exited.items():
+            # A death: killed by a signal, or gone without its exit summary (a crash, the recorder).
+            died = code < 0 or name == "recorder" or not (nodes_dir / f"{name}.json").exists()
+            if died and name not in {d["process"] for d in deaths}:
+                deaths.append({"process": name, "returncode": code, "how": describe_exit(code),
+                               "wall_s": round(now - wall0, 3)})
         if composed and CONTAINER in exited:
             return (*_container_outcome(group, nodes_dir, exited[CONTAINER]), tick_start)
         if "plant" in exited:
-            summary = _read_json(nodes_dir / "plant.json") or {}
-            return summary.get("status", f"plant_exit_{exited['plant']}"), summary.get("detail", ""), tick_start
+            summary = read_json(nodes_dir / "plant.json") or {}
+            code = exited["plant"]
+            if summary:
+                return summary.get("status", f"plant_exit_{code}"), summary.get("detail", ""), tick_start
+            status = "plant_lost" if code < 0 else f"plant_exit_{code}"
+            return status, f"plant {describe_exit(code)}", tick_start
+        if "recorder" in exited:
+            how = f"recorder {describe_exit(exited['recorder'])}"
+            recorder = read_json(run_dir / "recorder.json") or {}
+            if recorder.get("error"):  # it failed and said why (a write error: a full disk)
+                reason = recorder["error"].strip().splitlines()[-1]
+                return "recorder_failed", f"{how}: {reason}; the bag's completed chunks survive", tick_start
+            return ("recorder_lost", f"{how}; the bag's completed chunks survive: quad bag recover "
+                    f"{run_dir / 'bag'}", tick_start)
+        if not plant_ticking:
+            plant_ticking = bool(_log_lines(plant_log, "started:"))
         others = {n: c for n, c in exited.items() if n != "plant"}
         if others:
             name, code = next(iter(others.items()))
-            summary = _read_json(nodes_dir / f"{name}.json") or {}
-            detail = summary.get("detail") or group.tail(name, 5)
-            return f"node_exited:{name}", f"{name} exited with {code}: {detail}", tick_start
-        now = time.monotonic()
+            if plant_ticking and give_up_at is None:
+                give_up_at = now + failsafe_budget_s  # the plant notices and runs its failsafe
+            if not plant_ticking or now >= give_up_at:
+                summary = read_json(nodes_dir / f"{name}.json") or {}
+                detail = summary.get("detail") or group.tail(name, 5)
+                return f"node_exited:{name}", f"{name} {describe_exit(code)}: {detail}", tick_start
         if not quiet and now - last_print > 0.5:
             last_print = now
             line = _progress_line(plant_log)
@@ -151,7 +211,7 @@ def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool)
 
 def _container_outcome(group: ProcessGroup, nodes_dir: Path, code: int) -> tuple[str, str]:
     """(status, detail) of a composed run, from the summaries its nodes wrote before it exited."""
-    summaries = {spec.name: _read_json(nodes_dir / f"{spec.name}.json") or {} for spec in NODES}
+    summaries = {spec.name: read_json(nodes_dir / f"{spec.name}.json") or {} for spec in NODES}
     plant = summaries["plant"]
     if plant.get("status", "stopped") != "stopped":
         return plant["status"], plant.get("detail", "")
@@ -161,23 +221,41 @@ def _container_outcome(group: ProcessGroup, nodes_dir: Path, code: int) -> tuple
     return f"container_exit_{code}", group.tail(CONTAINER, 5)
 
 
-def _progress_line(plant_log: Path) -> str:
-    """The plant's last progress line (it logs 'progress t=... rtf=...')."""
+def _death_sim_time(process: str, summaries: dict, timing) -> float | None:
+    """Simulation time the graph had reached when ``process`` died: for a node, the tick the plant's
+    failsafe started at (the first tick the graph could not complete), else the plant's end; for the
+    plant, the last tick any surviving node completed."""
+    plant = summaries.get("plant") or {}
+    if process != "plant":
+        if plant.get("failsafe"):
+            return plant["failsafe"]["time_s"]
+        return plant.get("end_time_s")
+    ticks = [s.get("last_tick", -1) for n, s in summaries.items() if s and n != "plant"]
+    return timing.tick_time(max(ticks)) if ticks and max(ticks) >= 0 else None
+
+
+def _log_lines(log: Path, word: str, tail_bytes: int = 2000) -> list[str]:
+    """The lines holding ``word`` among the last ``tail_bytes`` of a log."""
     try:
-        with plant_log.open("rb") as f:
+        with log.open("rb") as f:
             f.seek(0, 2)
             size = f.tell()
-            f.seek(max(0, size - 2000))
-            lines = [ln for ln in f.read().decode(errors="replace").splitlines() if "progress" in ln]
+            f.seek(max(0, size - tail_bytes))
+            return [ln for ln in f.read().decode(errors="replace").splitlines() if word in ln]
     except OSError:
-        return ""
+        return []
+
+
+def _progress_line(plant_log: Path) -> str:
+    """The plant's last progress line (it logs 'progress t=... rtf=...')."""
+    lines = _log_lines(plant_log, "progress")
     return lines[-1].split("progress", 1)[1].strip() if lines else ""
 
 
 def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args,
-            compose=False) -> int:
+            compose=False, deaths=()) -> int:
     nodes_dir = run_dir / "nodes"
-    summaries = {p.stem: _read_json(p) for p in sorted(nodes_dir.glob("*.json"))}
+    summaries = {p.stem: read_json(p) for p in sorted(nodes_dir.glob("*.json"))}
     recorder = None
     try:
         recorder = read_summary(run_dir / "bag")
@@ -198,7 +276,15 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
     result["messages"] = {topic: {"published": published.get(topic, 0), "recorded": counts.get(topic, 0)}
                           for topic in sorted(set(published) | set(counts))}
     result["messages_lost"] = sum(max(0, v["published"] - v["recorded"]) for v in result["messages"].values())
+    if "bag_error" in result:  # nothing could be counted: not "everything lost"
+        result["messages_lost"] = None
+        result["messages_lost_note"] = f"the bag has no index; count after: quad bag recover {bag_dir}"
+    # A process that died wrote no summary: what it published is unknown, so its topics are not in the count.
+    result["unaccounted_publishers"] = sorted(n for n in exit_codes if n in MODULES and not summaries.get(n))
+    result["rejected_inputs"] = {name: s["rejected"] for name, s in summaries.items() if s and s.get("rejected")}
     plant = summaries.get("plant") or {}
+    result["failsafe"] = plant.get("failsafe")
+    result["deaths"] = [dict(d, sim_time_s=_death_sim_time(d["process"], summaries, timing)) for d in deaths]
     end_time = plant.get("end_time_s", 0.0)
     result["end_time_s"] = end_time
     result["ticks"] = plant.get("ticks", 0)
@@ -211,12 +297,15 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
         try:
             realtime = config.node("plant")["graph.mode"] == "realtime"
             log = signal_log(bag_dir, timing, model_from_params(config.node("plant")).arm_length,
-                             ticks=plant.get("ticks") or None, hold_missing=realtime)
+                             ticks=plant.get("ticks") or None, hold_missing=realtime,
+                             bounds=Bounds.from_params(config.node("plant")))
             if log["t"].size:
                 metrics = compute_metrics(log)
                 result.update(metrics)
         except IncompleteBag as err:
             result["metrics_error"] = str(err)
+        except Exception as err:  # metrics are a by-product: metrics.json must still be written
+            result["metrics_error"] = f"{type(err).__name__}: {err}"
     write_json(run_dir / "metrics.json", result)
     if not args.quiet:
         print(file=sys.stderr)
@@ -225,5 +314,11 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
     rtf = result.get("real_time_factor")
     print(f"status {status} at t = {end_time:.3f} s" + (f" ({detail})" if detail else "") +
           (f"; real-time factor {rtf:.2f}" if rtf else "") + f"; wall {wall_total:.1f} s including start-up")
-    print(f"messages lost: {result['messages_lost']}; wrote {run_dir}")
+    for death in result["deaths"]:
+        t = death["sim_time_s"]
+        print(f"process {death['process']} {death['how']} {death['wall_s']:.1f} s after start"
+              + (f", at simulation time {t:.3f} s" if t is not None else ""))
+    print(f"messages lost: {result['messages_lost'] if result['messages_lost'] is not None else 'unknown'}"
+          + (f" (not counted: {', '.join(result['unaccounted_publishers'])} died without a summary)"
+             if result["unaccounted_publishers"] else "") + f"; wrote {run_dir}")
     return 0 if status == "completed" and result["messages_lost"] == 0 else 3

@@ -10,7 +10,15 @@ itself delivered reliably); the plant starts ticking once every node of the run 
 publishers are connected.
 
 Deadlines run on the wall clock (a steady-time timer), so a node notices a dead peer even though
-simulation time has stopped.
+simulation time has stopped. A lockstep node stalled for ``STALL_REPORT_FRACTION`` of
+``graph.input_timeout_s`` says so once on /diagnostics (``waiting``, with the topics it lacks): the plant
+follows these reports to name the node that stopped (docs/faults.md).
+
+Bad input: every subscription to a topic of quad_common.validation's table checks each message
+(NaN, infinity, absurd magnitude, broken structure). A rejected message is counted, reported on
+/diagnostics (level warn, ``rejected_input``) and replaced, for the tick it was stamped with, by the
+input's last good message, or by ``UNAVAILABLE`` when there is none yet (the node then publishes its
+safe output). It never reaches a law.
 """
 
 from __future__ import annotations
@@ -31,12 +39,26 @@ from rclpy.task import Future
 
 from quad_common import messages
 from quad_common.params import ParameterError, ParamSchema
-from quad_common.shared_params import SHARED_SCHEMA, timing_from_params
+from quad_common.shared_params import SHARED_SCHEMA, STALL_REPORT_FRACTION, timing_from_params
 from quad_common.topics import DIAGNOSTICS, Topic, to_rclpy_qos
+from quad_common.validation import TOPIC_FIELDS, Bounds, MessageCheck
 
 EXIT_OK = 0
 EXIT_PARAMETERS = 2
 EXIT_FAULT = 4
+
+#: Rejections reported on /diagnostics per topic: the first ones, then every REPORT_EVERY-th (all are counted).
+REPORT_FIRST, REPORT_EVERY = 10, 100
+
+
+class _Unavailable:
+    """Stands in a tick's inputs for an input whose message was rejected before any good one came."""
+
+    def __repr__(self) -> str:
+        return "UNAVAILABLE"
+
+
+UNAVAILABLE = _Unavailable()
 
 _PARAM_TYPES = {
     float: Parameter.Type.DOUBLE,
@@ -96,6 +118,11 @@ class QuadNode(Node):
         self.lockstep = self.params["graph.mode"] == "lockstep"
         self.published: Counter = Counter()
         self.received: Counter = Counter()
+        self.rejected: Counter = Counter()  # topic -> implausible messages
+        self.bounds = Bounds.from_params(self.params)
+        self.last_good: dict[str, object] = {}  # gate input name -> its last plausible message
+        self.input_topics: dict[str, Topic] = {}  # gate input name -> topic (for waiting reports)
+        self._stall_reported_tick = -2
         self.done = Future()
         self.status: str | None = None
         self.status_detail = ""
@@ -123,11 +150,46 @@ class QuadNode(Node):
         pub.publish(msg)
         self.published[self._topic_names.get(pub) or pub.topic_name] += 1
 
-    def subscribe(self, topic: Topic, callback, raw: bool = False):
+    def subscribe(self, topic: Topic, callback, raw: bool = False, on_rejected=None):
+        """Subscribe ``callback``; a topic of the plausibility table has each message checked first, and a
+        rejected one goes to ``on_rejected(msg)`` (if given) instead, after it is counted and reported."""
+        check = None if raw or topic.name not in TOPIC_FIELDS else MessageCheck(topic.name, self.bounds).check
+
         def counted(msg, _name=topic.name):
             self.received[_name] += 1
+            if check is not None:
+                bad = check(msg)
+                if bad is not None:
+                    self.reject(_name, msg, bad)
+                    if on_rejected is not None:
+                        on_rejected(msg)
+                    return
             callback(msg)
         return self.create_subscription(messages_type(topic), topic.name, counted, to_rclpy_qos(topic.qos), raw=raw)
+
+    def reject(self, topic_name: str, msg, rejection) -> None:
+        """Count an implausible message and report it (the first REPORT_FIRST, then every REPORT_EVERY-th)."""
+        self.rejected[topic_name] += 1
+        n = self.rejected[topic_name]
+        if n <= REPORT_FIRST or n % REPORT_EVERY == 0:
+            tick = self.tick_of(msg) if hasattr(msg, "header") else -1
+            self.report("warn", "rejected_input", topic=topic_name, field=rejection.field, value=rejection.value,
+                        reason=rejection.reason, tick=tick, count=n)
+
+    def gate_input(self, name: str, topic: Topic, tick_offset: int = 0) -> None:
+        """Feed ``topic`` into ``self.gate`` as input ``name`` (a message stamped k serves tick
+        k + tick_offset). A rejected message is replaced for its tick by the last good one (or
+        UNAVAILABLE): the tick still completes, lockstep goes on."""
+        self.input_topics[name] = topic
+
+        def good(msg):
+            self.last_good[name] = msg
+            self.gate.put(name, self.tick_of(msg) + tick_offset, msg)
+
+        def rejected(msg):
+            self.gate.substitute(name, self.tick_of(msg) + tick_offset, self.last_good.get(name, UNAVAILABLE))
+
+        self.subscribe(topic, good, on_rejected=rejected)
 
     def expected_subscribers(self, topic: Topic) -> int:
         if "*" in topic.subscribers:  # /clock: every node's time source (and the recorder)
@@ -174,9 +236,11 @@ class QuadNode(Node):
         return self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
 
     def waiting_for(self) -> list[str]:
-        """Inputs the node is waiting for (for deadline reports): what its tick gate still lacks."""
+        """Topics the node is waiting for (for deadline reports): what its tick gate still lacks."""
         gate = getattr(self, "gate", None)
-        return gate.missing() if gate is not None else []
+        if gate is None:
+            return []
+        return [self.input_topics[n].name if n in self.input_topics else n for n in gate.missing()]
 
     def arm_deadline(self) -> None:
         """Start the input deadline now (the plant does so when it publishes tick 0)."""
@@ -197,8 +261,12 @@ class QuadNode(Node):
                             EXIT_FAULT)
             return
         self.on_watch()
-        if self.lockstep and self.running:
+        if self.lockstep and self.running and self.status is None:
             idle_s = (self._steady.now().nanoseconds - self._last_progress_ns) * 1e-9
+            if (idle_s > STALL_REPORT_FRACTION * self.params["graph.input_timeout_s"]
+                    and self._stall_reported_tick != self.last_tick):
+                self._stall_reported_tick = self.last_tick
+                self.report("warn", "waiting", tick=self.last_tick + 1, missing=",".join(self.waiting_for()))
             if idle_s > self.params["graph.input_timeout_s"]:
                 missing = ", ".join(self.waiting_for()) or "its inputs"
                 self.finish("input_timeout", f"no {missing} for tick {self.last_tick + 1} within "
@@ -274,7 +342,8 @@ class QuadNode(Node):
 
     def summary(self) -> dict:
         return {"node": self.get_name(), "status": self.status or "stopped", "detail": self.status_detail,
-                "last_tick": self.last_tick, "published": dict(self.published), "received": dict(self.received)}
+                "last_tick": self.last_tick, "published": dict(self.published), "received": dict(self.received),
+                "rejected": dict(self.rejected)}
 
     def write_summary(self) -> None:
         directory = self.params["graph.summary_dir"]
@@ -292,17 +361,23 @@ class TickGate:
 
     ``required(tick)`` names the inputs a tick needs; callers ``put(name, tick, msg)`` with the tick a
     message *serves* (the observer files the wrench stamped k-1 under tick k). Ticks fire in increasing
-    order. In real-time mode nothing waits: ``put`` of the ``trigger`` input fires at once with the
-    latest message of every other input."""
+    order, each ``step`` ticks after the previous one (the outer loops' gates step by the outer period).
+    In real-time mode nothing waits: ``put`` of the ``trigger`` input fires at once with the
+    latest message of every other input.
 
-    def __init__(self, required, on_complete, realtime: bool = False, trigger: str | None = None):
+    ``substitute`` stands in for a rejected message: it fills the input only if that tick has none yet
+    (a plausible message of the same tick, before or after, wins)."""
+
+    def __init__(self, required, on_complete, realtime: bool = False, trigger: str | None = None, step: int = 1):
         self.required = required
         self.on_complete = on_complete
         self.realtime = realtime
         self.trigger = trigger
+        self.step = step
         self.pending: dict[int, dict[str, object]] = {}
+        self._substituted: set[tuple[int, str]] = set()  # (tick, name) filled by substitute()
         self.latest: dict[str, object] = {}
-        self.fired = -1
+        self.fired = -step  # the first tick is 0
 
     def put(self, name: str, tick: int, msg) -> None:
         if self.realtime:
@@ -312,21 +387,75 @@ class TickGate:
             return
         if tick <= self.fired:
             return  # a late duplicate for a tick already served: nothing to do
-        self.pending.setdefault(tick, {})[name] = msg
+        inputs = self.pending.setdefault(tick, {})
+        if name in inputs and (tick, name) not in self._substituted:
+            return  # a duplicate: the first plausible message of a tick is the one used
+        self._substituted.discard((tick, name))
+        inputs[name] = msg
+        self._fire_ready()
+
+    def substitute(self, name: str, tick: int, msg) -> None:
+        if self.realtime:
+            if name == self.trigger:
+                self.on_complete(tick, {**self.latest, name: self.latest.get(name, msg)})
+            return
+        if tick <= self.fired:
+            return
+        inputs = self.pending.setdefault(tick, {})
+        if name in inputs:
+            return
+        inputs[name] = msg
+        self._substituted.add((tick, name))
+        self._fire_ready()
+
+    def _fire_ready(self) -> None:
         while self.pending:
             tick = min(self.pending)
             inputs = self.pending[tick]
-            if any(n not in inputs for n in self.required(tick)):
+            # Only the next tick in sequence fires: a message stamped ahead (a stray or injected one) waits
+            # for its turn instead of making the gate skip the ticks in between.
+            if tick != self.fired + self.step or any(n not in inputs for n in self.required(tick)):
                 return
             del self.pending[tick]
             self.fired = tick
+            if self._substituted:
+                self._substituted = {entry for entry in self._substituted if entry[0] > tick}
             self.on_complete(tick, inputs)
 
     def missing(self) -> list[str]:
         """Inputs the oldest pending tick still lacks (or the next tick's, if nothing is pending)."""
-        tick = min(self.pending) if self.pending else self.fired + 1
+        tick = self.fired + self.step
         have = self.pending.get(tick, {})
         return [n for n in self.required(tick) if n not in have]
+
+
+def suspect_node(topic_name: str, waiting: dict[str, list[str]], alive: str = "plant") -> str:
+    """Which node most likely stopped, seen from a node (``alive``) stalled waiting for ``topic_name``.
+
+    ``waiting`` maps the nodes that reported ``waiting`` during the stall to the topics they lack. Start
+    at the topic's publisher and search upstream, breadth first, through the publishers of what each
+    waiting node lacks (other than ``alive``, which is evidently running): the first node found that
+    sent no report is dead or hung. If every node found is waiting, the topic's publisher is named.
+    Pure (topic table only)."""
+    from quad_common.topics import BY_NAME
+
+    first = BY_NAME[topic_name].publisher
+    queue, seen = [first], {first}
+    while queue:
+        node = queue.pop(0)
+        if node not in waiting:
+            return node
+        for topic in waiting[node]:
+            upstream = BY_NAME[topic].publisher if topic in BY_NAME else None
+            if upstream is not None and upstream != alive and upstream not in seen:
+                seen.add(upstream)
+                queue.append(upstream)
+    return first
+
+
+def any_unavailable(inputs: dict) -> bool:
+    """Whether a tick's inputs hold an UNAVAILABLE stand-in (a rejected first message)."""
+    return any(v is UNAVAILABLE for v in inputs.values())
 
 
 def messages_type(topic: Topic):
@@ -407,7 +536,10 @@ def main_for(node_class):
 class OuterLoopNode(QuadNode):
     """An outer-loop controller (altitude, position): at each outer tick, the state and the reference
     stamped with that tick go through the active law of the node's registry; ``law_inputs`` and
-    ``output_msg`` adapt messages to the loop's law interface."""
+    ``output_msg`` adapt messages to the loop's law interface. ``safe_output`` is what it publishes for
+    a tick whose input was rejected before any plausible one arrived (zero virtual acceleration)."""
+
+    safe_output = None
 
     def __init__(self, name: str, registry, output: Topic):
         from quad_common.topics import ODOM_OUTER, REFERENCE
@@ -419,9 +551,9 @@ class OuterLoopNode(QuadNode):
         self.pub = self.publisher(output)
         self.outer_dt = self.timing.dt * self.timing.outer_every
         self.gate = TickGate(lambda k: ("odom", "reference"), self._on_tick, realtime=not self.lockstep,
-                             trigger="odom")
-        self.subscribe(ODOM_OUTER, lambda m: self.gate.put("odom", self.tick_of(m), m))
-        self.subscribe(REFERENCE, lambda m: self.gate.put("reference", self.tick_of(m), m))
+                             trigger="odom", step=self.timing.outer_every)
+        self.gate_input("odom", ODOM_OUTER)
+        self.gate_input("reference", REFERENCE)
 
     def registry_schema(self) -> ParamSchema:
         return self._schema
@@ -430,6 +562,11 @@ class OuterLoopNode(QuadNode):
         from quad_common.frames import odometry_to_state
 
         if self.status is not None or "reference" not in inputs:
+            return
+        if any_unavailable(inputs):  # an input rejected before any good one: hold, or the safe output
+            held = self.last_output if self.last_output is not None else self.safe_output
+            self.publish(self.pub, self.output_msg(k, held))
+            self.progress(k)
             return
         state = odometry_to_state(messages.odometry_fields(inputs["odom"]))
         law_inputs = self.law_inputs(state, self.reference_point(inputs["reference"], k))

@@ -208,6 +208,9 @@ def read_parameter_file(path: str | Path) -> dict[str, dict[str, Any]]:
         text = path.read_text()
     except OSError as err:
         raise ParameterError("<file>", f"cannot be read: {err.strerror}", source=source) from None
+    except UnicodeDecodeError as err:
+        raise ParameterError("<file>", f"is not text (UTF-8): {err.reason} at byte {err.start}",
+                             source=source) from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:

@@ -50,6 +50,9 @@ TIMING_SCHEMA = ParamSchema(
 )
 
 GRAPH_MODES = ("lockstep", "realtime")
+#: A lockstep node idle this fraction of graph.input_timeout_s reports ``waiting`` on /diagnostics (1 s of
+#: the default 5 s); the plant's failsafe deadline must be longer (quad_plant.params).
+STALL_REPORT_FRACTION = 0.2
 GRAPH_NODE_NAMES = ("plant", "reference", "altitude_controller", "position_controller", "disturbance_observer",
                     "attitude_controller", "recorder")
 

@@ -7,7 +7,7 @@ from quad_common import messages
 from quad_common.frames import odometry_to_state, wrench_to_inputs
 from quad_common.mathops import SCALAR
 from quad_common.model import commanded_rotor_relative_speed
-from quad_common.node_support import QuadNode, TickGate, main_for
+from quad_common.node_support import QuadNode, TickGate, any_unavailable, main_for
 from quad_common.shared_params import model_from_params
 from quad_common.topics import BODY_FRAME, DISTURBANCE_ESTIMATE, ODOM, WRENCH
 from quad_observer.params import FDO_SCHEMA, observer_from_params
@@ -23,11 +23,15 @@ class ObserverNode(QuadNode):
         # Tick 0 has no previous command; later ticks need the wrench stamped k - 1.
         self.gate = TickGate(lambda k: ("odom", "wrench") if k > 0 else ("odom",), self.on_tick,
                              realtime=not self.lockstep, trigger="odom")
-        self.subscribe(ODOM, lambda m: self.gate.put("odom", self.tick_of(m), m))
-        self.subscribe(WRENCH, lambda m: self.gate.put("wrench", self.tick_of(m) + 1, m))
+        self.gate_input("odom", ODOM)
+        self.gate_input("wrench", WRENCH, tick_offset=1)
+        self.estimate = (0.0, 0.0, 0.0)  # the safe output: no estimate is zero compensation
 
     def on_tick(self, k: int, inputs: dict) -> None:
         if self.status is not None:
+            return
+        if any_unavailable(inputs):  # an input rejected before any good one: hold the last estimate
+            self.publish_estimate(k)
             return
         state = odometry_to_state(messages.odometry_fields(inputs["odom"]))
         wrench = inputs.get("wrench")
@@ -37,9 +41,12 @@ class ObserverNode(QuadNode):
             command = wrench_to_inputs(self.model.arm_length, messages.wrench_fields(wrench))
             held = command[1:]
             omega_r = commanded_rotor_relative_speed(self.model, *command, SCALAR)
-        estimate = self.observer.update(state.phi_dot, state.theta_dot, state.psi_dot, held, omega_r,
-                                        self.timing.dt)
-        self._msg = messages.vector3_msg(self.timing.tick_time_ns(k), BODY_FRAME, *estimate, out=self._msg)
+        self.estimate = self.observer.update(state.phi_dot, state.theta_dot, state.psi_dot, held, omega_r,
+                                             self.timing.dt)
+        self.publish_estimate(k)
+
+    def publish_estimate(self, k: int) -> None:
+        self._msg = messages.vector3_msg(self.timing.tick_time_ns(k), BODY_FRAME, *self.estimate, out=self._msg)
         self.publish(self.pub, self._msg)
         self.progress(k)
 

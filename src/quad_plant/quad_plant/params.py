@@ -14,7 +14,8 @@ import numpy as np
 
 from quad_common.mathops import SCALAR
 from quad_common.params import Param, ParamSchema
-from quad_common.shared_params import SHARED_SCHEMA, model_from_params
+from quad_common.shared_params import SHARED_SCHEMA, STALL_REPORT_FRACTION, model_from_params
+from quad_common.validation import MAX_POSITION_M, MAX_RATE_RAD_S, MAX_SPEED_M_S
 from quad_plant.disturbances import Disturbance
 from quad_plant.dynamics import STATE_NAMES, PlantLimits, QuadrotorPlant
 
@@ -23,6 +24,30 @@ def _band_ordered(values):
     lo, hi = values["gust.band_hz"]
     if not lo < hi:
         return "gust.band_hz", f"must be [low, high] with low < high, got {values['gust.band_hz']!r}"
+    return None
+
+
+def _limits_within_plausibility(values):
+    """The controllers reject a state beyond quad_common.validation's bounds; the plant must end a run
+    before its state gets there."""
+    for name, bound in (("limits.max_abs_position_m", MAX_POSITION_M), ("limits.max_speed_m_s", MAX_SPEED_M_S),
+                        ("limits.max_rate_rad_s", MAX_RATE_RAD_S)):
+        if values[name] >= bound:
+            return name, (f"must be below the controllers' plausibility bound {bound:g} "
+                          f"(quad_common.validation), got {values[name]!r}")
+    return None
+
+
+def _failsafe_after_stall_report(values):
+    """The plant names the lost node from the stall reports (``waiting``) the others send after
+    STALL_REPORT_FRACTION of graph.input_timeout_s: its deadline must leave time for them."""
+    if "graph.input_timeout_s" not in values:
+        return None  # PLANT_SCHEMA on its own; checked with the shared values (node, run config)
+    report_s = STALL_REPORT_FRACTION * values["graph.input_timeout_s"]
+    if values["failsafe.deadline_s"] <= report_s:
+        got = values["failsafe.deadline_s"]
+        return "failsafe.deadline_s", (f"must exceed the nodes' stall report time ({STALL_REPORT_FRACTION} x "
+                                       f"graph.input_timeout_s = {report_s:g} s), got {got!r}")
     return None
 
 
@@ -62,8 +87,15 @@ PLANT_SCHEMA = ParamSchema(
               low=0.0, low_open=True),
         Param("limits.max_speed_m_s", float, "failure: speed |v| beyond this [m/s]",
               low=0.0, low_open=True),
+        Param("failsafe.deadline_s", float, "wall clock: once running, no command for the awaited tick within "
+              "this starts the failsafe (then the plant ticks on its own at the tick rate) [s]",
+              low=0.0, low_open=True),
+        Param("failsafe.hold_s", float, "failsafe phase 1: hold the last good command for this much "
+              "simulation time [s]", low=0.0),
+        Param("failsafe.hover_s", float, "failsafe phase 2: level-hover thrust m g (nominal model) with zero "
+              "torques for this much simulation time, then end the run with status node_lost [s]", low=0.0),
     ),
-    (_band_ordered,),
+    (_band_ordered, _limits_within_plausibility, _failsafe_after_stall_report),
 )
 
 #: Everything the plant node validates: the shared model.* and timing.* plus its own.

@@ -10,6 +10,7 @@ from quad_position_ctrl.params import POSITION_LAWS
 
 
 class PositionNode(OuterLoopNode):
+    safe_output = (0.0, 0.0)  # Vx = Vy = 0: level attitude
     def __init__(self):
         super().__init__("position_controller", POSITION_LAWS, ACCEL_XY)
 

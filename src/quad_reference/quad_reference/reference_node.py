@@ -17,11 +17,16 @@ class ReferenceNode(QuadNode):
         self.pub = self.publisher(REFERENCE)
         self._msg = None  # refilled every outer tick (quad_common.messages, ``out``)
         self.step_ns = self.timing.tick_time_ns(1)
-        self.subscribe(ODOM_OUTER, self.on_outer_tick)
+        # It reads only the stamp, so a rejected (implausible) state still clocks its tick.
+        self.subscribe(ODOM_OUTER, self.on_outer_tick, on_rejected=self.on_outer_tick)
 
     def on_outer_tick(self, msg) -> None:
         k = self.tick_of(msg)
         if k <= self.last_tick:
+            return
+        # Lockstep: outer ticks come in order (0, 5, 10, ...). A state stamped further ahead is a stray
+        # message (the plant cannot be there yet): serving it would make the node skip the ticks between.
+        if self.lockstep and k != (0 if self.last_tick < 0 else self.last_tick + self.timing.outer_every):
             return
         tick_time = self.timing.tick_time
         samples = [self.trajectory.evaluate(tick_time(k + j)) for j in range(self.timing.outer_every)]
