@@ -5,6 +5,7 @@
     quad replay RUN_OR_BAG [--rate R] [--loop] ...   quad replay --check NODE RUN [--set ...]
     quad param list|get|set|describe NODE ... [--run RUN_DIR]
     quad compare [--schemes S ...] [--in-process] [--duration S] [--out DIR] [--update-docs]
+    quad faults [--only FAULT ...]                  (the fault-injection suite, a table of outcomes)
 
 A run writes ``runs/<run-id>/`` with ``params.yaml`` (the effective parameters of every node) and
 ``metrics.json``; a graph run adds the bag (see quad_bringup.graph_run).
@@ -21,6 +22,7 @@ from pathlib import Path
 
 from quad_bringup.bag_cli import add_commands as add_bag_commands
 from quad_bringup.compare import add_commands as add_compare_commands
+from quad_bringup.faults import add_commands as add_fault_commands
 from quad_bringup.graph_config import SCHEMES, active_controllers, load_run_config
 from quad_bringup.metrics import compute_metrics, metrics_table
 from quad_bringup.param_tool import add_commands as add_param_commands
@@ -133,6 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_bag_commands(sub)
     add_param_commands(sub)
     add_compare_commands(sub)
+    add_fault_commands(sub)
     return parser
 
 
