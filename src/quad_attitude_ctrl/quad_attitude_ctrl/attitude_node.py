@@ -5,8 +5,8 @@ wrench command stamped t_k."""
 from __future__ import annotations
 
 from quad_attitude_ctrl.params import ATTITUDE_LAWS, ATTITUDE_SCHEMA, inner_loop_from_params
-from quad_common import messages
-from quad_common.frames import inputs_to_wrench, odometry_to_state
+from quad_common import cdr, messages
+from quad_common.frames import inputs_to_wrench, odometry_to_state, reference_sample
 from quad_common.node_support import QuadNode, TickGate, any_unavailable, main_for
 from quad_common.topics import (
     ACCEL_XY,
@@ -58,18 +58,18 @@ class AttitudeNode(QuadNode):
             self.loop.switch_law(self.switcher.active)  # aligned inside, once the setpoint is known
             self.loop.use_observer = self.switcher.values["use_observer"]
         if "accel_z" in inputs and "accel_xy" in inputs:
-            vxy, vz = inputs["accel_xy"].accel.linear, inputs["accel_z"].accel.linear
-            self.acceleration = (vxy.x, vxy.y, vz.z)
+            vxy, vz = inputs["accel_xy"].values, inputs["accel_z"].values  # accel.linear (x, y, z)
+            self.acceleration = (vxy[0], vxy[1], vz[2])
         if "reference" in inputs:
             self.reference = inputs["reference"]
             self.reference_tick = self.tick_of(self.reference)
         if self.reference is None:
             return  # real-time mode before the first reference: nothing to track yet
-        j = min(max(k - self.reference_tick, 0), len(self.reference.points) - 1)
-        ref = messages.reference_point(self.reference, j)
-        state = odometry_to_state(messages.odometry_fields(inputs["odom"]))
+        points = self.reference.values
+        ref = reference_sample(points[min(max(k - self.reference_tick, 0), len(points) - 1)])
+        state = odometry_to_state(cdr.odometry_fields(inputs["odom"].values))
         est = inputs.get("estimate")
-        estimate = (est.vector.x, est.vector.y, est.vector.z) if est is not None else (0.0, 0.0, 0.0)
+        estimate = est.values if est is not None else (0.0, 0.0, 0.0)
         self.command = self.loop.update((state.phi, state.theta, state.psi),
                                         (state.phi_dot, state.theta_dot, state.psi_dot), self.acceleration,
                                         (ref.psi, ref.psi_dot, ref.psi_ddot), estimate)

@@ -178,3 +178,14 @@ def reference_points(data) -> tuple[int, list[tuple[float, ...]]]:
         r._unpack("iI", 8, 4)  # time_from_start: the point's tick comes from its index
         points.append(t + vel[0:3] + vel[5:6] + acc[0:3] + acc[5:6])
     return ns, points
+
+
+#: ROS type name -> decoder: the input types of the graph's nodes (quad_common.node_support subscribes to
+#: these raw and decodes them here).
+DECODERS = {
+    "nav_msgs/msg/Odometry": odometry,
+    "geometry_msgs/msg/Vector3Stamped": vector3_stamped,
+    "geometry_msgs/msg/AccelStamped": accel_stamped,
+    "geometry_msgs/msg/WrenchStamped": wrench_stamped,
+    "trajectory_msgs/msg/MultiDOFJointTrajectory": reference_points,
+}

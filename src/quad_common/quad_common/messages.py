@@ -151,7 +151,12 @@ def wrench_msg(ns: int, w: Wrench, frame: str = BODY_FRAME, out: WrenchStamped |
 
 def wrench_fields(msg: WrenchStamped) -> Wrench:
     f, t = msg.wrench.force, msg.wrench.torque
-    return Wrench(f.z, t.x, t.y, t.z)
+    return wrench_from_values((f.x, f.y, f.z, t.x, t.y, t.z))
+
+
+def wrench_from_values(v) -> Wrench:
+    """A wrench command from its six message values (force x, y, z, torque x, y, z; quad_common.cdr)."""
+    return Wrench(v[2], v[3], v[4], v[5])
 
 
 def disturbance_msg(ns: int, values, out: WrenchStamped | None = None) -> WrenchStamped:

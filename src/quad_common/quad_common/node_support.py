@@ -28,6 +28,7 @@ import sys
 import time
 from collections import Counter
 from pathlib import Path
+from typing import NamedTuple
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -37,11 +38,12 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from quad_common import messages
+from quad_common import cdr, messages
+from quad_common.frames import reference_sample
 from quad_common.params import ParameterError, ParamSchema
 from quad_common.shared_params import SHARED_SCHEMA, STALL_REPORT_FRACTION, timing_from_params
 from quad_common.topics import DIAGNOSTICS, Topic, to_rclpy_qos
-from quad_common.validation import TOPIC_FIELDS, Bounds, MessageCheck
+from quad_common.validation import TOPIC_FIELDS, Bounds, MessageCheck, Rejection
 
 EXIT_OK = 0
 EXIT_PARAMETERS = 2
@@ -59,6 +61,14 @@ class _Unavailable:
 
 
 UNAVAILABLE = _Unavailable()
+
+
+class Sample(NamedTuple):
+    """An input message decoded by quad_common.cdr: its header stamp and its values, flat, in the order
+    of the topic's field table (quad_common.validation); a reference: one 15-tuple per point."""
+
+    stamp_ns: int
+    values: tuple | list
 
 _PARAM_TYPES = {
     float: Parameter.Type.DOUBLE,
@@ -152,27 +162,63 @@ class QuadNode(Node):
 
     def subscribe(self, topic: Topic, callback, raw: bool = False, on_rejected=None):
         """Subscribe ``callback``; a topic of the plausibility table has each message checked first, and a
-        rejected one goes to ``on_rejected(msg)`` (if given) instead, after it is counted and reported."""
-        check = None if raw or topic.name not in TOPIC_FIELDS else MessageCheck(topic.name, self.bounds).check
+        rejected one goes to ``on_rejected(msg)`` (if given) instead, after it is counted and reported.
 
-        def counted(msg, _name=topic.name):
+        A topic whose type ``quad_common.cdr`` decodes arrives as a :class:`Sample` (its stamp and its
+        values, read straight from the serialized bytes) instead of a message object: rclpy's conversion
+        to Python objects cost 55 us per Odometry and 116 us per reference message, the decode 5 and
+        38 us. A message that does not decode is counted and reported like an implausible one."""
+        decode = None if raw else cdr.DECODERS.get(topic.type_name)
+        table = topic.name in TOPIC_FIELDS and not raw
+        checker = MessageCheck(topic.name, self.bounds) if table else None
+
+        if decode is None:
+            check = checker.check if checker is not None else None
+
+            def counted(msg, _name=topic.name):
+                self.received[_name] += 1
+                if check is not None:
+                    bad = check(msg)
+                    if bad is not None:
+                        self.reject(_name, msg, bad)
+                        if on_rejected is not None:
+                            on_rejected(msg)
+                        return
+                callback(msg)
+            return self.create_subscription(messages_type(topic), topic.name, counted, to_rclpy_qos(topic.qos),
+                                            raw=raw)
+
+        check_values = checker.check_values if checker is not None else None
+
+        def decoded(data, _name=topic.name):
             self.received[_name] += 1
-            if check is not None:
-                bad = check(msg)
+            try:
+                sample = Sample(*decode(data))
+            except cdr.CdrError as err:
+                try:  # the stamp may still say which tick the broken message was for
+                    sample = Sample(cdr.stamp_ns(data), ())
+                except cdr.CdrError:
+                    sample = None
+                self.reject(_name, sample, Rejection("(message)", f"{len(data)} bytes", f"malformed: {err}"))
+                if sample is not None and on_rejected is not None:
+                    on_rejected(sample)
+                return
+            if check_values is not None:
+                bad = check_values(sample.values)
                 if bad is not None:
-                    self.reject(_name, msg, bad)
+                    self.reject(_name, sample, bad)
                     if on_rejected is not None:
-                        on_rejected(msg)
+                        on_rejected(sample)
                     return
-            callback(msg)
-        return self.create_subscription(messages_type(topic), topic.name, counted, to_rclpy_qos(topic.qos), raw=raw)
+            callback(sample)
+        return self.create_subscription(messages_type(topic), topic.name, decoded, to_rclpy_qos(topic.qos), raw=True)
 
     def reject(self, topic_name: str, msg, rejection) -> None:
         """Count an implausible message and report it (the first REPORT_FIRST, then every REPORT_EVERY-th)."""
         self.rejected[topic_name] += 1
         n = self.rejected[topic_name]
         if n <= REPORT_FIRST or n % REPORT_EVERY == 0:
-            tick = self.tick_of(msg) if hasattr(msg, "header") else -1
+            tick = self.tick_of(msg) if isinstance(msg, Sample) or hasattr(msg, "header") else -1
             self.report("warn", "rejected_input", topic=topic_name, field=rejection.field, value=rejection.value,
                         reason=rejection.reason, tick=tick, count=n)
 
@@ -232,7 +278,9 @@ class QuadNode(Node):
             self.done.set_result(status)
 
     def tick_of(self, msg) -> int:
-        """The tick a stamped message belongs to."""
+        """The tick a stamped message (or a decoded :class:`Sample`) belongs to."""
+        if isinstance(msg, Sample):
+            return self.timing.tick_of_ns(msg.stamp_ns)
         return self.timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
 
     def waiting_for(self) -> list[str]:
@@ -584,7 +632,7 @@ class OuterLoopNode(QuadNode):
             self.publish(self.pub, self.output_msg(k, held))
             self.progress(k)
             return
-        state = odometry_to_state(messages.odometry_fields(inputs["odom"]))
+        state = odometry_to_state(cdr.odometry_fields(inputs["odom"].values))
         law_inputs = self.law_inputs(state, self.reference_point(inputs["reference"], k))
         self.apply_switch(k, self.last_output, law_inputs)
         self.last_output = self.switcher.active.update(*law_inputs, self.outer_dt)
@@ -594,7 +642,7 @@ class OuterLoopNode(QuadNode):
     def reference_point(self, msg, k: int):
         """The point of a reference message that applies at tick k."""
         j = k - self.tick_of(msg)
-        return messages.reference_point(msg, min(max(j, 0), len(msg.points) - 1))
+        return reference_sample(msg.values[min(max(j, 0), len(msg.values) - 1)])
 
     def law_inputs(self, state, reference) -> tuple:
         raise NotImplementedError

@@ -179,6 +179,19 @@ class MessageCheck:
             return None
         return self._check_values(self._read(msg))
 
+    def check_values(self, values) -> Rejection | None:
+        """The same check on a message already decoded to its values (quad_common.cdr, whose decoders
+        return them in this table's order; a reference: one tuple per point, structure checked there)."""
+        if not self._points:
+            return self._check_values(values)
+        if not values:
+            return Rejection("points", "[]", "structure: no trajectory point")
+        for j, point in enumerate(values):
+            bad = self._check_values(point)
+            if bad is not None:
+                return Rejection(f"points[{j}].{bad.field}", bad.value, bad.reason)
+        return None
+
     def _check_values(self, values) -> Rejection | None:
         for value, bound in zip(values, self._bounds):
             if not -bound <= value <= bound:  # False for NaN as well

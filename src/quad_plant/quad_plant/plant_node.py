@@ -114,7 +114,7 @@ class PlantNode(QuadNode):
         self.publish(self.pub_imu, self._imu_msg)
 
     def on_wrench(self, msg) -> None:
-        inputs = wrench_to_inputs(self.plant.params.arm_length, messages.wrench_fields(msg))
+        inputs = wrench_to_inputs(self.plant.params.arm_length, messages.wrench_from_values(msg.values))
         if self.failsafe is not None:
             return  # one-way: a late command does not resume the run
         if not self.lockstep:
