@@ -169,56 +169,45 @@ class QuadNode(Node):
         to Python objects cost 55 us per Odometry and 116 us per reference message, the decode 5 and
         38 us. A message that does not decode is counted and reported like an implausible one."""
         decode = None if raw else cdr.DECODERS.get(topic.type_name)
-        table = topic.name in TOPIC_FIELDS and not raw
-        checker = MessageCheck(topic.name, self.bounds) if table else None
+        checker = MessageCheck(topic.name, self.bounds) if topic.name in TOPIC_FIELDS and not raw else None
+        if decode is not None:
+            check_values = checker.check_values if checker is not None else None
 
-        if decode is None:
+            def read(data):
+                """(the Sample or None, a Rejection or None)"""
+                try:
+                    sample = Sample(*decode(data))
+                except cdr.CdrError as err:
+                    try:  # the stamp may still say which tick the broken message was for
+                        stamped = Sample(cdr.stamp_ns(data), ())
+                    except cdr.CdrError:
+                        stamped = None
+                    return stamped, Rejection("(message)", f"{len(data)} bytes", f"malformed: {err}")
+                return sample, (check_values(sample.values) if check_values is not None else None)
+        else:
             check = checker.check if checker is not None else None
 
-            def counted(msg, _name=topic.name):
-                self.received[_name] += 1
-                if check is not None:
-                    bad = check(msg)
-                    if bad is not None:
-                        self.reject(_name, msg, bad)
-                        if on_rejected is not None:
-                            on_rejected(msg)
-                        return
-                callback(msg)
-            return self.create_subscription(messages_type(topic), topic.name, counted, to_rclpy_qos(topic.qos),
-                                            raw=raw)
+            def read(msg):
+                return msg, (check(msg) if check is not None else None)
 
-        check_values = checker.check_values if checker is not None else None
-
-        def decoded(data, _name=topic.name):
+        def on_message(msg, _name=topic.name):
             self.received[_name] += 1
-            try:
-                sample = Sample(*decode(data))
-            except cdr.CdrError as err:
-                try:  # the stamp may still say which tick the broken message was for
-                    sample = Sample(cdr.stamp_ns(data), ())
-                except cdr.CdrError:
-                    sample = None
-                self.reject(_name, sample, Rejection("(message)", f"{len(data)} bytes", f"malformed: {err}"))
-                if sample is not None and on_rejected is not None:
-                    on_rejected(sample)
+            item, bad = read(msg)
+            if bad is not None:
+                self.reject(_name, item, bad)
+                if item is not None and on_rejected is not None:
+                    on_rejected(item)
                 return
-            if check_values is not None:
-                bad = check_values(sample.values)
-                if bad is not None:
-                    self.reject(_name, sample, bad)
-                    if on_rejected is not None:
-                        on_rejected(sample)
-                    return
-            callback(sample)
-        return self.create_subscription(messages_type(topic), topic.name, decoded, to_rclpy_qos(topic.qos), raw=True)
+            callback(item)
+        return self.create_subscription(messages_type(topic), topic.name, on_message, to_rclpy_qos(topic.qos),
+                                        raw=raw or decode is not None)
 
     def reject(self, topic_name: str, msg, rejection) -> None:
         """Count an implausible message and report it (the first REPORT_FIRST, then every REPORT_EVERY-th)."""
         self.rejected[topic_name] += 1
         n = self.rejected[topic_name]
         if n <= REPORT_FIRST or n % REPORT_EVERY == 0:
-            tick = self.tick_of(msg) if isinstance(msg, Sample) or hasattr(msg, "header") else -1
+            tick = self.tick_of(msg) if isinstance(msg, Sample) or hasattr(msg, "header") else -1  # None: no stamp
             self.report("warn", "rejected_input", topic=topic_name, field=rejection.field, value=rejection.value,
                         reason=rejection.reason, tick=tick, count=n)
 
