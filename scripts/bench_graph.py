@@ -279,13 +279,13 @@ def chain_node_main(role: str, ticks: int, outer_every: int, sync_dir: Path) -> 
         elif role == "reference":
             def on_inputs(k, inputs):
                 send(REFERENCE, k)
-            gate = TickGate(lambda k: ("odom_outer",), on_inputs)
+            gate = TickGate(lambda k: ("odom_outer",), on_inputs, step=outer_every)
         elif role in ("altitude", "position"):
             out = ACCEL_Z if role == "altitude" else ACCEL_XY
 
             def on_inputs(k, inputs):
                 send(out, k)
-            gate = TickGate(lambda k: ("odom", "reference"), on_inputs)
+            gate = TickGate(lambda k: ("odom", "reference"), on_inputs, step=outer_every)
         else:  # attitude
             outer = ("odom", "estimate", "accel_z", "accel_xy", "reference")
 
