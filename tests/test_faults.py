@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from quad_bringup import faults
+from quad_bringup.bag import topic_counts
 from quad_bringup.bag_tools import recover
 
 pytestmark = pytest.mark.graph
@@ -114,6 +115,31 @@ def test_a_killed_recorder_leaves_a_bag_whose_completed_chunks_recover(tmp_path)
     assert odom == [round(k * 1e9 / 500) for k in range(len(odom))]
     lost = sum(report["lost_messages"].values())
     assert lost == result.messages_lost > 0
+
+
+def test_a_recorder_killed_after_a_quiet_flush_period_loses_nothing_that_was_published_before(tmp_path):
+    """The time part of the loss bound: the recorder flushes its open chunk every flush_period_s (1 s), so
+    once the graph has been quiet that long (plant stopped with SIGSTOP, every node waiting) a SIGKILL
+    loses no message. Every data message the surviving nodes published, and every state the plant
+    published (as its subscribers counted it), is in the recovered bag."""
+    result, _ = run(tmp_path, "kill_recorder_quiet")
+    assert result.status == "recorder_lost", result.notes
+    run_dir = tmp_path / "kill_recorder_quiet"
+    report = recover(run_dir / "bag", tmp_path / "again")
+    assert not report["corrupt"] and report["lost_bytes"] == 0
+    recovered = topic_counts(tmp_path / "again")
+    summaries = {p.stem: json.loads(p.read_text()) for p in (run_dir / "nodes").glob("*.json")}
+    assert "plant" not in summaries  # stopped, then killed when quad run stopped the graph
+    checked = 0
+    for node, summary in summaries.items():
+        for topic, count in summary["published"].items():
+            if topic != "/diagnostics":  # stall reports come during the quiet period itself
+                assert recovered.get(topic, 0) == count, (node, topic)
+                checked += 1
+    # The plant's states, as its subscribers received them: all of them were published before the stop.
+    assert recovered["/quad/odom"] == summaries["disturbance_observer"]["received"]["/quad/odom"] > 100
+    assert recovered["/quad/odom_outer"] == summaries["reference"]["received"]["/quad/odom_outer"]
+    assert checked >= 5
 
 
 def test_a_full_disk_ends_the_run_with_the_reason_and_leaves_earlier_runs_untouched(tmp_path):

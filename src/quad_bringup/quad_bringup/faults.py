@@ -42,6 +42,10 @@ class Fault:
     kill: str | None = None  # process to SIGKILL once the plant is ticking
     inject: bool = False  # publish bad messages into the running graph
     file_size_limit: bool = False  # cap the recorder's file size (RLIMIT_FSIZE): a full disk
+    # SIGSTOP the plant this long before the kill: the lockstep graph falls quiet, so what the recorder
+    # loses can be told apart from what was published after its death (the plant stays stopped; quad run
+    # escalates to SIGKILL when it stops the run)
+    quiesce_s: float = 0.0
 
 
 FAULTS: tuple[Fault, ...] = (
@@ -56,6 +60,8 @@ FAULTS: tuple[Fault, ...] = (
     Fault("kill_disturbance_observer", "SIGKILL the observer mid-run", "node_lost", kill="disturbance_observer"),
     Fault("kill_plant", "SIGKILL the plant mid-run", "plant_lost", kill="plant"),
     Fault("kill_recorder", "SIGKILL the recorder mid-run", "recorder_lost", kill="recorder"),
+    Fault("kill_recorder_quiet", "SIGKILL the recorder 1.5 s after the graph fell quiet (plant stopped)",
+          "recorder_lost", kill="recorder", quiesce_s=1.5),
     Fault("disk_full", "the recorder's file size capped at its current size (RLIMIT_FSIZE)", "recorder_failed",
           file_size_limit=True),
 )
@@ -139,6 +145,9 @@ def run_fault(fault: Fault, runs_dir: Path) -> FaultResult:
         processes = _wait_for(lambda: (read_json(run_dir / "run.json") or {}).get("processes"), 60.0,
                               "run.json with the process ids", proc)
         _wait_for(lambda: _plant_time(run_dir) >= fault.at_s, 60.0, f"plant progress to t = {fault.at_s} s", proc)
+        if fault.quiesce_s:
+            os.kill(processes["plant"], signal.SIGSTOP)
+            time.sleep(fault.quiesce_s)
         if fault.kill:
             os.kill(processes[fault.kill], signal.SIGKILL)
         if fault.inject:

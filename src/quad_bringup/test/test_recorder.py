@@ -140,8 +140,10 @@ def test_two_domains_do_not_cross_talk(tmp_path):
                             env=_child_env(lease.domain_id))
             for name in runs:
                 assert group.wait(f"publisher_{name}", timeout=20) == 0, group.tail(f"publisher_{name}")
-                # One subscriber per topic: its own recorder, not the other domain's.
-                assert group.tail(f"publisher_{name}") == "subscriptions [1, 1]"
+                # One subscriber per topic: its own recorder, not the other domain's. (The last line:
+                # Fast DDS may log to the same stream first, e.g. a shared-memory port lock it could not
+                # take while other graphs ran on the machine, which it then works around.)
+                assert group.tail(f"publisher_{name}").splitlines()[-1] == "subscriptions [1, 1]"
             codes = group.stop(grace_s=10)
             assert codes["recorder_a"] == 0 and codes["recorder_b"] == 0
     finally:
