@@ -84,6 +84,21 @@ def test_a_killed_controller_is_named_and_the_plant_runs_its_failsafe(tmp_path, 
     assert all(code is not None for code in metrics["exit_codes"].values())
 
 
+def test_a_killed_controller_of_a_real_time_run_ends_in_the_failsafe_not_in_a_crash(tmp_path):
+    """Real time: nobody waits, so the vehicle flies on the stale command until the plant notices; the
+    short failsafe.realtime_deadline_s (not lockstep's 2 s, which ended in tilt_limit) catches it."""
+    result, metrics = run(tmp_path, "kill_attitude_realtime")
+    assert result.status == "node_lost", (result.detail, result.notes)
+    failsafe = metrics["failsafe"]
+    assert failsafe["suspect"] == "attitude_controller"
+    assert "within 0.05 s" in failsafe["detail"]
+    [death] = metrics["deaths"]
+    assert death["process"] == "attitude_controller" and death["how"] == "killed by SIGKILL"
+    # It flew through both phases after the deadline, and the bag is whole.
+    assert metrics["ticks"] >= failsafe["tick"] + round((failsafe["hold_s"] + failsafe["hover_s"]) * 250) - 1
+    assert result.bag_valid and metrics["messages_lost"] == 0
+
+
 def test_a_killed_plant_ends_the_run_and_the_others_exit_cleanly(tmp_path):
     result, metrics = run(tmp_path, "kill_plant")
     assert result.status == "plant_lost" and "SIGKILL" in result.detail

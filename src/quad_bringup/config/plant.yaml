@@ -33,6 +33,8 @@ plant:
     failsafe:                     # chosen: what the plant does when the command stops (docs/faults.md)
       deadline_s: 2.0             # chosen: wall clock; above the nodes' 1 s stall report, far above a tick
                                   #   on a loaded 2-core machine, below graph.input_timeout_s (5 s)
+      realtime_deadline_s: 0.05   # chosen: real-time mode (nobody waits, the vehicle flies on the stale
+                                  #   command meanwhile): 50 ms; with 0.2 s or 2 s a killed attitude node ended in tilt_limit
       hold_s: 0.05                # chosen: hold the last command 50 ms (sim time): held torques spin the
                                   #   vehicle up; 0.5 s of hold ended a run in tilt_limit (docs/faults.md)
       hover_s: 0.5                # chosen: then 0.5 s of level hover thrust m g, zero torques (which leave the

@@ -46,6 +46,7 @@ class Fault:
     # loses can be told apart from what was published after its death (the plant stays stopped; quad run
     # escalates to SIGKILL when it stops the run)
     quiesce_s: float = 0.0
+    realtime: bool = False  # `quad run --realtime`: the plant paced by the wall clock, nobody waits
 
 
 FAULTS: tuple[Fault, ...] = (
@@ -58,6 +59,10 @@ FAULTS: tuple[Fault, ...] = (
     Fault("kill_altitude_controller", "SIGKILL the altitude controller mid-run (the attitude node stalls too)",
           "node_lost", kill="altitude_controller"),
     Fault("kill_disturbance_observer", "SIGKILL the observer mid-run", "node_lost", kill="disturbance_observer"),
+    # Real time at 250/50 Hz, as tests/test_graph.py flies it: seven processes keep up on two cores there.
+    Fault("kill_attitude_realtime", "SIGKILL the attitude controller of a real-time run (250/50 Hz)", "node_lost",
+          kill="attitude_controller", realtime=True,
+          settings=("/**.timing.outer_rate_hz=50", "/**.timing.inner_rate_hz=250")),
     Fault("kill_plant", "SIGKILL the plant mid-run", "plant_lost", kill="plant"),
     Fault("kill_recorder", "SIGKILL the recorder mid-run", "recorder_lost", kill="recorder"),
     Fault("kill_recorder_quiet", "SIGKILL the recorder 1.5 s after the graph fell quiet (plant stopped)",
@@ -138,6 +143,8 @@ def run_fault(fault: Fault, runs_dir: Path) -> FaultResult:
             str(runs_dir), "--run-id", fault.name, "--quiet"]
     for setting in fault.settings:
         argv += ["--set", setting]
+    if fault.realtime:
+        argv.append("--realtime")
     started = time.monotonic()
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     injector = None

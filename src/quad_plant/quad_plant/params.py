@@ -90,6 +90,9 @@ PLANT_SCHEMA = ParamSchema(
         Param("failsafe.deadline_s", float, "wall clock: once running, no command for the awaited tick within "
               "this starts the failsafe (then the plant ticks on its own at the tick rate) [s]",
               low=0.0, low_open=True),
+        Param("failsafe.realtime_deadline_s", float, "wall clock, real-time mode only: no new command within "
+              "this starts the failsafe. Short, unlike failsafe.deadline_s: in real time the vehicle keeps "
+              "flying on the stale command while the plant waits [s]", low=0.0, low_open=True),
         Param("failsafe.hold_s", float, "failsafe phase 1: hold the last good command for this much "
               "simulation time [s]", low=0.0),
         Param("failsafe.hover_s", float, "failsafe phase 2: level-hover thrust m g (nominal model) with zero "

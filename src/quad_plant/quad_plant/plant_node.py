@@ -5,7 +5,8 @@ Lockstep (default): publish the state stamped t_k, wait for the wrench stamped t
 wall-clock timer steps the plant with whatever command arrived last (nobody waits).
 
 Failsafe (docs/faults.md): once a first command has arrived, no command for the awaited tick within
-``failsafe.deadline_s`` of wall time (real time: no new command) means a node is lost. The plant then
+``failsafe.deadline_s`` of wall time (real time: no new command within ``failsafe.realtime_deadline_s``,
+short because the vehicle flies on the stale command meanwhile) means a node is lost. The plant then
 stops waiting and ticks on its own on a wall-clock timer at the tick rate: it holds the last good
 command for ``failsafe.hold_s`` of simulation time, applies level-hover thrust m g with zero torques
 for ``failsafe.hover_s``, and ends the run with ``node_lost``, naming the node the stall reports point
@@ -149,8 +150,14 @@ class PlantNode(QuadNode):
             return
         since_ns = self._last_progress_ns if self.lockstep else self.last_command_ns
         idle_s = (time.monotonic_ns() - since_ns) * 1e-9
-        if idle_s > self.params["failsafe.deadline_s"]:
+        if idle_s > self.command_deadline_s:
             self.start_failsafe(idle_s)
+
+    @property
+    def command_deadline_s(self) -> float:
+        """Lockstep: simulated time stands still while the plant waits, so the deadline can be long. Real
+        time: the vehicle keeps flying on the stale command meanwhile, so it must be short."""
+        return self.params["failsafe.deadline_s" if self.lockstep else "failsafe.realtime_deadline_s"]
 
     def start_failsafe(self, idle_s: float) -> None:
         suspect = suspect_node(WRENCH.name, self.waiting_reports)
@@ -158,7 +165,7 @@ class PlantNode(QuadNode):
                          "suspect": suspect, "suspect_at_deadline": suspect, "waiting": dict(self.waiting_reports),
                          "hold_s": self.params["failsafe.hold_s"], "hover_s": self.params["failsafe.hover_s"]}
         self.running = False  # the input deadline no longer applies: nothing is awaited any more
-        detail = (f"no {WRENCH.name} for tick {self.tick} within {self.params['failsafe.deadline_s']} s; "
+        detail = (f"no {WRENCH.name} for tick {self.tick} within {self.command_deadline_s} s; "
                   f"suspect {suspect}")
         self.get_logger().error(f"failsafe at t = {self.failsafe['time_s']:.4f} s: {detail}")
         self.report("error", "failsafe", tick=self.tick, suspect=suspect, detail=detail)
@@ -171,7 +178,7 @@ class PlantNode(QuadNode):
         report that was still in flight when the failsafe started counts too)."""
         suspect = suspect_node(WRENCH.name, self.waiting_reports)
         self.failsafe.update(suspect=suspect, waiting=dict(self.waiting_reports))
-        return (f"no {WRENCH.name} for tick {self.failsafe['tick']} within {self.params['failsafe.deadline_s']} s; "
+        return (f"no {WRENCH.name} for tick {self.failsafe['tick']} within {self.command_deadline_s} s; "
                 f"suspect {suspect}")
 
     def failsafe_step(self) -> None:
