@@ -45,10 +45,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from quad_common.axis_laws import seeded_gain
 from quad_common.mathops import SCALAR
 from quad_common.model import ModelCoefficients, rotational_drift
-
-_ALIGN_TINY = 1e-9
 
 
 def _triples(gains, names):
@@ -146,12 +145,9 @@ class AttitudeABFTSMC(_ModelBased):
         g, ops = self.gains, self.ops
         gains = []
         for i, (s, rest) in enumerate(self._terms(eta, omega, eta_d, eta_d_dot, eta_d_ddot, rotor_relative_speed)):
-            regressor = ops.tanh(s)
-            active = abs(regressor) > _ALIGN_TINY
-            target = self.input_gain[i] * previous_output[i]
-            seeded = ops.clip((rest - target) / ops.where(active, regressor, 1.0), g.initial_gain[i],
-                              g.gain_limit[i])
-            gains.append(ops.where(active, seeded, self.switching_gain[i]))
+            # output = inv_input_gain (rest - k tanh s): the k that reproduces the previous output
+            gains.append(seeded_gain(ops, self.switching_gain[i], rest, self.input_gain[i] * previous_output[i],
+                                     ops.tanh(s), g.initial_gain[i], g.gain_limit[i]))
         self.switching_gain = tuple(gains)
 
 
