@@ -32,12 +32,13 @@ def test_bad_messages_are_rejected_counted_and_never_reach_an_output(tmp_path):
     result, metrics = run(tmp_path, "bad_messages")
     assert result.status == "completed" and result.ok, (result.detail, result.notes)
     assert metrics["messages_lost"] == 0 and metrics["ticks"] == 5000
-    assert result.rejected == faults.expected_rejections() == 20
+    assert result.rejected == faults.expected_rejections() == 22
     # Every subscriber of each corrupted topic rejected each injected message (quad_bringup.faults lists
-    # 2 odom, 1 odom_outer, 2 reference, 1 accel_z, 1 accel_xy, 1 estimate, 2 wrench messages).
+    # 2 odom, 1 odom_outer, 2 reference, 1 accel_z, 1 accel_xy, 1 estimate, 2 wrench messages, and a
+    # wrench whose bytes are cut short).
     assert metrics["rejected_inputs"] == {
-        "plant": {"/quad/cmd/wrench": 2},
-        "disturbance_observer": {"/quad/odom": 2, "/quad/cmd/wrench": 2},
+        "plant": {"/quad/cmd/wrench": 3},
+        "disturbance_observer": {"/quad/odom": 2, "/quad/cmd/wrench": 3},
         "attitude_controller": {"/quad/odom": 2, "/quad/reference": 2, "/quad/cmd/accel_z": 1,
                                 "/quad/cmd/accel_xy": 1, "/quad/disturbance_estimate": 1},
         "altitude_controller": {"/quad/odom_outer": 1, "/quad/reference": 2},
@@ -53,8 +54,12 @@ def test_bad_messages_are_rejected_counted_and_never_reach_an_output(tmp_path):
             for status in reader.deserialize(raw, conn.msgtype).status:
                 if status.message == "rejected_input":
                     warnings.append({kv.key: kv.value for kv in status.values})
-    assert len(warnings) == 20
-    assert {w["field"] for w in warnings} >= {"pose.pose.position.x", "accel.linear.z", "wrench.force.z", "points"}
+    assert len(warnings) == 22
+    assert {w["field"] for w in warnings} >= {"pose.pose.position.x", "accel.linear.z", "wrench.force.z", "points",
+                                              "(message)"}
+    assert any(w["reason"].startswith("malformed:") for w in warnings)
+    # The recorder kept the broken bytes (it stores the bus as it was); the metrics skipped them.
+    assert metrics["undecodable_messages"] == {"/quad/cmd/wrench": 1}
     assert all(w["tick"].isdigit() for w in warnings)
     # Nothing non-finite anywhere in the bag except the injected messages themselves.
     assert result.non_finite_outputs == 0

@@ -233,18 +233,34 @@ class BagWriter:
 
 # -- reading -----------------------------------------------------------------------------------------
 
-def read_messages(bag_dir: str | Path, topics: list[str] | None = None) -> Iterator[tuple[str, int, Any]]:
+class UndecodableMessage(ValueError):
+    """A recorded message whose bytes do not decode as its topic's type (a foreign or broken publisher:
+    the recorder stores what was on the bus without decoding it)."""
+
+
+def read_messages(bag_dir: str | Path, topics: list[str] | None = None,
+                  undecodable: dict[str, int] | None = None) -> Iterator[tuple[str, int, Any]]:
     """Yield ``(topic, log_time_ns, message)`` from a bag in log-time order, decoded by rosbags.
 
     Messages are rosbags dataclasses (fields named as in ROS: ``msg.header.stamp.sec``), decoded with
-    the definitions stored in the bag.
+    the definitions stored in the bag. A message that does not decode raises UndecodableMessage naming
+    it, unless ``undecodable`` is given: it is then counted there, per topic, and skipped.
     """
-    from rosbags.highlevel import AnyReader
+    from rosbags.highlevel import AnyReader, AnyReaderError
+    from rosbags.serde import SerdeError
 
     with AnyReader([Path(bag_dir)], default_typestore=_typestore()) as reader:
         conns = [c for c in reader.connections if topics is None or c.topic in topics]
         for conn, log_time, raw in reader.messages(connections=conns):
-            yield conn.topic, log_time, reader.deserialize(raw, conn.msgtype)
+            try:
+                msg = reader.deserialize(raw, conn.msgtype)
+            except (SerdeError, AnyReaderError) as err:  # AnyReader re-raises SerdeError as its own error
+                if undecodable is None:
+                    raise UndecodableMessage(f"{conn.topic}: the message logged at {log_time} ns ({len(raw)} bytes) "
+                                             f"does not decode as {conn.msgtype}: {err}") from None
+                undecodable[conn.topic] = undecodable.get(conn.topic, 0) + 1
+                continue
+            yield conn.topic, log_time, msg
 
 
 def topic_counts(bag_dir: str | Path) -> dict[str, int]:

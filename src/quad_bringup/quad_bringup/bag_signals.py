@@ -34,7 +34,7 @@ class IncompleteBag(ValueError):
 
 
 def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, ticks: int | None = None,
-               hold_missing: bool = False, bounds=None) -> dict:
+               hold_missing: bool = False, bounds=None, undecodable: dict[str, int] | None = None) -> dict:
     """Arrays over ticks 0..ticks-1 (default: every tick that has a state and a command).
 
     A lockstep run has every message of every tick, and a gap is an error (IncompleteBag). In a
@@ -43,13 +43,19 @@ def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, tic
 
     With ``bounds`` (quad_common.validation.Bounds), a message the nodes would reject as implausible is
     skipped and, as in the nodes' tick gates, the first plausible message of a tick is the one used: a
-    bag that recorded injected or foreign messages still gives the signals the graph flew with."""
+    bag that recorded injected or foreign messages still gives the signals the graph flew with. A message
+    that does not decode at all is skipped too (the nodes reject it as well) and counted per topic in
+    ``undecodable`` when given; without ``bounds`` it raises bag.UndecodableMessage."""
     from quad_common.validation import TOPIC_FIELDS, MessageCheck
 
     checks = {} if bounds is None else {t.name: MessageCheck(t.name, bounds).check for t in NEEDED
                                         if t.name in TOPIC_FIELDS}
     by_topic: dict[str, dict[int, object]] = {t.name: {} for t in NEEDED}
-    for topic, _, msg in read_messages(bag_dir, [t.name for t in NEEDED]):
+    if bounds is None:
+        undecodable = None
+    elif undecodable is None:
+        undecodable = {}
+    for topic, _, msg in read_messages(bag_dir, [t.name for t in NEEDED], undecodable):
         tick = timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
         if topic in checks:
             if tick in by_topic[topic] or checks[topic](msg) is not None:

@@ -207,7 +207,7 @@ def _judge(result: FaultResult, run_dir: Path, injected: bool) -> None:
 
 def count_non_finite(bag_dir: Path) -> int:
     """Messages in a bag (outside the injected ones) with a NaN or infinite float field."""
-    from rosbags.highlevel import AnyReader
+    from quad_bringup.bag import read_messages
 
     def floats(obj, depth=0):
         if isinstance(obj, float):
@@ -222,15 +222,14 @@ def count_non_finite(bag_dir: Path) -> int:
             yield from (float(v) for v in obj.ravel())
 
     bad = 0
-    with AnyReader([Path(bag_dir)]) as reader:
-        for conn, _, raw in reader.messages():
-            if conn.topic in ("/diagnostics", "/clock"):
-                continue
-            msg = reader.deserialize(raw, conn.msgtype)
-            if getattr(getattr(msg, "header", None), "frame_id", None) == INJECTED_FRAME:
-                continue
-            if any(not math.isfinite(v) for v in floats(msg)):
-                bad += 1
+    undecodable: dict[str, int] = {}  # the injected broken bytes: not a value anyone forwarded
+    for topic, _, msg in read_messages(bag_dir, None, undecodable):
+        if topic in ("/diagnostics", "/clock"):
+            continue
+        if getattr(getattr(msg, "header", None), "frame_id", None) == INJECTED_FRAME:
+            continue
+        if any(not math.isfinite(v) for v in floats(msg)):
+            bad += 1
     return bad
 
 
@@ -275,6 +274,12 @@ def _corruptions():
         msg.points = []
         return msg
 
+    def truncated_wrench(ns):
+        """Bytes no decoder accepts (the stamp is intact, so the nodes know which tick it claims)."""
+        from rclpy.serialization import serialize_message
+
+        return serialize_message(messages.wrench_msg(ns, Wrench(1.0, 0.0, 0.0, 0.0), INJECTED_FRAME))[:40]
+
     return [
         (ODOM, "pose.position.x = NaN", lambda ns: odom(ns, position=(nan, 0.0, 0.0))),
         (ODOM, "orientation norm 2", lambda ns: odom(ns, orientation=(0.0, 0.0, 0.0, 2.0))),
@@ -287,6 +292,7 @@ def _corruptions():
          lambda ns: messages.vector3_msg(ns, INJECTED_FRAME, 1e9, 0.0, 0.0)),
         (WRENCH, "force.z = NaN", lambda ns: messages.wrench_msg(ns, Wrench(nan, 0.0, 0.0, 0.0), INJECTED_FRAME)),
         (WRENCH, "torque.x = 1e9", lambda ns: messages.wrench_msg(ns, Wrench(1.0, 1e9, 0.0, 0.0), INJECTED_FRAME)),
+        (WRENCH, "truncated CDR (40 bytes)", truncated_wrench),
     ]
 
 

@@ -296,9 +296,12 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
     if counts:
         try:
             realtime = config.node("plant")["graph.mode"] == "realtime"
+            undecodable: dict[str, int] = {}
             log = signal_log(bag_dir, timing, model_from_params(config.node("plant")).arm_length,
                              ticks=plant.get("ticks") or None, hold_missing=realtime,
-                             bounds=Bounds.from_params(config.node("plant")))
+                             bounds=Bounds.from_params(config.node("plant")), undecodable=undecodable)
+            if undecodable:  # recorded from a foreign or broken publisher; left out of the signals
+                result["undecodable_messages"] = undecodable
             if log["t"].size:
                 metrics = compute_metrics(log)
                 result.update(metrics)

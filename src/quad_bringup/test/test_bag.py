@@ -18,7 +18,7 @@ from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 
-from quad_bringup.bag import BagWriter, read_messages, stamp_ns_from_cdr, topic_counts
+from quad_bringup.bag import BagWriter, UndecodableMessage, read_messages, stamp_ns_from_cdr, topic_counts
 from quad_common.topics import BY_NAME
 
 N = 300
@@ -226,3 +226,20 @@ def test_sigkill_leaves_every_completed_chunk(tmp_path):
     assert {c.topic for c in channels} == {"/clock", "/quad/odom"}
     # Exactly the messages of the completed chunks, in order: the partial chunk is the only loss.
     assert [m.log_time for m in messages] == [k * DT_NS for k in range(durable)]
+
+
+def test_a_message_that_does_not_decode_is_named_or_counted_and_skipped(tmp_path):
+    """The recorder stores what was on the bus undecoded; a reader must say which message is broken, or
+    (asked to) skip and count it, never crash on it."""
+    path = tmp_path / "bag"
+    clock, odom = _serialized(3)
+    with BagWriter(path) as writer:
+        writer.add_topic("/quad/odom")
+        writer.write_stamped("/quad/odom", odom)
+        writer.write_stamped("/quad/odom", odom[:60])  # cut short: the stamp is intact, the rest is not
+        writer.write_stamped("/quad/odom", odom)
+    with pytest.raises(UndecodableMessage, match=r"/quad/odom: the message logged at 3000000 ns \(60 bytes\)"):
+        list(read_messages(path))
+    undecodable: dict[str, int] = {}
+    assert len(list(read_messages(path, None, undecodable))) == 2
+    assert undecodable == {"/quad/odom": 1}
