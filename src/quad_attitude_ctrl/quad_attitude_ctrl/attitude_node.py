@@ -5,8 +5,8 @@ wrench command stamped t_k."""
 from __future__ import annotations
 
 from quad_attitude_ctrl.params import ATTITUDE_LAWS, ATTITUDE_SCHEMA, inner_loop_from_params
-from quad_common import cdr, messages
-from quad_common.frames import inputs_to_wrench, odometry_to_state, reference_sample
+from quad_common import messages
+from quad_common.frames import inputs_to_wrench, odometry_from_values, odometry_to_state, reference_from_values
 from quad_common.node_support import QuadNode, TickGate, any_unavailable, main_for
 from quad_common.topics import (
     ACCEL_XY,
@@ -66,8 +66,8 @@ class AttitudeNode(QuadNode):
         if self.reference is None:
             return  # real-time mode before the first reference: nothing to track yet
         points = self.reference.values
-        ref = reference_sample(points[min(max(k - self.reference_tick, 0), len(points) - 1)])
-        state = odometry_to_state(cdr.odometry_fields(inputs["odom"].values))
+        ref = reference_from_values(points[min(max(k - self.reference_tick, 0), len(points) - 1)])
+        state = odometry_to_state(odometry_from_values(inputs["odom"].values))
         est = inputs.get("estimate")
         estimate = est.values if est is not None else (0.0, 0.0, 0.0)
         self.command = self.loop.update((state.phi, state.theta, state.psi),

@@ -23,8 +23,6 @@ from __future__ import annotations
 
 import struct
 
-from quad_common.frames import OdometryFields
-
 NS = 1_000_000_000
 
 # encapsulation id (second byte; the first is 0) -> (little endian, largest alignment)
@@ -119,11 +117,6 @@ def odometry(data) -> tuple[int, tuple[float, ...]]:
     return ns, v[0:7] + v[43:49]
 
 
-def odometry_fields(values) -> OdometryFields:
-    """The 13 values of :func:`odometry` as OdometryFields."""
-    return OdometryFields(values[0:3], values[3:7], values[7:10], values[10:13])
-
-
 def vector3_stamped(data) -> tuple[int, tuple[float, float, float]]:
     """geometry_msgs/Vector3Stamped: vector (x, y, z)."""
     r = _Reader(data, "geometry_msgs/msg/Vector3Stamped")
@@ -154,7 +147,7 @@ def reference_points(data) -> tuple[int, list[tuple[float, ...]]]:
     per point the 15 values transforms[0].translation (3), transforms[0].rotation (x, y, z, w),
     velocities[0].linear (3), velocities[0].angular.z, accelerations[0].linear (3),
     accelerations[0].angular.z (what ``messages.reference_point`` reads; turn them into a
-    ReferenceSample with :func:`quad_common.frames.reference_sample`). A point without a transform,
+    ReferenceSample with :func:`quad_common.frames.reference_from_values`). A point without a transform,
     velocity or acceleration is refused."""
     r = _Reader(data, "trajectory_msgs/msg/MultiDOFJointTrajectory")
     ns = r.stamp()

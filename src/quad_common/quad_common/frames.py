@@ -178,9 +178,23 @@ def quaternion_to_yaw(qx: float, qy: float, qz: float, qw: float) -> float:
     return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
-def reference_sample(v) -> ReferenceSample:
-    """A reference point's 15 message values (translation x, y, z; rotation x, y, z, w; linear velocity
-    x, y, z; yaw rate; linear acceleration x, y, z; yaw acceleration) as a ReferenceSample."""
+# A message's values, flat and in the order of its field table in quad_common.validation (what
+# quad_common.cdr decodes from bytes and validation's readers take from message objects), as the laws'
+# tuples.
+
+def odometry_from_values(v) -> OdometryFields:
+    """Odometry's 13 values (position x, y, z; orientation x, y, z, w; body velocity; body rates)."""
+    return OdometryFields(v[0:3], v[3:7], v[7:10], v[10:13])
+
+
+def wrench_from_values(v) -> Wrench:
+    """A wrench command's six values (force x, y, z; torque x, y, z): force.z = u1 and the torques."""
+    return Wrench(v[2], v[3], v[4], v[5])
+
+
+def reference_from_values(v) -> ReferenceSample:
+    """A reference point's 15 values (translation x, y, z; rotation x, y, z, w; linear velocity x, y, z;
+    yaw rate; linear acceleration x, y, z; yaw acceleration) as a ReferenceSample."""
     return ReferenceSample(v[0], v[1], v[2], quaternion_to_yaw(v[3], v[4], v[5], v[6]),
                            v[7], v[8], v[9], v[10], v[11], v[12], v[13], v[14])
 

@@ -21,8 +21,17 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from quad_common.frames import OdometryFields, ReferenceSample, Wrench, reference_sample, yaw_to_quaternion
+from quad_common.frames import (
+    OdometryFields,
+    ReferenceSample,
+    Wrench,
+    odometry_from_values,
+    reference_from_values,
+    wrench_from_values,
+    yaw_to_quaternion,
+)
 from quad_common.topics import BODY_FRAME, WORLD_FRAME
+from quad_common.validation import odometry_values, reference_point_values, wrench_values
 
 NS = 1_000_000_000
 REFERENCE_JOINT = BODY_FRAME  # MultiDOFJointTrajectory names the body whose pose is commanded
@@ -64,9 +73,7 @@ def odometry_msg(fields: OdometryFields, ns: int, out: Odometry | None = None) -
 
 
 def odometry_fields(msg: Odometry) -> OdometryFields:
-    p, q = msg.pose.pose.position, msg.pose.pose.orientation
-    v, w = msg.twist.twist.linear, msg.twist.twist.angular
-    return OdometryFields((p.x, p.y, p.z), (q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z))
+    return odometry_from_values(odometry_values(msg))
 
 
 def imu_msg(fields: OdometryFields, specific_force_body, ns: int, out: Imu | None = None) -> Imu:
@@ -110,17 +117,9 @@ def reference_msg(samples, first_ns: int, step_ns: int,
     return msg
 
 
-def reference_point_values(msg: MultiDOFJointTrajectory, j: int) -> tuple[float, ...]:
-    """The 15 values of point j (as quad_common.cdr.reference_points reads them from bytes)."""
-    point = msg.points[j]
-    tr, vel, acc = point.transforms[0], point.velocities[0], point.accelerations[0]
-    t, r, v, a = tr.translation, tr.rotation, vel.linear, acc.linear
-    return (t.x, t.y, t.z, r.x, r.y, r.z, r.w, v.x, v.y, v.z, vel.angular.z, a.x, a.y, a.z, acc.angular.z)
-
-
 def reference_point(msg: MultiDOFJointTrajectory, j: int) -> ReferenceSample:
     """Point j of a reference message."""
-    return reference_sample(reference_point_values(msg, j))
+    return reference_from_values(reference_point_values(msg.points[j]))
 
 
 def accel_msg(ns: int, x: float, y: float, z: float, out: AccelStamped | None = None) -> AccelStamped:
@@ -150,13 +149,7 @@ def wrench_msg(ns: int, w: Wrench, frame: str = BODY_FRAME, out: WrenchStamped |
 
 
 def wrench_fields(msg: WrenchStamped) -> Wrench:
-    f, t = msg.wrench.force, msg.wrench.torque
-    return wrench_from_values((f.x, f.y, f.z, t.x, t.y, t.z))
-
-
-def wrench_from_values(v) -> Wrench:
-    """A wrench command from its six message values (force x, y, z, torque x, y, z; quad_common.cdr)."""
-    return Wrench(v[2], v[3], v[4], v[5])
+    return wrench_from_values(wrench_values(msg))
 
 
 def disturbance_msg(ns: int, values, out: WrenchStamped | None = None) -> WrenchStamped:

@@ -39,7 +39,7 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from quad_common import cdr, messages
-from quad_common.frames import reference_sample
+from quad_common.frames import odometry_from_values, reference_from_values
 from quad_common.params import ParameterError, ParamSchema
 from quad_common.shared_params import SHARED_SCHEMA, STALL_REPORT_FRACTION, timing_from_params
 from quad_common.topics import DIAGNOSTICS, Topic, to_rclpy_qos
@@ -621,7 +621,7 @@ class OuterLoopNode(QuadNode):
             self.publish(self.pub, self.output_msg(k, held))
             self.progress(k)
             return
-        state = odometry_to_state(cdr.odometry_fields(inputs["odom"].values))
+        state = odometry_to_state(odometry_from_values(inputs["odom"].values))
         law_inputs = self.law_inputs(state, self.reference_point(inputs["reference"], k))
         self.apply_switch(k, self.last_output, law_inputs)
         self.last_output = self.switcher.active.update(*law_inputs, self.outer_dt)
@@ -631,7 +631,7 @@ class OuterLoopNode(QuadNode):
     def reference_point(self, msg, k: int):
         """The point of a reference message that applies at tick k."""
         j = k - self.tick_of(msg)
-        return reference_sample(msg.values[min(max(j, 0), len(msg.values) - 1)])
+        return reference_from_values(msg.values[min(max(j, 0), len(msg.values) - 1)])
 
     def law_inputs(self, state, reference) -> tuple:
         raise NotImplementedError

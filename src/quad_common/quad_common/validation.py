@@ -118,9 +118,10 @@ def _quat(q) -> tuple:
     return (q.x, q.y, q.z, q.w)
 
 
-# Readers: one per message layout, returning the floats of its field table in the table's order. Written
-# out by hand: a generic attribute walk per field cost 9 us per Odometry, these about 1 us.
-def _odometry_values(m) -> tuple:
+# Readers: one per message layout, returning the floats of its field table in the table's order (what
+# quad_common.cdr decodes from bytes; quad_common.frames turns them into the laws' tuples). Written out
+# by hand: a generic attribute walk per field cost 9 us per Odometry, these about 1 us.
+def odometry_values(m) -> tuple:
     pose, twist = m.pose.pose, m.twist.twist
     return (*_vec(pose.position), *_quat(pose.orientation), *_vec(twist.linear), *_vec(twist.angular))
 
@@ -129,18 +130,22 @@ def _imu_values(m) -> tuple:
     return (*_quat(m.orientation), *_vec(m.angular_velocity), *_vec(m.linear_acceleration))
 
 
-def _reference_point_values(p) -> tuple:
+def reference_point_values(p) -> tuple:
     t, v, a = p.transforms[0], p.velocities[0], p.accelerations[0]
     return (*_vec(t.translation), *_quat(t.rotation), *_vec(v.linear), v.angular.z, *_vec(a.linear), a.angular.z)
 
 
+def wrench_values(m) -> tuple:
+    return (*_vec(m.wrench.force), *_vec(m.wrench.torque))
+
+
 _READERS = {
-    ODOMETRY_FIELDS: _odometry_values,
+    ODOMETRY_FIELDS: odometry_values,
     IMU_FIELDS: _imu_values,
     ACCEL_FIELDS: lambda m: _vec(m.accel.linear),
     ESTIMATE_FIELDS: lambda m: _vec(m.vector),
-    WRENCH_FIELDS: lambda m: (*_vec(m.wrench.force), *_vec(m.wrench.torque)),
-    REFERENCE_POINT_FIELDS: _reference_point_values,
+    WRENCH_FIELDS: wrench_values,
+    REFERENCE_POINT_FIELDS: reference_point_values,
 }
 
 

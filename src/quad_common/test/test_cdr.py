@@ -12,7 +12,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from quad_common import cdr, messages
-from quad_common.frames import OdometryFields, ReferenceSample, Wrench, reference_sample
+from quad_common.frames import OdometryFields, ReferenceSample, Wrench, odometry_from_values, reference_from_values
+from quad_common.validation import reference_point_values
 
 value = st.floats(allow_nan=False, allow_infinity=False, width=64)
 any_value = st.floats(width=64)  # NaN and inf decode too: rejecting them is the receiver's job
@@ -35,7 +36,7 @@ def test_odometry_matches_rclpy(ns, v, f1, f2):
     got_ns, got = cdr.odometry(data)
     want = messages.odometry_fields(deserialize_message(data, Odometry))
     assert got_ns == ns
-    for a, b in zip(cdr.odometry_fields(got), want, strict=True):
+    for a, b in zip(odometry_from_values(got), want, strict=True):
         assert same(a, b)
 
 
@@ -69,10 +70,10 @@ def test_reference_points_match_messages_reference_point(ns, n, data):
     got_ns, got = cdr.reference_points(raw)
     back = deserialize_message(raw, MultiDOFJointTrajectory)
     assert got_ns == ns
-    assert got == [messages.reference_point_values(back, j) for j in range(n)]
-    assert [reference_sample(v) for v in got] == [messages.reference_point(back, j) for j in range(n)]
+    assert got == [reference_point_values(p) for p in back.points]
+    assert [reference_from_values(v) for v in got] == [messages.reference_point(back, j) for j in range(n)]
     finite = [s for s in samples if all(math.isfinite(c) for c in s)]
-    assert all(abs(math.remainder(reference_sample(v).psi - s.psi, 2 * math.pi)) < 1e-9
+    assert all(abs(math.remainder(reference_from_values(v).psi - s.psi, 2 * math.pi)) < 1e-9
                for v, s in zip(got, samples) if s in finite)
 
 

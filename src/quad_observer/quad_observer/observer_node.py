@@ -3,8 +3,8 @@ command held over [t_{k-1}, t_k] give the estimate of (D_phi, D_theta, D_psi) st
 
 from __future__ import annotations
 
-from quad_common import cdr, messages
-from quad_common.frames import odometry_to_state, wrench_to_inputs
+from quad_common import messages
+from quad_common.frames import odometry_from_values, odometry_to_state, wrench_from_values, wrench_to_inputs
 from quad_common.mathops import SCALAR
 from quad_common.model import commanded_rotor_relative_speed
 from quad_common.node_support import QuadNode, TickGate, any_unavailable, main_for
@@ -33,12 +33,12 @@ class ObserverNode(QuadNode):
         if any_unavailable(inputs):  # an input rejected before any good one: hold the last estimate
             self.publish_estimate(k)
             return
-        state = odometry_to_state(cdr.odometry_fields(inputs["odom"].values))
+        state = odometry_to_state(odometry_from_values(inputs["odom"].values))
         wrench = inputs.get("wrench")
         if wrench is None:
             held, omega_r = (0.0, 0.0, 0.0), 0.0
         else:
-            command = wrench_to_inputs(self.model.arm_length, messages.wrench_from_values(wrench.values))
+            command = wrench_to_inputs(self.model.arm_length, wrench_from_values(wrench.values))
             held = command[1:]
             omega_r = commanded_rotor_relative_speed(self.model, *command, SCALAR)
         self.estimate = self.observer.update(state.phi_dot, state.theta_dot, state.psi_dot, held, omega_r,

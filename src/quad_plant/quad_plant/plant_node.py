@@ -19,7 +19,14 @@ from __future__ import annotations
 import time
 
 from quad_common import messages
-from quad_common.frames import VehicleState, rotation_matrix, state_to_odometry, world_to_body, wrench_to_inputs
+from quad_common.frames import (
+    VehicleState,
+    rotation_matrix,
+    state_to_odometry,
+    world_to_body,
+    wrench_from_values,
+    wrench_to_inputs,
+)
 from quad_common.node_support import EXIT_FAULT, QuadNode, main_for, suspect_node
 from quad_common.topics import CLOCK, DIAGNOSTICS, DISTURBANCE, IMU, ODOM, ODOM_OUTER, WRENCH
 from quad_plant.dynamics import check_limits, derivatives
@@ -115,7 +122,7 @@ class PlantNode(QuadNode):
         self.publish(self.pub_imu, self._imu_msg)
 
     def on_wrench(self, msg) -> None:
-        inputs = wrench_to_inputs(self.plant.params.arm_length, messages.wrench_from_values(msg.values))
+        inputs = wrench_to_inputs(self.plant.params.arm_length, wrench_from_values(msg.values))
         if self.failsafe is not None:
             return  # one-way: a late command does not resume the run
         if not self.lockstep:
