@@ -307,13 +307,13 @@ def inject(run_dir: str | Path, ticks_ahead: int = 40, spacing: int = 7) -> dict
     has matched every subscriber the topic table names. Returns {topic: messages published}."""
     import rclpy
 
-    from quad_bringup.param_tool import _join_domain
+    from quad_bringup.param_tool import join_run_domain
     from quad_common.messages import stamp_ns
     from quad_common.node_support import messages_type
     from quad_common.shared_params import timing_from_params
     from quad_common.topics import CLOCK, to_rclpy_qos
 
-    _join_domain(str(run_dir))
+    join_run_domain(str(run_dir))
     import yaml
 
     params = yaml.safe_load((Path(run_dir) / "params.yaml").read_text())["plant"]["ros__parameters"]

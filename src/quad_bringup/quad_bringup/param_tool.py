@@ -21,7 +21,9 @@ class ToolError(RuntimeError):
     pass
 
 
-def _join_domain(run_dir: str | None) -> None:
+def join_run_domain(run_dir: str | None) -> None:
+    """Put this process in the DDS domain (and transport profile) of the running graph of ``run_dir``
+    (its run.json), so the rclpy context it creates next sees that graph's nodes. None: stay as is."""
     from quad_bringup.dds import graph_environment
 
     if run_dir is None:
@@ -67,7 +69,7 @@ def run(args) -> int:
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
 
-    _join_domain(args.run)
+    join_run_domain(args.run)
     rclpy.init(args=None)
     node = rclpy.create_node("quad_param_tool")
     try:
