@@ -65,6 +65,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from quad_bringup.run_files import read_json
 from quad_common.topics import BY_NAME
 
 
@@ -568,13 +569,6 @@ def _with_given(ref: BagRef, given: Path) -> BagRef:
 
 # -- The run around a bag ----------------------------------------------------------------------------
 
-def _read_json(path: Path):
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-
-
 def _run_params(run_dir: Path | None) -> dict[str, dict[str, Any]] | None:
     if run_dir is None or not (run_dir / "params.yaml").is_file():
         return None
@@ -635,7 +629,7 @@ def _published_counts(run_dir: Path | None) -> dict[str, int] | None:
         return None
     published: dict[str, int] = {}
     for path in sorted((run_dir / "nodes").glob("*.json")):
-        for topic, n in ((_read_json(path) or {}).get("published") or {}).items():
+        for topic, n in ((read_json(path) or {}).get("published") or {}).items():
             published[topic] = published.get(topic, 0) + int(n)
     return published or None
 
@@ -751,7 +745,7 @@ def _summary_counts(path: Path, s: McapSummary) -> dict:
 def _run_info(ref: BagRef) -> dict | None:
     if ref.run_dir is None:
         return None
-    metrics = _read_json(ref.run_dir / "metrics.json") or {}
+    metrics = read_json(ref.run_dir / "metrics.json") or {}
     try:
         params = _run_params(ref.run_dir)
     except BagError:
@@ -934,7 +928,7 @@ def run_context(path: str | Path, info: dict | None = None) -> RunContext:
     ref = resolve_bag(path)
     info = info or bag_info(path)
     params = _run_params(ref.run_dir)
-    metrics = _read_json(ref.run_dir / "metrics.json") if ref.run_dir else None
+    metrics = read_json(ref.run_dir / "metrics.json") if ref.run_dir else None
     if params and ("plant" in params or "/**" in params):
         values = _node_values(params, "plant")
         try:
@@ -943,7 +937,7 @@ def run_context(path: str | Path, info: dict | None = None) -> RunContext:
         except KeyError as err:
             raise BagError(f"{ref.run_dir / 'params.yaml'} lacks {err.args[0]}") from None
         realtime = values.get("graph.mode") == "realtime"
-        plant = _read_json(ref.run_dir / "nodes" / "plant.json") or {}
+        plant = read_json(ref.run_dir / "nodes" / "plant.json") or {}
         plant_ticks = plant.get("ticks") or (metrics or {}).get("ticks") or None
         return RunContext(ref, timing, arm, realtime, f"{ref.run_dir / 'params.yaml'}", params, metrics, info,
                           int(plant_ticks) if plant_ticks else None)

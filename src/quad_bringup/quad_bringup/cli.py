@@ -14,8 +14,6 @@ A run writes ``runs/<run-id>/`` with ``params.yaml`` (the effective parameters o
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -26,6 +24,7 @@ from quad_bringup.faults import add_commands as add_fault_commands
 from quad_bringup.graph_config import SCHEMES, active_controllers, load_run_config
 from quad_bringup.metrics import compute_metrics, metrics_table
 from quad_bringup.param_tool import add_commands as add_param_commands
+from quad_bringup.run_files import write_json
 from quad_common.params import ParameterError
 
 DEFAULT_RUNS_DIR = Path("runs")  # relative to the working directory, as `ros2 bag record` does
@@ -52,23 +51,6 @@ def make_run_dir(runs_dir: Path, run_id: str | None, scenario: str) -> Path:
     except OSError as err:
         raise RunDirectoryError(f"cannot create run directory {path}: {err.strerror}") from None
     return path
-
-
-def _json_safe(value):
-    """NaN and inf are not JSON: write them as null."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    return value
-
-
-def write_json(path: Path, data) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(_json_safe(data), indent=2) + "\n")
-    tmp.replace(path)  # atomic: a reader never sees half a file
 
 
 def run_in_process(args) -> int:

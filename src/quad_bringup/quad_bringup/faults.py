@@ -26,6 +26,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from quad_bringup.run_files import read_json
+
 #: Marks every injected message (header.frame_id), so checks of the bag can tell them apart.
 INJECTED_FRAME = "fault_injection"
 RUN_TIMEOUT_S = 120.0  # wall clock for one fault run, start-up included; a run that exceeds it is a hang
@@ -127,12 +129,6 @@ def _plant_time(run_dir: Path) -> float:
         return -1.0
     times = re.findall(r"progress t=([0-9.]+) s", text)
     return float(times[-1]) if times else -1.0
-
-
-def read_json(path: Path):
-    from quad_bringup.graph_run import read_json  # here: graph_run imports cli, which imports this module
-
-    return read_json(path)
 
 
 def run_fault(fault: Fault, runs_dir: Path) -> FaultResult:

@@ -26,7 +26,6 @@ and is stopped like the recorder (SIGINT, then its drain) on Ctrl-C.
 
 from __future__ import annotations
 
-import json
 import signal
 import sys
 import time
@@ -34,12 +33,13 @@ from pathlib import Path
 
 from quad_bringup.bag import topic_counts
 from quad_bringup.bag_signals import IncompleteBag, signal_log
-from quad_bringup.cli import make_run_dir, write_json
+from quad_bringup.cli import make_run_dir
 from quad_bringup.dds import allocate_domain_id, graph_environment
 from quad_bringup.graph_config import NODES, active_controllers, load_run_config
 from quad_bringup.launcher import ProcessGroup
 from quad_bringup.metrics import compute_metrics, metrics_table
 from quad_bringup.recorder_node import read_summary, wait_until_ready
+from quad_bringup.run_files import read_json, write_json
 from quad_common.params import dump_parameter_file
 from quad_common.shared_params import model_from_params, timing_from_params
 from quad_common.validation import Bounds
@@ -65,13 +65,6 @@ def write_node_parameters(config, run_dir: Path, mode: str) -> Path:
     path = run_dir / "params.yaml"
     path.write_text(dump_parameter_file({"/**": {"use_sim_time": True}, **config.values}))
     return path
-
-
-def read_json(path: Path):
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
 
 
 def run_graph(args) -> int:
