@@ -235,8 +235,8 @@ def test_every_law_is_registered_and_the_proposed_law_stays_the_default():
 
 @pytest.mark.parametrize("param,value,rule", [
     ("ab.c2_initial", 1e3, "must not exceed 'ab.c2_max'"),
-    ("ab.c1", 0.0, r"in \(0.0, inf\]"),
-    ("ismc.k3", -1.0, r"in \(0.0, inf\]"),
+    ("ab.c1", 0.0, r"in \[1e-12, 1e\+06\]"),
+    ("ismc.k3", -1.0, r"in \[1e-12, 1e\+06\]"),
     ("pid.velocity_derivative_gain", 1.0, r"in \[0.0, 1.0\)"),
     ("controller", "lqr", "must be one of"),
 ])

@@ -25,7 +25,8 @@ NFTSMC_SCHEMA = ParamSchema(
     (
         Param(f"{P}.rho", list, "rho (phi, theta, psi), Table 1", low=0.0, low_open=True, length=3),
         Param(f"{P}.lam", list, "Lambda (phi, theta, psi), Table 1", low=0.0, low_open=True, length=3),
-        Param(f"{P}.exponent_q", float, "q of eq (43): q > r", low=0.0, low_open=True),
+        Param(f"{P}.exponent_q", float, "q of eq (43): q > r (at most 10: |e|^q of an angle error stays finite)",
+              low=0.0, high=10.0, low_open=True),
         Param(f"{P}.exponent_r", float, "r of eq (43): 1 < r < 2", low=1.0, high=2.0, low_open=True,
               high_open=True),
         Param(f"{P}.reaching_gain", list, "K of eq (47)", low=0.0, low_open=True, length=3),

@@ -21,6 +21,7 @@ from quad_common.params import (
     ParamSchema,
     dump_parameter_file,
     load_node_parameters,
+    load_yaml,
     read_parameter_file,
 )
 from quad_common.shared_params import SHARED_SCHEMA
@@ -116,7 +117,7 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     if not param:
         raise ParameterError(key, "override must name a parameter after the node")
     try:
-        value = yaml.safe_load(raw)
+        value = load_yaml(raw)
     except yaml.YAMLError as err:
         raise ParameterError(key, f"value {raw!r} is not valid YAML: {err}") from None
     return node, param, value

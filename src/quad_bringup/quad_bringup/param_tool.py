@@ -14,6 +14,8 @@ from pathlib import Path
 
 import yaml
 
+from quad_common.params import load_yaml
+
 TIMEOUT_S = 10.0
 
 
@@ -99,7 +101,7 @@ def run(args) -> int:
             return 0
         # set
         try:
-            value = yaml.safe_load(args.value)
+            value = load_yaml(args.value)
         except yaml.YAMLError as err:
             raise ToolError(f"value {args.value!r} is not valid YAML: {err}") from None
         types = call(client.get_parameter_types([args.name])).types

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from quad_common.mathops import SCALAR
-from quad_common.params import Param, ParamSchema
+from quad_common.params import Param, ParamSchema, load_yaml
 
 
 @dataclass(frozen=True)
@@ -73,8 +73,6 @@ def parse_schedule(entries) -> list[tuple[float, dict[str, Any]]]:
 
     A scenario sets them per node (parameter ``schedule``) so an experiment with a switch at a given
     simulation time is reproducible, in the graph and in the oracle alike."""
-    import yaml
-
     out = []
     for entry in entries:
         time_text, sep, body = entry.partition(":")
@@ -89,7 +87,7 @@ def parse_schedule(entries) -> list[tuple[float, dict[str, Any]]]:
             name, eq, value = item.partition("=")
             if not eq or not name.strip():
                 raise ValueError(f"schedule entry {entry!r}: {item!r} must look like name=value")
-            changes[name.strip()] = yaml.safe_load(value)
+            changes[name.strip()] = load_yaml(value)
         out.append((at, changes))
     return sorted(out, key=lambda e: e[0])
 

@@ -80,8 +80,9 @@ _PARAM_TYPES = {
 
 def _descriptor(p, read_only: bool = True) -> ParameterDescriptor:
     d = ParameterDescriptor(description=f"{p.description} ({p.rule()})", read_only=read_only)
-    if p.kind is float and p.low is not None and p.high is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=float(p.low), to_value=float(p.high), step=0.0)]
+    if p.kind is float:  # the range as checked (quad_common.params: within the project-wide magnitudes)
+        low, _, high, _ = p.effective_range()
+        d.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
     if p.kind is int and p.low is not None and p.high is not None:
         d.integer_range = [IntegerRange(from_value=int(p.low), to_value=int(p.high), step=1)]
     return d

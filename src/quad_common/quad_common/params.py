@@ -13,6 +13,7 @@ present: a missing value is an error, so a run's ``params.yaml`` always states e
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,6 +22,34 @@ from typing import Any
 import yaml
 
 WILDCARD_NODE = "/**"
+
+#: Every number a parameter file can set stays within these magnitudes unless its own range is tighter:
+#: no value above MAX_MAGNITUDE, and a value that must be positive is at least MIN_POSITIVE. With the
+#: plausibility bounds on every input message (quad_common.validation: positions within 1e4 m, rates
+#: within 1e3 rad/s, ...), the laws' products of gains, inverses and powers then stay far inside the
+#: float64 range (about 1e308): a gain of 1e308, or a divisor of 1e-308, is refused before it can
+#: overflow a law (tests: src/quad_common/test/test_param_bounds.py). Powers are bounded by their
+#: exponents' own ranges (e.g. nftsmc.exponent_q).
+MAX_MAGNITUDE = 1e6
+MIN_POSITIVE = 1e-12
+
+
+class _Yaml12Loader(yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2's floats: ``1e-3`` and ``1e308`` are numbers (PyYAML follows YAML
+    1.1, where a float needs a dot, so it read them as strings), as rcl's own parameter parser reads
+    them."""
+
+
+_Yaml12Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"))
+
+
+def load_yaml(text: str):
+    """Parse YAML text as the project does everywhere (files, ``--set`` values, ``quad param set``,
+    schedules): PyYAML's safe loader plus YAML 1.2's exponent floats. Raises yaml.YAMLError."""
+    return yaml.load(text, Loader=_Yaml12Loader)
 
 
 class ParameterError(ValueError):
@@ -35,6 +64,13 @@ class ParameterError(ValueError):
             where.append(f"node {node}")
         prefix = (", ".join(where) + ": ") if where else ""
         super().__init__(f"{prefix}parameter '{param}': {rule}")
+
+
+def _bound_text(value: float, declared: float | None, infinite: str) -> str:
+    """A bound as the schema declared it (``0.0``), or a project-wide cap (``1e+06``)."""
+    if math.isinf(value):
+        return infinite
+    return repr(declared) if value == declared else f"{value:g}"
 
 
 @dataclass(frozen=True)
@@ -56,15 +92,34 @@ class Param:
     length: int | None = None
     item: type = float  # element kind of a list: float or str
 
+    @property
+    def numeric(self) -> bool:
+        return self.kind in (float, int) or (self.kind is list and self.item is float)
+
+    def effective_range(self) -> tuple[float, bool, float, bool]:
+        """(low, low_open, high, high_open) as checked: the declared range within the project-wide
+        magnitudes (MAX_MAGNITUDE, MIN_POSITIVE; integers keep their declared range only)."""
+        low, low_open, high, high_open = self.low, self.low_open, self.high, self.high_open
+        if self.kind is int:
+            return (-math.inf if low is None else low), low_open, (math.inf if high is None else high), high_open
+        if low is None or low < -MAX_MAGNITUDE:
+            low, low_open = -MAX_MAGNITUDE, False
+        elif low == 0.0 and low_open:
+            low, low_open = MIN_POSITIVE, False
+        if high is None or high > MAX_MAGNITUDE:
+            high, high_open = MAX_MAGNITUDE, False
+        return low, low_open, high, high_open
+
     def rule(self) -> str:
         """The constraint in words, for descriptors and error messages."""
         parts = [self.kind.__name__ if self.kind is not list else f"list of {self.item.__name__}s"]
         if self.length is not None:
             parts.append(f"of length {self.length}")
-        if self.low is not None or self.high is not None:
-            lo = "-inf" if self.low is None else repr(self.low)
-            hi = "inf" if self.high is None else repr(self.high)
-            parts.append(f"in {'(' if self.low_open else '['}{lo}, {hi}{')' if self.high_open else ']'}")
+        if self.numeric:
+            low, low_open, high, high_open = self.effective_range()
+            if self.kind is not int or self.low is not None or self.high is not None:
+                lo, hi = (_bound_text(low, self.low, "-inf"), _bound_text(high, self.high, "inf"))
+                parts.append(f"in {'(' if low_open else '['}{lo}, {hi}{')' if high_open else ']'}")
         if self.choices:
             parts.append("one of " + ", ".join(self.choices))
         return " ".join(parts)
@@ -114,8 +169,9 @@ class Param:
     def _check_range(self, value: float) -> None:
         if isinstance(value, float) and not math.isfinite(value):
             raise ParameterError(self.name, f"must be finite, got {value!r}")
-        lo_bad = self.low is not None and (value <= self.low if self.low_open else value < self.low)
-        hi_bad = self.high is not None and (value >= self.high if self.high_open else value > self.high)
+        low, low_open, high, high_open = self.effective_range()
+        lo_bad = value <= low if low_open else value < low
+        hi_bad = value >= high if high_open else value > high
         if lo_bad or hi_bad:
             raise ParameterError(self.name, f"must be {self.rule()}, got {value!r}")
 
@@ -212,7 +268,7 @@ def read_parameter_file(path: str | Path) -> dict[str, dict[str, Any]]:
         raise ParameterError("<file>", f"is not text (UTF-8): {err.reason} at byte {err.start}",
                              source=source) from None
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text)
     except yaml.YAMLError as err:
         raise ParameterError("<file>", f"is not valid YAML: {err}", source=source) from None
     if not isinstance(data, Mapping) or not data:

@@ -53,7 +53,7 @@ def test_every_law_is_preloaded_and_the_parameter_picks_the_active_one():
 
 def test_a_refused_change_names_the_rule_and_changes_nothing():
     switcher = LawSwitcher(REGISTRY, SCHEMA, VALUES)
-    for bad, rule in [({"controller": "c"}, "must be one of a, b"), ({"b.k": -1.0}, r"in \[0.0, inf\]"),
+    for bad, rule in [({"controller": "c"}, "must be one of a, b"), ({"b.k": -1.0}, r"in \[0.0, 1e\+06\]"),
                       ({"b.k": "fast"}, "must be a number")]:
         with pytest.raises(ParameterError, match=rule):
             switcher.request(bad)

@@ -55,14 +55,14 @@ def test_a_complete_file_loads_with_converted_types(tmp_path):
 
 
 @pytest.mark.parametrize("old,new,param,rule", [
-    ("gain: 2.0", "gain: -1.0", "gain", "in (0.0, inf]"),
+    ("gain: 2.0", "gain: -1.0", "gain", "in [1e-12, 1e+06]"),
     ("gain: 2.0", "gain: fast", "gain", "must be a number"),
     ("gain: 2.0", "", "gain", "is missing"),
     ("rate_hz: 100.0", "rate_hz: 300.0", "rate_hz", "must divide 'base_hz'"),
     ("q: 3", "q: 7", "q", "must be less than 'r'"),
     ("mode: a", "mode: c", "mode", "must be one of a, b"),
     ("vec: [1, 2, 3]", "vec: [1, 2]", "vec", "must have 3 elements"),
-    ("vec: [1, 2, 3]", "vec: [1, -2, 3]", "vec", "in [0.0, inf]"),
+    ("vec: [1, 2, 3]", "vec: [1, -2, 3]", "vec", "in [0.0, 1e+06]"),
     ("count: 4", "count: 4.5", "count", "must be an integer"),
     ("enabled: true", "enabled: 1", "enabled", "must be a bool"),
     ("enabled: true", "enabled: true\n    extra: 1", "extra", "is not a parameter"),

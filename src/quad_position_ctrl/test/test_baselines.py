@@ -225,7 +225,7 @@ def test_every_law_is_registered_and_the_proposed_law_stays_the_default():
 @pytest.mark.parametrize("param,value,rule", [
     ("ab.c2_initial", [1e3, 1.0], "must not exceed 'ab.c2_max'"),
     ("ab.c1", [1.0], "must have 2 elements"),
-    ("ismc.boundary_layer", 0.0, r"in \(0.0, inf\]"),
+    ("ismc.boundary_layer", 0.0, r"in \[1e-12, 1e\+06\]"),
     ("pid.velocity_derivative_gain", [0.2, 1.0], r"in \[0.0, 1.0\)"),
 ])
 def test_the_schema_refuses_values_outside_their_rules(param, value, rule):
