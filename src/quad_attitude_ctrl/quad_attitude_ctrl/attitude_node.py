@@ -7,7 +7,7 @@ from __future__ import annotations
 from quad_attitude_ctrl.params import ATTITUDE_LAWS, ATTITUDE_SCHEMA, inner_loop_from_params
 from quad_common import messages
 from quad_common.frames import inputs_to_wrench, odometry_from_values, odometry_to_state, reference_from_values
-from quad_common.node_support import QuadNode, TickGate, any_unavailable, main_for
+from quad_common.node_support import QuadNode, any_unavailable, main_for
 from quad_common.topics import (
     ACCEL_XY,
     ACCEL_Z,
@@ -36,8 +36,8 @@ class AttitudeNode(QuadNode):
         self.acceleration = (0.0, 0.0, 0.0)
         self.reference = None  # the latest reference message and the tick of its first point
         self.reference_tick = 0
-        self.gate = TickGate(lambda k: OUTER_INPUTS if self.timing.is_outer_tick(k) else INNER_INPUTS,
-                             self.on_tick, realtime=not self.lockstep, trigger="odom")
+        self.gate = self.tick_gate(lambda k: OUTER_INPUTS if self.timing.is_outer_tick(k) else INNER_INPUTS,
+                                   self.on_tick, trigger="odom")
         for name, topic in (("odom", ODOM), ("estimate", DISTURBANCE_ESTIMATE), ("accel_z", ACCEL_Z),
                             ("accel_xy", ACCEL_XY), ("reference", REFERENCE)):
             self.gate_input(name, topic)
@@ -70,9 +70,11 @@ class AttitudeNode(QuadNode):
         state = odometry_to_state(odometry_from_values(inputs["odom"].values))
         est = inputs.get("estimate")
         estimate = est.values if est is not None else (0.0, 0.0, 0.0)
-        self.command = self.loop.update((state.phi, state.theta, state.psi),
-                                        (state.phi_dot, state.theta_dot, state.psi_dot), self.acceleration,
-                                        (ref.psi, ref.psi_dot, ref.psi_ddot), estimate)
+        command = self.law_output(k, lambda: self.loop.update(
+            (state.phi, state.theta, state.psi), (state.phi_dot, state.theta_dot, state.psi_dot), self.acceleration,
+            (ref.psi, ref.psi_dot, ref.psi_ddot), estimate), self.switcher.active_name)
+        if command is not None:  # else the last command is held (the failure is reported)
+            self.command = command
         self.publish_command(k)
 
     def publish_command(self, k: int) -> None:

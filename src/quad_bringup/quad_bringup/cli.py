@@ -14,47 +14,36 @@ A run writes ``runs/<run-id>/`` with ``params.yaml`` (the effective parameters o
 from __future__ import annotations
 
 import argparse
+import os
 import sys
-import time
+import tempfile
+import traceback
 from pathlib import Path
 
 from quad_bringup.bag_cli import add_commands as add_bag_commands
 from quad_bringup.compare import add_commands as add_compare_commands
+from quad_bringup.errors import QuadError
 from quad_bringup.faults import add_commands as add_fault_commands
 from quad_bringup.graph_config import SCHEMES, active_controllers, load_run_config
 from quad_bringup.metrics import compute_metrics, metrics_table
 from quad_bringup.param_tool import add_commands as add_param_commands
-from quad_bringup.run_files import write_json
+from quad_bringup.run_files import make_run_dir, release_reserve, write_json
 from quad_common.params import ParameterError
 
 DEFAULT_RUNS_DIR = Path("runs")  # relative to the working directory, as `ros2 bag record` does
+SIGNALS_FILE = "signals.npz"  # an in-process run's signal log (quad_bringup.metrics.SIGNALS)
 
 
-class RunDirectoryError(RuntimeError):
-    pass
+class Parser(argparse.ArgumentParser):
+    """argparse with a one-line error: ``quad run: error: ... (see quad run --help)``, exit 2."""
 
-
-def make_run_dir(runs_dir: Path, run_id: str | None, scenario: str) -> Path:
-    """Create ``runs_dir/run_id`` (a fresh, timestamped id by default); never reuse an existing one."""
-    if run_id is None:
-        stem = Path(scenario).stem if scenario else "run"
-        run_id = time.strftime("%Y%m%d-%H%M%S") + f"-{stem}"
-        base, n = run_id, 1
-        while (runs_dir / run_id).exists():
-            n += 1
-            run_id = f"{base}-{n}"
-    path = runs_dir / run_id
-    if path.exists():
-        raise RunDirectoryError(f"run directory {path} already exists; choose another --run-id")
-    try:
-        path.mkdir(parents=True)
-    except OSError as err:
-        raise RunDirectoryError(f"cannot create run directory {path}: {err.strerror}") from None
-    return path
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def run_in_process(args) -> int:
-    from quad_bringup.simulator import COMPLETED, simulate
+    from quad_bringup.run_status import judge
+    from quad_bringup.simulator import simulate
 
     config = load_run_config(args.scenario, args.set, scheme=args.scheme)
     run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
@@ -81,19 +70,22 @@ def run_in_process(args) -> int:
         "real_time_factor": result.real_time_factor,
         **metrics,
     }
-    write_json(run_dir / "metrics.json", summary)
-    if getattr(args, "save_signals", False):  # quad compare plots the oracle's runs from this file
-        import numpy as np
+    verdict = judge(summary)
+    summary.update(exit_status=verdict.status, verdict=verdict.as_dict())
+    # The signal log, for quad plot and quad bag info (there is no bag) and quad compare's figures.
+    import numpy as np
 
-        np.savez(run_dir / "signals.npz", **result.log)
+    np.savez(run_dir / SIGNALS_FILE, **result.log)
+    write_json(run_dir / "metrics.json", summary)
+    release_reserve(run_dir)
     print(metrics_table(metrics))
-    print(f"status {result.status} at t = {result.end_time:.3f} s; real-time factor {result.real_time_factor:.1f}")
+    print(f"status {verdict.status} at t = {result.end_time:.3f} s; real-time factor {result.real_time_factor:.1f}")
     print(f"wrote {run_dir}")
-    return 0 if result.status == COMPLETED else 3
+    return verdict.exit_code
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="quad", description=__doc__.split("\n\n")[0])
+    parser = Parser(prog="quad", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="fly a scenario and record it")
     run.add_argument("--in-process", action="store_true", help="run the in-process oracle, not the DDS graph")
@@ -122,24 +114,59 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    """Run one command; every error becomes one line on stderr and an exit code (README, "Exit codes")."""
     try:
-        if hasattr(args, "handler"):  # the bag, plot, replay, param and compare commands
+        args = build_parser().parse_args(argv)
+    except SystemExit as done:  # --help, or a usage error argparse has printed already
+        return int(done.code or 0)
+    try:
+        check_rmw_environment()
+        if hasattr(args, "handler"):  # the bag, plot, replay, param, compare and faults commands
             return args.handler(args)
-        if args.command == "run":
-            if args.duration is not None:
-                # An override like any other, so params.yaml states the duration the run used.
-                args.set = [*args.set, f"plant.duration_s={args.duration!r}"]
-            if args.in_process:
-                return run_in_process(args)
-            from quad_bringup.graph_run import run_graph
+        if args.duration is not None:
+            # An override like any other, so params.yaml states the duration the run used.
+            args.set = [*args.set, f"plant.duration_s={args.duration!r}"]
+        if args.in_process:
+            return run_in_process(args)
+        from quad_bringup.graph_run import run_graph
 
-            return run_graph(args)
-    except (ParameterError, RunDirectoryError) as err:
+        return run_graph(args)
+    except (ParameterError, QuadError) as err:
         print(f"quad: error: {err}", file=sys.stderr)
-        return 2
-    return 1
+    except KeyboardInterrupt:
+        print("quad: interrupted", file=sys.stderr)
+        return 130
+    except OSError as err:
+        where = f": {err.filename}" if err.filename else ""
+        print(f"quad: error: {err.strerror or err}{where}", file=sys.stderr)
+    except Exception as err:  # a bug: one line here, the traceback in a file
+        print(f"quad: error: internal error {type(err).__name__}: {err} (traceback in {_save_traceback()})",
+              file=sys.stderr)
+    return 2
+
+
+def check_rmw_environment() -> None:
+    """rcl ends the process (exit 102) at ``import rclpy`` when RMW_IMPLEMENTATION names an RMW that is not
+    installed; refuse before that with a message. Only rmw_fastrtps_cpp ships with the PyPI wheels."""
+    from quad_bringup.dds import installed_rmw_implementations
+
+    wanted = os.environ.get("RMW_IMPLEMENTATION")
+    installed = installed_rmw_implementations()
+    if wanted and installed and wanted not in installed:
+        raise QuadError(f"RMW_IMPLEMENTATION={wanted} is not installed (installed: {', '.join(installed)}); "
+                        f"unset it or set RMW_IMPLEMENTATION={installed[0]}")
+
+
+def _save_traceback() -> str:
+    fd, path = tempfile.mkstemp(prefix="quad-error-", suffix=".log")
+    with os.fdopen(fd, "w") as f:
+        f.write(traceback.format_exc())
+    return path
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # ``python -m quad_bringup.cli`` runs this file as __main__; go through the imported module instead, so
+    # there is one copy of it (and of everything it defines) in the process.
+    from quad_bringup import cli as _cli
+
+    sys.exit(_cli.main())

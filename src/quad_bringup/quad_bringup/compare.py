@@ -228,7 +228,7 @@ def _section(args, runs: list[dict], oracle_check: dict | None, figures: list[Pa
 
 def cmd_compare(args) -> int:
     from quad_bringup.bag_tools import BagError
-    from quad_bringup.cli import RunDirectoryError
+    from quad_bringup.errors import RunDirectoryError
     from quad_bringup.plots import plot_overlay
     from quad_common.params import ParameterError
 

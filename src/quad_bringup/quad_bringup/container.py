@@ -40,6 +40,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from quad_bringup.recorder_node import Recorder, RecorderError, SpinUntilStopped, _drain, _StopRequest
 from quad_common.node_support import EXIT_OK, EXIT_PARAMETERS
+from quad_common.param_services import ParameterServer
 from quad_common.params import ParameterError
 
 # The graph's nodes as "module:class", in the order the bring-up starts their processes.
@@ -67,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.experimental import EventsExecutor
 
     recorder = None
+    server = None
     nodes: list = []
     code = EXIT_OK
     error = None
@@ -84,6 +86,9 @@ def main(argv: list[str] | None = None) -> int:
             except ParameterError as err:
                 print(f"container: {cls.__name__}: parameter error: {err}", file=sys.stderr, flush=True)
                 return EXIT_PARAMETERS
+        server = ParameterServer()  # every node's parameter services, on a thread of their own
+        for node in nodes:
+            server.serve(node)
         executor = EventsExecutor()
         executor.add_node(recorder)
         for node in nodes:
@@ -111,7 +116,10 @@ def main(argv: list[str] | None = None) -> int:
                 code = code or node.exit_code
             node.write_summary()
     finally:
+        if server is not None:
+            server.stop()
         if recorder is not None:
+            recorder.stop_reason = stop.reason
             summary = recorder.finish(error)
             recorder.get_logger().info(f"wrote {summary['total']} messages: {summary['counts']}")
             if not summary["clean"]:

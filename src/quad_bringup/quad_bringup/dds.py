@@ -63,12 +63,20 @@ import errno
 import fcntl
 import os
 import random
+import re
+import secrets
 import socket
+import stat
 import sys
 import time
 from pathlib import Path
 
+from quad_bringup.errors import LaunchError
+
 PROFILE_NAME = "fastdds_localhost.xml"
+#: A run's own profile (the loopback profile, or Fast DDS's defaults with --network, plus the run's
+#: partition), written into its run directory.
+RUN_PROFILE_NAME = "fastdds.xml"
 LOCK_DIR_ENV = "QUAD_DDS_LOCK_DIR"
 DEFAULT_LOCK_DIR = "/tmp/quad-dds-domains"
 
@@ -77,6 +85,10 @@ _PB, _DG, _PG, _D0, _D1 = 7400, 250, 2, 0, 10
 # The highest domain ID whose ports stay below 65536 (the ROS 2 docs give 0..101 and 215..232 on Linux
 # because of the ephemeral port range; we do not police that, callers choose lo/hi).
 MAX_DOMAIN_ID = 232
+
+
+class DomainUnavailable(LaunchError, RuntimeError):
+    """No ROS_DOMAIN_ID can be leased: every ID is held (or unusable), or the one asked for is held."""
 
 
 class DomainLease:
@@ -125,7 +137,11 @@ class DomainLease:
 
 def _lock_dir() -> Path:
     d = Path(os.environ.get(LOCK_DIR_ENV, DEFAULT_LOCK_DIR))
-    d.mkdir(parents=True, exist_ok=True)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise DomainUnavailable(f"cannot use the DDS domain lock directory {d}: {err.strerror} "
+                                f"(set {LOCK_DIR_ENV} to another directory)") from None
     try:
         # Shared by every user of the host, like /tmp itself (sticky: users cannot delete others' files).
         os.chmod(d, 0o1777)
@@ -134,19 +150,46 @@ def _lock_dir() -> Path:
     return d
 
 
-def _try_lock(path: Path) -> int | None:
+class _Unusable(Exception):
+    """A lock entry that cannot be a lock (a directory, a file nobody may open): the ID is skipped."""
+
+
+def _try_lock(path: Path, holder: str = "") -> int | None:
+    """The locked descriptor of ``path``, None if another process holds it; raises _Unusable for an entry
+    that is not a lockable file. ``holder`` (pid and purpose) is written into it for error messages."""
+    writable = True
     try:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
-    except PermissionError:
-        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)  # flock works on a read-only descriptor too
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+        except PermissionError:
+            fd, writable = os.open(path, os.O_RDONLY | os.O_CLOEXEC), False  # flock works read-only too
+    except OSError as err:
+        raise _Unusable(f"{path}: {err.strerror}") from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):  # e.g. a directory, opened read-only above
+        os.close(fd)
+        raise _Unusable(f"{path} is not a regular file")
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError as e:
         os.close(fd)
         if e.errno in (errno.EWOULDBLOCK, errno.EAGAIN):
             return None
-        raise
+        raise _Unusable(f"{path}: {e.strerror}") from None
+    if writable and holder:
+        try:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{holder}\n".encode(), 0)
+        except OSError:
+            pass  # the note is a courtesy; the lock is what counts
     return fd
+
+
+def lease_holder(domain_id: int) -> str:
+    """Who holds the lease of ``domain_id`` (the pid and purpose its holder wrote), '' if unknown."""
+    try:
+        return (_lock_dir() / f"{domain_id}.lock").read_text().strip()
+    except (OSError, UnicodeDecodeError, DomainUnavailable):
+        return ""
 
 
 def domain_ports_busy(domain_id: int, participants: int = 4) -> bool:
@@ -172,7 +215,8 @@ def domain_ports_busy(domain_id: int, participants: int = 4) -> bool:
     return False
 
 
-def allocate_domain_id(lo: int = 1, hi: int = 100, *, skip_busy_ports: bool = True) -> DomainLease:
+def allocate_domain_id(lo: int = 1, hi: int = 100, *, skip_busy_ports: bool = True,
+                       purpose: str = "") -> DomainLease:
     """Claim a ROS_DOMAIN_ID in ``[lo, hi]`` (inclusive) that no other run on this host holds.
 
     The search starts at a pseudo-random offset (seeded from the PID and the clock) so that parallel
@@ -181,24 +225,54 @@ def allocate_domain_id(lo: int = 1, hi: int = 100, *, skip_busy_ports: bool = Tr
     these locks) is skipped too. Domain 0, the ROS default, is outside the default range on purpose.
 
     Raises:
-        RuntimeError: every ID in the range is taken.
+        DomainUnavailable (a RuntimeError): every ID in the range is taken or unusable; the message says
+            how many are held and why the others cannot be used.
     """
     if not (0 <= lo <= hi <= MAX_DOMAIN_ID):
         raise ValueError(f"need 0 <= lo <= hi <= {MAX_DOMAIN_ID}, got lo={lo}, hi={hi}")
     lock_dir = _lock_dir()
     n = hi - lo + 1
     start = random.Random(os.getpid() ^ time.monotonic_ns()).randrange(n)
+    held, unusable, busy = 0, [], 0
     for k in range(n):
         domain_id = lo + (start + k) % n
         path = lock_dir / f"{domain_id}.lock"
-        fd = _try_lock(path)
+        try:
+            fd = _try_lock(path, f"pid {os.getpid()} {purpose}".strip())
+        except _Unusable as err:
+            unusable.append(str(err))
+            continue
         if fd is None:
+            held += 1
             continue
         if skip_busy_ports and domain_ports_busy(domain_id):
             os.close(fd)
+            busy += 1
             continue
         return DomainLease(domain_id, path, fd)
-    raise RuntimeError(f"no free ROS_DOMAIN_ID in [{lo}, {hi}] (locks in {lock_dir})")
+    why = [f"{held} held by other runs"] + ([f"{busy} in use by other DDS programs"] if busy else []) \
+        + ([f"{len(unusable)} unusable ({unusable[0]})"] if unusable else [])
+    raise DomainUnavailable(f"no free ROS_DOMAIN_ID in [{lo}, {hi}]: {', '.join(why)} (locks in {lock_dir})")
+
+
+def lease_domain_id(domain_id: int, purpose: str = "") -> DomainLease:
+    """Lease exactly ``domain_id`` (a tool that must use a given domain: ``quad replay --domain-id``).
+
+    Raises:
+        DomainUnavailable: another run or tool holds it (its holder is named), or its lock entry is unusable.
+    """
+    if not (0 <= domain_id <= MAX_DOMAIN_ID):
+        raise DomainUnavailable(f"ROS_DOMAIN_ID must be in 0..{MAX_DOMAIN_ID}, got {domain_id}")
+    path = _lock_dir() / f"{domain_id}.lock"
+    try:
+        fd = _try_lock(path, f"pid {os.getpid()} {purpose}".strip())
+    except _Unusable as err:
+        raise DomainUnavailable(f"DDS domain {domain_id} cannot be leased: {err}") from None
+    if fd is None:
+        holder = lease_holder(domain_id)
+        raise DomainUnavailable(f"DDS domain {domain_id} is leased by a running graph or tool"
+                                + (f" ({holder})" if holder else "") + "; choose another --domain-id")
+    return DomainLease(domain_id, path, fd)
 
 
 def fastdds_profile_path() -> Path:
@@ -221,7 +295,65 @@ def fastdds_profile_path() -> Path:
     raise FileNotFoundError(f"{PROFILE_NAME} not found; looked in: " + ", ".join(map(str, candidates)))
 
 
-def graph_environment(domain_id: int, network: bool = False) -> dict[str, str]:
+#: Shared memory (/dev/shm) a run needs free before its participants may use the SHM transport: Fast DDS
+#: maps a segment per participant (0.5 MiB by default) and dies of SIGBUS when it cannot back one.
+SHM_NEEDED_BYTES = 64 << 20
+SHM_DIR = "/dev/shm"
+
+
+def shm_free_bytes(path: str = SHM_DIR) -> int | None:
+    """Free bytes in ``path`` (None if it cannot be asked)."""
+    try:
+        st = os.statvfs(path)
+    except OSError:
+        return None
+    return st.f_bavail * st.f_frsize
+
+
+def new_partition(domain_id: int) -> str:
+    """A DDS partition name of the run's own: only participants that use it match the run's endpoints."""
+    return f"quad-{int(domain_id)}-{secrets.token_hex(8)}"
+
+
+def run_profile_xml(network: bool = False, partition: str | None = None, shared_memory: bool = True) -> str:
+    """The Fast DDS profile of one run: the loopback profile (or, with ``network``, Fast DDS's own
+    transports), with every writer and reader in ``partition`` and, without ``shared_memory``, UDP only.
+
+    Why a partition: DDS matches a writer with a reader only when they share a partition, so a program
+    that joins the run's domain without the run's profile (another tool, a stray node, ``quad replay``
+    into a live run) can see the graph but never deliver a message to it, nor read one (measured: a
+    partitioned reader received nothing from a writer of the default partition, and the graph reported
+    the writer as ``_NODE_NAME_UNKNOWN_``). The name is not a secret: discovery announces it, so this is
+    isolation between cooperating tools, not security (docs/faults.md, "Security")."""
+    qos = (f"<qos><partition><names><name>{partition}</name></names></partition></qos>" if partition else "")
+    if network:
+        transports = ("" if shared_memory else
+                      '<participant profile_name="quad_network" is_default_profile="true"><rtps>'
+                      "<userTransports><transport_id>quad_udp</transport_id></userTransports>"
+                      "<useBuiltinTransports>false</useBuiltinTransports></rtps></participant>")
+        descriptors = ("" if shared_memory else "<transport_descriptors><transport_descriptor>"
+                       "<transport_id>quad_udp</transport_id><type>UDPv4</type></transport_descriptor>"
+                       "</transport_descriptors>")
+        return ('<?xml version="1.0" encoding="UTF-8" ?>\n'
+                '<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"><profiles>'
+                f"{descriptors}{transports}"
+                f'<data_writer profile_name="quad_writer" is_default_profile="true">{qos}</data_writer>'
+                f'<data_reader profile_name="quad_reader" is_default_profile="true">{qos}</data_reader>'
+                "</profiles></dds>\n")
+    text = fastdds_profile_path().read_text()
+    opening = re.search(r'<data_writer profile_name="quad_writer" is_default_profile="true">', text)
+    if opening is None:
+        raise LaunchError(f"{fastdds_profile_path()} has no default data_writer profile to add the partition to")
+    text = text[:opening.end()] + qos + text[opening.end():]
+    text = text.replace("</profiles>", f'<data_reader profile_name="quad_reader" is_default_profile="true">{qos}'
+                                       "</data_reader>\n  </profiles>")
+    if not shared_memory:  # drop the SHM transport from the participant's userTransports
+        text = re.sub(r"(<userTransports>.*?)<transport_id>quad_shm</transport_id>\s*", r"\1", text, count=1,
+                      flags=re.S)
+    return text
+
+
+def graph_environment(domain_id: int, network: bool = False, profile: str | Path | None = None) -> dict[str, str]:
     """Environment variables to overlay on ``os.environ`` for every process of one run.
 
     Default (``network=False``): loopback-only, see the module docstring for what that means and
@@ -230,6 +362,7 @@ def graph_environment(domain_id: int, network: bool = False) -> dict[str, str]:
     Fast DDS treat exactly like unset.
 
     ``network=True``: Fast DDS defaults, multicast discovery on the subnet (``SUBNET``), no profile.
+    ``profile``: the run's own profile file (:func:`run_profile_xml`, with its partition) instead.
     """
     domain_id = int(domain_id)
     if not (0 <= domain_id <= MAX_DOMAIN_ID):
@@ -252,7 +385,23 @@ def graph_environment(domain_id: int, network: bool = False) -> dict[str, str]:
     else:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
         env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(fastdds_profile_path())
+    if profile is not None:
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(Path(profile).absolute())
     return env
+
+
+def installed_rmw_implementations() -> list[str]:
+    """The RMW implementations installed in this environment (from the ament index, without loading rcl:
+    ``import rclpy`` ends the process when RMW_IMPLEMENTATION names a missing one)."""
+    prefixes = [Path(sys.prefix)] + [Path(p) for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    found = set()
+    for prefix in prefixes:
+        index = prefix / "share" / "ament_index" / "resource_index" / "rmw_typesupport"
+        try:
+            found |= {e.name for e in index.iterdir() if e.name.startswith("rmw_") and e.name != "rmw_implementation"}
+        except OSError:
+            continue
+    return sorted(found)
 
 
 @contextlib.contextmanager

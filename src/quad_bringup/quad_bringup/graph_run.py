@@ -26,22 +26,35 @@ and is stopped like the recorder (SIGINT, then its drain) on Ctrl-C.
 
 from __future__ import annotations
 
+import os
+import shutil
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
 from quad_bringup.bag import topic_counts
 from quad_bringup.bag_signals import IncompleteBag, signal_log
-from quad_bringup.cli import make_run_dir
-from quad_bringup.dds import allocate_domain_id, graph_environment
+from quad_bringup.dds import (
+    RUN_PROFILE_NAME,
+    SHM_NEEDED_BYTES,
+    allocate_domain_id,
+    graph_environment,
+    new_partition,
+    run_profile_xml,
+    shm_free_bytes,
+)
+from quad_bringup.errors import LaunchError
 from quad_bringup.graph_config import NODES, active_controllers, load_run_config
 from quad_bringup.launcher import ProcessGroup
 from quad_bringup.metrics import compute_metrics, metrics_table
 from quad_bringup.recorder_node import read_summary, wait_until_ready
-from quad_bringup.run_files import read_json, write_json
+from quad_bringup.run_files import make_run_dir, read_json, release_reserve, write_json
+from quad_bringup.run_status import EXIT_NOT_STARTED, judge
 from quad_common.params import dump_parameter_file
 from quad_common.shared_params import model_from_params, timing_from_params
+from quad_common.topics import ALL_TOPICS
 from quad_common.validation import Bounds
 
 MODULES = {
@@ -54,6 +67,43 @@ MODULES = {
 }
 GRAPH_NODES = [spec.name for spec in NODES] + ["recorder"]
 CONTAINER = "container"  # the process name of a composed run (``quad run --compose``)
+#: Exit codes a graph node or the container ends with on its own (quad_common.node_support: ok,
+#: parameter error, a fault); anything else (a signal, an uncaught exception) is a death.
+NORMAL_EXIT_CODES = (0, 2, 4)
+#: Signals quad run turns into a clean stop and a summary (status ``interrupted``).
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+class Interrupted(Exception):
+    """A stop signal arrived (SIGINT, SIGTERM, SIGHUP): stop the graph, then report."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class _StopSignals:
+    """While installed, the first stop signal raises Interrupted in the main thread, a second one
+    (during the stop) raises it again so the stop hurries, later ones are ignored."""
+
+    def __init__(self):
+        self.received: list[int] = []
+        self._previous = {}
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():  # signals reach the main thread only
+            for sig in STOP_SIGNALS:
+                self._previous[sig] = signal.signal(sig, self._on_signal)
+        return self
+
+    def _on_signal(self, signum, frame):
+        self.received.append(signum)
+        if len(self.received) <= 2:
+            raise Interrupted(signum)
+
+    def __exit__(self, *exc):
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
 
 
 def write_node_parameters(config, run_dir: Path, mode: str) -> Path:
@@ -68,62 +118,134 @@ def write_node_parameters(config, run_dir: Path, mode: str) -> Path:
 
 
 def run_graph(args) -> int:
+    """``quad run`` (graph mode): the exit code of run_status.judge, 2 (raised as LaunchError or
+    ParameterError: nothing started) or 5 (the recorder did not start)."""
     config = load_run_config(args.scenario, args.set, scheme=args.scheme)
-    mode = "realtime" if getattr(args, "realtime", False) else "lockstep"
-    compose = getattr(args, "compose", False)
-    run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
+    network = getattr(args, "network", False)
+    with _StopSignals() as stop_signals:
+        try:
+            # The lease first: without a domain nothing is created (a failed start leaves no run directory).
+            with allocate_domain_id(purpose=f"quad run in {Path(args.runs_dir).absolute()}") as lease:
+                run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
+                try:
+                    files = _write_start_files(config, run_dir, int(lease), network,
+                                               "realtime" if getattr(args, "realtime", False) else "lockstep")
+                except OSError as err:
+                    shutil.rmtree(run_dir, ignore_errors=True)
+                    raise LaunchError(f"cannot write the run's files into {run_dir}: {err.strerror}") from None
+                return _fly(args, config, run_dir, int(lease), network, files, stop_signals)
+        except Interrupted as sig:  # before anything started
+            print(f"quad: interrupted ({sig}) before the graph started", file=sys.stderr)
+            return 130
+
+
+def _write_start_files(config, run_dir: Path, domain_id: int, network: bool, mode: str) -> dict:
+    """params.yaml and the run's DDS profile (its own partition; UDP only when /dev/shm is short)."""
     params_file = write_node_parameters(config, run_dir, mode)
+    free = shm_free_bytes()
+    shared_memory = free is None or free >= SHM_NEEDED_BYTES
+    if not shared_memory:
+        print(f"quad: warning: only {free >> 20} MiB free in /dev/shm (a run needs {SHM_NEEDED_BYTES >> 20} MiB for "
+              "Fast DDS's shared memory); this run uses UDP on loopback only", file=sys.stderr)
+    partition = new_partition(domain_id)
+    profile = run_dir / RUN_PROFILE_NAME
+    profile.write_text(run_profile_xml(network, partition, shared_memory))
+    return {"params": params_file, "profile": profile, "partition": partition, "shared_memory": shared_memory,
+            "mode": mode}
+
+
+def _fly(args, config, run_dir: Path, domain_id: int, network: bool, files: dict, stop_signals) -> int:
+    compose = getattr(args, "compose", False)
     plant_values = config.node("plant")
     timing = timing_from_params(plant_values)
-    duration = plant_values["duration_s"]
     python = sys.executable
+    params_file = files["params"]
     status, detail = "unknown", ""
     wall_start = time.monotonic()
     tick_start = None
-    with allocate_domain_id() as lease, ProcessGroup(run_dir / "logs") as group:
-        env = graph_environment(int(lease), network=getattr(args, "network", False))
-        # How tools (quad param --run) join this run's graph while it is going.
-        run_info = {"domain_id": int(lease), "network": getattr(args, "network", False), "finished": False}
+    deaths: list[dict] = []
+    # ProcessGroup leaves SIGTERM to us (it only takes it over while it is at its default).
+    with ProcessGroup(run_dir / "logs") as group:
+        env = graph_environment(domain_id, network=network, profile=files["profile"])
+        # How tools (quad param --run, quad faults) join this run's graph while it is going.
+        run_info = {"domain_id": domain_id, "network": network, "partition": files["partition"],
+                    "profile": RUN_PROFILE_NAME, "shared_memory": files["shared_memory"], "launcher_pid": os.getpid(),
+                    "finished": False}
         write_json(run_dir / "run.json", run_info)
-        if compose:
-            # Every node and the recorder in one process (quad_bringup.container), same topics.
-            first = group.start(CONTAINER, [python, "-m", "quad_bringup.container", "--ros-args", "--params-file",
-                                            str(params_file), "-p", f"recorder:output_dir:={run_dir / 'bag'}"],
-                                env=env)
-        else:
-            first = group.start("recorder", [python, "-m", "quad_bringup.recorder_node", "--ros-args",
-                                             "-p", f"output_dir:={run_dir / 'bag'}"], env=env)
+        first_name = CONTAINER if compose else "recorder"
         try:
-            wait_until_ready(run_dir / "bag", timeout=30.0, pid=first.pid,
-                             alive=lambda: first.poll() is None)
-        except (TimeoutError, RuntimeError) as err:
-            print(f"quad: {'container' if compose else 'recorder'} did not start: {err}\n"
-                  f"{group.describe_failures()}", file=sys.stderr)
-            return 5
-        if not compose:
-            for spec in NODES:
-                group.start(spec.name, [python, "-m", MODULES[spec.name], "--ros-args", "--params-file",
-                                        str(params_file)], env=env)
-        run_info["processes"] = {name: group.pid(name) for name in group.names}  # for tools (quad faults)
-        write_json(run_dir / "run.json", run_info)
-        deaths: list[dict] = []
-        try:
-            status, detail, tick_start = _supervise(group, run_dir, duration, args.quiet, deaths,
+            if compose:
+                # Every node and the recorder in one process (quad_bringup.container), same topics.
+                first = group.start(CONTAINER, [python, "-m", "quad_bringup.container", "--ros-args", "--params-file",
+                                                str(params_file), "-p", f"recorder:output_dir:={run_dir / 'bag'}"],
+                                    env=env)
+            else:
+                first = group.start("recorder", [python, "-m", "quad_bringup.recorder_node", "--ros-args",
+                                                 "-p", f"output_dir:={run_dir / 'bag'}"], env=env)
+            try:
+                wait_until_ready(run_dir / "bag", timeout=30.0, pid=first.pid, alive=lambda: first.poll() is None)
+            except (TimeoutError, RuntimeError) as err:
+                group.stop()
+                print(f"quad: {first_name} did not start: {err}\n{group.describe_failures()}", file=sys.stderr)
+                write_json(run_dir / "run.json", {**run_info, "finished": True})
+                return EXIT_NOT_STARTED
+            if not compose:
+                for spec in NODES:
+                    group.start(spec.name, [python, "-m", MODULES[spec.name], "--ros-args", "--params-file",
+                                            str(params_file)], env=env)
+            run_info["processes"] = {name: group.pid(name) for name in group.names}  # for tools (quad faults)
+            write_json(run_dir / "run.json", run_info)
+            status, detail, tick_start = _supervise(group, run_dir, plant_values["duration_s"], args.quiet, deaths,
                                                     _failsafe_budget_s(plant_values))
-        except KeyboardInterrupt:
-            status, detail = "interrupted", "Ctrl-C"
-            print("\nquad: interrupted; stopping the graph cleanly", file=sys.stderr)
-        if compose:
-            group.stop(names=[CONTAINER], grace_s=10.0)  # it stops its nodes, then the recorder drains
-        else:
-            # Plant and controllers first; the recorder last, so it drains what is still in flight.
-            group.stop(names=[s.name for s in NODES])
-            group.stop(names=["recorder"], grace_s=10.0)
+        except (KeyboardInterrupt, Interrupted) as sig:
+            name = str(sig) if isinstance(sig, Interrupted) else "SIGINT"
+            status, detail = "interrupted", f"{name} to quad run"
+            print(f"\nquad: interrupted ({name}); stopping the graph cleanly", file=sys.stderr)
+        # The end-of-run files must fit even on a full disk: give the reserve back before the nodes write
+        # their summaries (and the recorder its recorder.json).
+        release_reserve(run_dir)
+        try:
+            _stop_graph(group, compose)
+        except (KeyboardInterrupt, Interrupted):
+            print("quad: stopping faster", file=sys.stderr)
+            try:
+                group.stop(grace_s=0.0, term_s=0.5)
+            except (KeyboardInterrupt, Interrupted):
+                pass
         exit_codes = {name: group.returncode(name) for name in group.names}
-        write_json(run_dir / "run.json", {**run_info, "finished": True})
+    if not run_dir.exists():  # deleted while the graph ran: put the summary where the user looks for it
+        run_dir.mkdir(parents=True, exist_ok=True)
+    status, detail = _final_status(status, detail, run_dir, exit_codes)
     wall_total = time.monotonic() - wall_start
-    return _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args, compose,
-                   deaths)
+    try:
+        code = _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args, compose,
+                       deaths)
+    finally:
+        try:
+            write_json(run_dir / "run.json", {**run_info, "finished": True})
+        except OSError as err:
+            print(f"quad: error: cannot write {run_dir / 'run.json'}: {err.strerror}", file=sys.stderr)
+    return code
+
+
+def _stop_graph(group: ProcessGroup, compose: bool) -> None:
+    if compose:
+        group.stop(names=[CONTAINER], grace_s=10.0)  # it stops its nodes, then the recorder drains
+    else:
+        # Plant and controllers first; the recorder last, so it drains what is still in flight.
+        group.stop(names=[s.name for s in NODES])
+        group.stop(names=["recorder"], grace_s=10.0)
+
+
+def _final_status(status: str, detail: str, run_dir: Path, exit_codes: dict) -> tuple[str, str]:
+    """The supervisor's status, corrected by what the plant wrote once everything stopped: a limit the
+    plant reached while the supervisor waited for a dead node's failsafe is the run's end, not the death
+    (the death stays in ``deaths``)."""
+    if status.startswith("node_exited:"):
+        plant = read_json(run_dir / "nodes" / "plant.json") or {}
+        if plant.get("status") not in (None, "stopped", "completed"):
+            return plant["status"], f"{plant.get('detail', '')} (after {detail})"
+    return status, detail
 
 
 def _failsafe_budget_s(plant_values) -> float:
@@ -143,10 +265,27 @@ def describe_exit(code: int) -> str:
     return f"exited with {code}"
 
 
+def is_death(name: str, code: int) -> bool:
+    """Whether a process that exited on its own (before quad run stopped it) died: a signal, or an exit
+    code no node ends with by itself (an uncaught exception). The recorder ends only when told to, so
+    its own exits are statuses (recorder_failed, recorder_stopped), a death only when killed."""
+    if code < 0:
+        return True
+    return name != "recorder" and code not in NORMAL_EXIT_CODES
+
+
+def _run_dir_identity(run_dir: Path):
+    try:
+        st = run_dir.stat()
+        return st.st_dev, st.st_ino
+    except OSError:
+        return None
+
+
 def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool, deaths: list[dict],
                failsafe_budget_s: float = 0.0):
-    """Wait for the plant to end the run; watch for processes that die (recorded into ``deaths``).
-    Returns (status, detail, t_start)."""
+    """Wait for the plant to end the run; watch for processes that die (recorded into ``deaths``) and for
+    the run directory to disappear. Returns (status, detail, t_start)."""
     nodes_dir = run_dir / "nodes"
     last_print = 0.0
     tick_start = None
@@ -155,30 +294,38 @@ def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool,
     wall0 = time.monotonic()
     plant_ticking = False
     give_up_at = None  # set when a node died while the plant ticks: the plant's failsafe must end the run
+    identity = _run_dir_identity(run_dir)
     while True:
         exited = dict(group.poll())
         now = time.monotonic()
         for name, code in exited.items():
-            # A death: killed by a signal, or gone without its exit summary (a crash, the recorder).
-            died = code < 0 or name == "recorder" or not (nodes_dir / f"{name}.json").exists()
-            if died and name not in {d["process"] for d in deaths}:
+            if is_death(name, code) and name not in {d["process"] for d in deaths}:
                 deaths.append({"process": name, "returncode": code, "how": describe_exit(code),
                                "wall_s": round(now - wall0, 3)})
+        if _run_dir_identity(run_dir) != identity:
+            return ("run_dir_lost", f"{run_dir} was deleted or replaced {now - wall0:.1f} s after the start; the bag "
+                    "and the nodes' files in it are gone", tick_start)
         if composed and CONTAINER in exited:
             return (*_container_outcome(group, nodes_dir, exited[CONTAINER]), tick_start)
         if "plant" in exited:
             summary = read_json(nodes_dir / "plant.json") or {}
             code = exited["plant"]
+            if summary.get("status") == "stopped":  # a signal quad run did not send
+                return "plant_stopped", summary.get("detail") or f"plant {describe_exit(code)}", tick_start
             if summary:
                 return summary.get("status", f"plant_exit_{code}"), summary.get("detail", ""), tick_start
             status = "plant_lost" if code < 0 else f"plant_exit_{code}"
             return status, f"plant {describe_exit(code)}", tick_start
         if "recorder" in exited:
-            how = f"recorder {describe_exit(exited['recorder'])}"
+            code = exited["recorder"]
+            how = f"recorder {describe_exit(code)}"
             recorder = read_json(run_dir / "recorder.json") or {}
             if recorder.get("error"):  # it failed and said why (a write error: a full disk)
                 reason = recorder["error"].strip().splitlines()[-1]
                 return "recorder_failed", f"{how}: {reason}; the bag's completed chunks survive", tick_start
+            if code >= 0 and recorder.get("clean"):  # stopped by a signal from outside, bag closed
+                return ("recorder_stopped", f"{how} after {recorder.get('stop_reason') or 'a signal'}; the bag is "
+                        "closed but ends there", tick_start)
             return ("recorder_lost", f"{how}; the bag's completed chunks survive: quad bag recover "
                     f"{run_dir / 'bag'}", tick_start)
         if not plant_ticking:
@@ -245,6 +392,46 @@ def _progress_line(plant_log: Path) -> str:
     return lines[-1].split("progress", 1)[1].strip() if lines else ""
 
 
+def _publishers_of(topic_name: str) -> set[str]:
+    """The graph nodes that publish a topic, per the topic table (``*``: every node)."""
+    topic = next(t for t in ALL_TOPICS if t.name == topic_name)
+    return set(MODULES) if topic.publisher == "*" else {topic.publisher}
+
+
+def _message_accounts(summaries: dict, counts: dict, unaccounted: set[str]) -> tuple[dict, int, dict]:
+    """Per topic published (the nodes' summaries) and recorded (the bag); the shortfall, and the surplus
+    per topic (recorded beyond what the graph published: a writer the graph does not know about). Topics
+    of a publisher that wrote no summary (it died) are listed but not counted either way."""
+    published: dict[str, int] = {}
+    for summary in summaries.values():
+        for topic, n in (summary or {}).get("published", {}).items():
+            published[topic] = published.get(topic, 0) + n
+    messages = {topic: {"published": published.get(topic, 0), "recorded": counts.get(topic, 0)}
+                for topic in sorted(set(published) | set(counts))}
+    lost, surplus = 0, {}
+    known = {t.name for t in ALL_TOPICS}
+    for topic, n in messages.items():
+        if topic in known and _publishers_of(topic) & unaccounted:
+            n["not_counted"] = True
+            continue
+        lost += max(0, n["published"] - n["recorded"])
+        if n["recorded"] > n["published"]:
+            surplus[topic] = n["recorded"] - n["published"]
+    return messages, lost, surplus
+
+
+def _collected(summaries: dict, recorder: dict | None, key: str) -> list:
+    """A list every node's summary (and recorder.json) may hold, merged without repeats."""
+    out, seen = [], set()
+    for source in [*summaries.values(), recorder or {}]:
+        for item in (source or {}).get(key) or []:
+            ident = repr(sorted(item.items())) if isinstance(item, dict) else repr(item)
+            if ident not in seen:
+                seen.add(ident)
+                out.append(item)
+    return out
+
+
 def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args,
             compose=False, deaths=()) -> int:
     nodes_dir = run_dir / "nodes"
@@ -261,20 +448,30 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
     try:
         counts = topic_counts(bag_dir)
     except Exception as err:  # a bag that cannot be read is reported, not raised
-        counts, result["bag_error"] = {}, str(err)
-    published: dict[str, int] = {}
-    for summary in summaries.values():
-        for topic, n in (summary or {}).get("published", {}).items():
-            published[topic] = published.get(topic, 0) + n
-    result["messages"] = {topic: {"published": published.get(topic, 0), "recorded": counts.get(topic, 0)}
-                          for topic in sorted(set(published) | set(counts))}
-    result["messages_lost"] = sum(max(0, v["published"] - v["recorded"]) for v in result["messages"].values())
+        counts, result["bag_error"] = {}, f"{type(err).__name__}: {err}"
+    # A process that died wrote no summary: what it published is unknown, so its topics are not in the count.
+    unaccounted = set(MODULES) if compose and not summaries else \
+        {n for n in exit_codes if n in MODULES and not summaries.get(n)}
+    result["messages"], result["messages_lost"], surplus = _message_accounts(summaries, counts, unaccounted)
+    if surplus:
+        result["messages_surplus"] = surplus
     if "bag_error" in result:  # nothing could be counted: not "everything lost"
         result["messages_lost"] = None
         result["messages_lost_note"] = f"the bag has no index; count after: quad bag recover {bag_dir}"
-    # A process that died wrote no summary: what it published is unknown, so its topics are not in the count.
-    result["unaccounted_publishers"] = sorted(n for n in exit_codes if n in MODULES and not summaries.get(n))
+    result["unaccounted_publishers"] = sorted(unaccounted)
     result["rejected_inputs"] = {name: s["rejected"] for name, s in summaries.items() if s and s.get("rejected")}
+    dropped = {name: s["dropped"] for name, s in summaries.items() if s and s.get("dropped")}
+    if dropped:
+        result["dropped_inputs"] = dropped
+    law_failures = {name: s["law_failures"] for name, s in summaries.items() if s and s.get("law_failures")}
+    if law_failures:
+        result["law_failures"] = law_failures
+    foreign = _collected(summaries, recorder, "foreign_publishers")
+    if foreign:
+        result["foreign_publishers"] = foreign
+    stalls = {name: s["stalls"] for name, s in [*summaries.items(), ("recorder", recorder)] if s and s.get("stalls")}
+    if stalls:  # a process that did not run for a while (SIGSTOP, starved): named, not a failure by itself
+        result["stalls"] = stalls
     plant = summaries.get("plant") or {}
     result["failsafe"] = plant.get("failsafe")
     result["deaths"] = [dict(d, sim_time_s=_death_sim_time(d["process"], summaries, timing)) for d in deaths]
@@ -287,28 +484,41 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
     result["recorder"] = recorder
     metrics = None
     if counts:
-        try:
-            realtime = config.node("plant")["graph.mode"] == "realtime"
-            undecodable: dict[str, int] = {}
-            log = signal_log(bag_dir, timing, model_from_params(config.node("plant")).arm_length,
-                             ticks=plant.get("ticks") or None, hold_missing=realtime,
-                             bounds=Bounds.from_params(config.node("plant")), undecodable=undecodable)
-            if undecodable:  # recorded from a foreign or broken publisher; left out of the signals
-                result["undecodable_messages"] = undecodable
-            if log["t"].size:
-                metrics = compute_metrics(log)
-                result.update(metrics)
-        except IncompleteBag as err:
-            result["metrics_error"] = str(err)
-        except Exception as err:  # metrics are a by-product: metrics.json must still be written
-            result["metrics_error"] = f"{type(err).__name__}: {err}"
-    write_json(run_dir / "metrics.json", result)
+        realtime = config.node("plant")["graph.mode"] == "realtime"
+        for hold in ((True,) if realtime else (False, True)):
+            try:
+                undecodable: dict[str, int] = {}
+                log = signal_log(bag_dir, timing, model_from_params(config.node("plant")).arm_length,
+                                 ticks=plant.get("ticks") or None, hold_missing=hold,
+                                 bounds=Bounds.from_params(config.node("plant")), undecodable=undecodable)
+                if undecodable:  # recorded from a foreign or broken publisher; left out of the signals
+                    result["undecodable_messages"] = undecodable
+                if log["t"].size:
+                    metrics = compute_metrics(log)
+                    result.update(metrics)
+                    if hold and not realtime:
+                        result["metrics_note"] = ("the bag misses messages of some ticks (see messages_lost): the "
+                                                  "metrics hold each signal's last value across them")
+                result.pop("metrics_error", None)
+                break
+            except IncompleteBag as err:
+                result["metrics_error"] = str(err)
+            except Exception as err:  # metrics are a by-product: metrics.json must still be written
+                result["metrics_error"] = f"{type(err).__name__}: {err}"
+                break
+    verdict = judge(result)
+    result["exit_status"] = verdict.status
+    result["verdict"] = verdict.as_dict()
+    try:
+        write_json(run_dir / "metrics.json", result)
+    except OSError as err:
+        print(f"quad: error: cannot write {run_dir / 'metrics.json'}: {err.strerror}", file=sys.stderr)
     if not args.quiet:
         print(file=sys.stderr)
     if metrics is not None:
         print(metrics_table(metrics))
     rtf = result.get("real_time_factor")
-    print(f"status {status} at t = {end_time:.3f} s" + (f" ({detail})" if detail else "") +
+    print(f"status {verdict.status} at t = {end_time:.3f} s" + (f" ({detail})" if detail else "") +
           (f"; real-time factor {rtf:.2f}" if rtf else "") + f"; wall {wall_total:.1f} s including start-up")
     for death in result["deaths"]:
         t = death["sim_time_s"]
@@ -317,4 +527,6 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
     print(f"messages lost: {result['messages_lost'] if result['messages_lost'] is not None else 'unknown'}"
           + (f" (not counted: {', '.join(result['unaccounted_publishers'])} died without a summary)"
              if result["unaccounted_publishers"] else "") + f"; wrote {run_dir}")
-    return 0 if status == "completed" and result["messages_lost"] == 0 else 3
+    for reason in verdict.reasons[1 if verdict.reasons and verdict.reasons[0].startswith("status ") else 0:]:
+        print(f"finding: {reason}")
+    return verdict.exit_code

@@ -14,18 +14,28 @@ from pathlib import Path
 
 import yaml
 
+from quad_bringup.errors import QuadError
 from quad_common.params import load_yaml
 
 TIMEOUT_S = 10.0
 
 
-class ToolError(RuntimeError):
+class ToolError(QuadError):
     pass
 
 
+def _alive(pid) -> bool:
+    try:
+        os.kill(int(pid), 0)
+    except (OSError, TypeError, ValueError):
+        return False
+    return True
+
+
 def join_run_domain(run_dir: str | None) -> None:
-    """Put this process in the DDS domain (and transport profile) of the running graph of ``run_dir``
-    (its run.json), so the rclpy context it creates next sees that graph's nodes. None: stay as is."""
+    """Put this process in the DDS domain, transport profile and partition of the running graph of
+    ``run_dir`` (its run.json), so the rclpy context it creates next sees that graph's nodes. None: stay
+    as is. Raises ToolError when the run is not (or no longer) going."""
     from quad_bringup.dds import graph_environment
 
     if run_dir is None:
@@ -35,9 +45,14 @@ def join_run_domain(run_dir: str | None) -> None:
         info = json.loads(info_path.read_text())
     except (OSError, ValueError) as err:
         raise ToolError(f"{info_path}: cannot read the run's domain ({err}); is the run still going?") from None
+    if not isinstance(info, dict) or not isinstance(info.get("domain_id"), int):
+        raise ToolError(f"{info_path} does not say which DDS domain the run uses")
     if info.get("finished"):
         raise ToolError(f"run {run_dir} has finished: its nodes are gone")
-    os.environ.update({k: v for k, v in graph_environment(info["domain_id"], info.get("network", False)).items()})
+    if "launcher_pid" in info and not _alive(info["launcher_pid"]):
+        raise ToolError(f"run {run_dir} is not going: its quad run (pid {info['launcher_pid']}) is gone")
+    profile = Path(run_dir) / info["profile"] if info.get("profile") else None
+    os.environ.update(graph_environment(info["domain_id"], info.get("network", False), profile=profile))
 
 
 def _value_text(value) -> str:

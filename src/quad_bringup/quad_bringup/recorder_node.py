@@ -20,8 +20,15 @@ publishers happens after the publishers appear, so a publisher that must not los
 (the plant, at tick 0) still waits until its ``get_subscription_count()`` includes the recorder.
 
 Shutdown: on SIGINT or SIGTERM the recorder stops taking new work, drains what DDS has already
-delivered (until no message arrived for ``drain_quiet_s``, at most ``drain_max_s``), closes the bag
-and writes ``<output_dir>/../recorder.json`` with per-topic counts; a second signal skips the drain.
+delivered (until no message arrived for ``drain_quiet_s``, and never longer than ``drain_max_s``, even
+while messages keep coming), closes the bag and writes ``<output_dir>/../recorder.json`` with per-topic
+counts and the signal that stopped it (``stop_reason``); a second signal skips the drain.
+
+Watching itself and its topics: the recorder's wall-clock watch (every ``SPIN_SLICE_S``) notices when it
+did not run for a while (SIGSTOP, starved of CPU: ``stalls`` in recorder.json) and, every
+``WRITER_CHECK_S``, lists the writers of every topic that the topic table does not name
+(quad_common.writers; ``foreign_publishers``). The run's DDS partition keeps such writers' messages out of
+the bag (quad_bringup.dds), so the bag holds what the graph's own nodes published.
 The open chunk is also flushed every ``flush_period_s`` of wall time, so a SIGKILL loses at most that
 much (plus the summary section, which a recover tool rebuilds).
 
@@ -50,7 +57,9 @@ from rclpy.task import Future
 
 from quad_bringup.bag import DEFAULT_CHUNK_BYTES, BagWriter, stamp_ns_from_cdr
 from quad_common.node_support import message_class
+from quad_common.shared_params import GRAPH_NODE_NAMES
 from quad_common.topics import ALL_TOPICS, BY_NAME, QosSpec, Topic, to_rclpy_qos
+from quad_common.writers import WriterWatch
 
 READY_FILE = "recorder.ready"
 SUMMARY_FILE = "recorder.json"
@@ -112,6 +121,9 @@ class Recorder(Node):
         self.bag = BagWriter(self.output_dir, chunk_bytes=int(chunk_bytes))
         self.rejected: dict[str, int] = {}
         self.out_of_order: dict[str, int] = {}
+        self.stop_reason: str | None = None
+        self.stalls = {"count": 0, "total_s": 0.0, "max_s": 0.0}
+        self.writers = WriterWatch(self, [t.name for t in self.topics], GRAPH_NODE_NAMES)
         self._started = time.monotonic()
         for topic in self.topics:
             self.bag.add_topic(topic.name, topic.type_name, topic.qos)
@@ -158,13 +170,16 @@ class Recorder(Node):
             closed = False
             error = (error + "\n" if error else "") + traceback.format_exc()
         summary = {
-            "bag": str(self.output_dir),
+            "bag": self.output_dir.name,  # beside this file (no machine path: the run directory can move)
             "clean": error is None and closed,
             "error": error,
+            "stop_reason": self.stop_reason,
             "counts": dict(self.bag.counts),
             "total": self.bag.total,
             "rejected": dict(self.rejected),
             "out_of_order": dict(self.out_of_order),
+            "foreign_publishers": self.writers.found,
+            "stalls": self.stalls if self.stalls["count"] else None,
             "wall_time_s": round(time.monotonic() - self._started, 3),
         }
         ready_file_path(self.output_dir).unlink(missing_ok=True)
@@ -177,12 +192,22 @@ class _StopRequest:
 
     def __init__(self):
         self.count = 0
+        self.first: int | None = None
 
     def __call__(self, signum, frame) -> None:
         self.count += 1
+        if self.first is None:
+            self.first = signum
+
+    @property
+    def reason(self) -> str | None:
+        return signal.Signals(self.first).name if self.first is not None else None
 
 
 SPIN_SLICE_S = 0.1  # how often the spin looks for a signal and whether the bag flush is due
+WRITER_CHECK_S = 0.5  # how often the recorder lists the writers of its topics
+#: A gap between two watch runs longer than this is the recorder itself not running (stopped, starved).
+STALL_RECORD_S = 0.3
 
 
 class SpinUntilStopped:
@@ -202,7 +227,7 @@ class SpinUntilStopped:
         self.future = Future()
         self.recorder = recorder
         self.stop = stop
-        self._last_flush = time.monotonic()
+        self._last_flush = self._last_watch = self._last_writer_check = time.monotonic()
         for end in ends:
             end.add_done_callback(self._end)
         self.timer = recorder.create_timer(SPIN_SLICE_S, self._watch,
@@ -216,9 +241,21 @@ class SpinUntilStopped:
         if self.stop.count:
             self._end("signal")
         now = time.monotonic()
+        gap, self._last_watch = now - self._last_watch, now
+        if gap > STALL_RECORD_S:
+            stalls = self.recorder.stalls
+            stalls["count"] += 1
+            stalls["total_s"] = round(stalls["total_s"] + gap, 3)
+            stalls["max_s"] = round(max(stalls["max_s"], gap), 3)
+            self.recorder.get_logger().warning(f"the recorder did not run for {gap:.2f} s (stopped or starved)")
         if now - self._last_flush >= self.recorder.flush_period_s:
             self.recorder.bag.flush()
             self._last_flush = now
+        if now - self._last_writer_check >= WRITER_CHECK_S:
+            self._last_writer_check = now
+            for writer in self.recorder.writers.check():
+                self.recorder.get_logger().error(f"foreign writer on {writer.topic}: node {writer.node!r} (gid "
+                                                 f"{writer.gid}); the topic table names another publisher")
 
     def spin(self, executor) -> None:
         while not self.stop.count and not self.future.done() and rclpy.ok():
@@ -228,15 +265,18 @@ class SpinUntilStopped:
 
 
 def _drain(node: Recorder, executor, stop: _StopRequest) -> None:
-    """Take what DDS has delivered already: spin until quiet for drain_quiet_s (at most drain_max_s)."""
+    """Take what DDS has delivered already: spin until quiet for drain_quiet_s, and never longer than
+    drain_max_s (a graph that keeps publishing must not keep the recorder from closing its bag)."""
     start = last_change = time.monotonic()
     seen = node.received
     while stop.count < 2 and rclpy.ok():
         executor.spin_once(timeout_sec=min(0.05, node.drain_quiet_s))
         now = time.monotonic()
+        if now - start >= node.drain_max_s:
+            return
         if node.received != seen:
             seen, last_change = node.received, now
-        elif now - last_change >= node.drain_quiet_s or now - start >= node.drain_max_s:
+        elif now - last_change >= node.drain_quiet_s:
             return
 
 
@@ -262,6 +302,7 @@ def main(args: list[str] | None = None) -> int:
         error = traceback.format_exc()
         node.get_logger().error(error)
     finally:
+        node.stop_reason = stop.reason
         summary = node.finish(error)
         node.get_logger().info(f"wrote {summary['total']} messages: {summary['counts']}")
         executor.shutdown()

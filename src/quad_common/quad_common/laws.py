@@ -10,6 +10,7 @@ The node's parameters are the union of every law's schema plus ``controller``, t
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -99,9 +100,14 @@ class LawSwitcher:
     refused with the rule it breaks, changing nothing; an accepted change waits for the next tick
     boundary (``apply_pending``), where it takes effect atomically: the parameters change, the laws
     whose gains changed are rebuilt, and the law that runs next is aligned to the previous output
-    (bumpless). A switch is returned as a record the node publishes (and the bag keeps)."""
+    (bumpless). A switch is returned as a record the node publishes (and the bag keeps); it lists every
+    change accepted since the last boundary (``requests``), so changes merged between two ticks are all
+    recorded. ``request`` may come from another thread (the parameter services, quad_common.param_services):
+    a lock keeps it and ``apply_pending`` apart."""
 
     def __init__(self, registry: LawRegistry, schema: ParamSchema, values: Mapping[str, Any], ops=SCALAR):
+        self._lock = threading.Lock()
+        self._requested: list[dict[str, Any]] = []
         self.registry = registry
         self.schema = schema
         self.ops = ops
@@ -119,9 +125,11 @@ class LawSwitcher:
 
     def request(self, changes: Mapping[str, Any]) -> dict[str, Any]:
         """Validate a change (on top of any change still pending); raises ParameterError with the rule."""
-        base = self.values if self.pending is None else self.pending
-        self.pending = self.schema.validate_change(base, changes)
-        return self.pending
+        with self._lock:
+            base = self.values if self.pending is None else self.pending
+            self.pending = self.schema.validate_change(base, changes)
+            self._requested.append(dict(changes))
+            return self.pending
 
     def due(self, t: float) -> None:
         """Request the scheduled changes whose time has come (call at each tick, before apply_pending)."""
@@ -130,10 +138,12 @@ class LawSwitcher:
 
     def apply_pending(self, tick: int, previous_output=None, align_args=()) -> dict | None:
         """At a tick boundary: make the pending change effective. Returns the switch record, or None."""
-        if self.pending is None:
-            return None
-        new, old_name = self.pending, self.active_name
-        self.pending = None
+        with self._lock:
+            if self.pending is None:
+                return None
+            new, requested = self.pending, self._requested
+            self.pending, self._requested = None, []
+        old_name = self.active_name
         changed = sorted(k for k in new if new[k] != self.values.get(k))
         self.values = new
         for name in self.registry.names:
@@ -143,6 +153,6 @@ class LawSwitcher:
         if (self.active_name != old_name or any(k.startswith(self.active_name + ".") for k in changed)) \
                 and previous_output is not None:
             self.active.align(previous_output, *align_args)
-        record = {"tick": tick, "from": old_name, "to": self.active_name, "changed": changed}
+        record = {"tick": tick, "from": old_name, "to": self.active_name, "changed": changed, "requests": requested}
         self.history.append(record)
         return record

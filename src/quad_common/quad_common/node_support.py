@@ -24,6 +24,7 @@ safe output). It never reaches a law.
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from collections import Counter
@@ -51,6 +52,16 @@ EXIT_FAULT = 4
 
 #: Rejections reported on /diagnostics per topic: the first ones, then every REPORT_EVERY-th (all are counted).
 REPORT_FIRST, REPORT_EVERY = 10, 100
+WATCH_PERIOD_S = 0.05  # the wall-clock watchdog: deadlines, stall reports, stand-ins, writer checks
+#: A gap between two watchdog runs beyond this is the node itself not running (stopped with SIGSTOP,
+#: starved of CPU): that time is not counted against its inputs' deadlines, and it is recorded (``stalls``).
+OWN_STALL_S = 0.15
+#: How long a stand-in for a rejected message waits for a plausible message of the same tick (lockstep).
+STAND_IN_WAIT_S = 0.05
+#: Watchdog runs between two looks at the writers of the node's input topics (quad_common.writers): 0.5 s.
+WRITER_CHECK_EVERY = 10
+#: A lockstep gate drops a message stamped more than this many outer periods past its next tick.
+GATE_HORIZON_OUTER_PERIODS = 4
 
 
 class _Unavailable:
@@ -120,7 +131,9 @@ class QuadNode(Node):
     """Base of every graph node."""
 
     def __init__(self, name: str, schema: ParamSchema, registry=None, mutable_extra: tuple[str, ...] = ()):
-        super().__init__(name)
+        # Parameter services run off the tick's executor (quad_common.param_services, started by run_node
+        # and the container once the node is built), so answering them never delays a tick.
+        super().__init__(name, start_parameter_services=False)
         self.registry = registry
         self.mutable_extra = mutable_extra
         self.params = declare_schema(self, SHARED_SCHEMA + schema, self.is_mutable)
@@ -130,6 +143,14 @@ class QuadNode(Node):
         self.published: Counter = Counter()
         self.received: Counter = Counter()
         self.rejected: Counter = Counter()  # topic -> implausible messages
+        self.dropped: Counter = Counter()  # topic -> messages stamped beyond a gate's horizon
+        self.law_failures = 0  # ticks whose law output was not finite (or raised)
+        self._law_streak = 0
+        self.lost_inputs: list[dict] = []  # inputs declared lost (reported as input_lost)
+        self.stalls = {"count": 0, "total_s": 0.0, "max_s": 0.0}
+        self._subscribed: list[str] = []  # topic names this node reads (for the writer check)
+        self._writers = None  # quad_common.writers.WriterWatch, once ready
+        self._watch_runs = 0
         self.bounds = Bounds.from_params(self.params)
         self.last_good: dict[str, object] = {}  # gate input name -> its last plausible message
         self.input_topics: dict[str, Topic] = {}  # gate input name -> topic (for waiting reports)
@@ -145,8 +166,8 @@ class QuadNode(Node):
         self._diagnostics = self.publisher(DIAGNOSTICS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._steady = steady
-        self._watchdog = self.create_timer(0.05, self._watch, clock=steady)
-        self._created_ns = self._last_progress_ns = steady.now().nanoseconds
+        self._watchdog = self.create_timer(WATCH_PERIOD_S, self._watch, clock=steady)
+        self._created_ns = self._last_progress_ns = self._last_watch_ns = steady.now().nanoseconds
         self.running = False  # set once the first tick's inputs arrived
 
     # Topics ------------------------------------------------------------------------------------------
@@ -191,6 +212,8 @@ class QuadNode(Node):
             def read(msg):
                 return msg, (check(msg) if check is not None else None)
 
+        self._subscribed.append(topic.name)
+
         def on_message(msg, _name=topic.name):
             self.received[_name] += 1
             item, bad = read(msg)
@@ -212,11 +235,67 @@ class QuadNode(Node):
             self.report("warn", "rejected_input", topic=topic_name, field=rejection.field, value=rejection.value,
                         reason=rejection.reason, tick=tick, count=n)
 
+    def tick_gate(self, required, on_complete, trigger: str, step: int = 1) -> TickGate:
+        """This node's TickGate: lockstep or real time per ``graph.mode``, bounded to a horizon, and wired to
+        count drops and declare lost inputs (``graph.rejection_limit``, ``graph.realtime_input_deadline_s``)."""
+        return TickGate(required, on_complete, realtime=not self.lockstep, trigger=trigger, step=step,
+                        horizon=GATE_HORIZON_OUTER_PERIODS * self.timing.outer_every,
+                        streak_limit=self.params["graph.rejection_limit"],
+                        stale_after=int(round(self.params["graph.realtime_input_deadline_s"]
+                                              * self.timing.inner_rate_hz)),
+                        on_dropped=self._on_dropped, on_lost=self._on_lost_input)
+
+    def _on_dropped(self, name: str, tick: int) -> None:
+        topic = self.input_topics[name].name if name in self.input_topics else name
+        self.dropped[topic] += 1
+        n = self.dropped[topic]
+        if n <= REPORT_FIRST or n % REPORT_EVERY == 0:
+            self.report("warn", "dropped_input", topic=topic, tick=tick, next_tick=self.last_tick + 1, count=n,
+                        reason="stamped beyond the tick gate's horizon")
+
+    def _on_lost_input(self, name: str, reason: str) -> None:
+        """An input went bad for good (rejected tick after tick, or stale in real time): the plant runs its
+        failsafe on this report and names the input's publisher."""
+        topic = self.input_topics[name] if name in self.input_topics else None
+        topic_name = topic.name if topic is not None else name
+        publisher = topic.publisher if topic is not None else ""
+        self.lost_inputs.append({"topic": topic_name, "publisher": publisher, "reason": reason,
+                                 "tick": self.last_tick + 1})
+        self.get_logger().error(f"input {topic_name} lost ({reason}); its publisher is {publisher}")
+        self.report("error", "input_lost", topic=topic_name, publisher=publisher, reason=reason,
+                    tick=self.last_tick + 1)
+
+    def law_output(self, k: int, compute, law: str = ""):
+        """``compute()`` (one step of the node's law), checked: a result with a non-finite number, or an
+        arithmetic error, is counted, reported on /diagnostics (``law_failure``, first REPORT_FIRST then
+        every REPORT_EVERY-th) and returned as None, and the caller publishes its safe output instead. A
+        law cannot put a non-finite value on the bus this way, nor fail without saying so;
+        ``graph.rejection_limit`` failures in a row are reported as ``law_lost`` (the plant's failsafe)."""
+        try:
+            out = compute()
+            bad = _first_non_finite(out)
+        except (ArithmeticError, ValueError) as err:
+            out, bad = None, f"{type(err).__name__}: {err}"
+        if bad is None:
+            self._law_streak = 0
+            return out
+        self.law_failures += 1
+        self._law_streak += 1
+        limit = self.params["graph.rejection_limit"]
+        n = self.law_failures
+        if n <= REPORT_FIRST or n % REPORT_EVERY == 0 or self._law_streak == limit:
+            self.report("error", "law_failure", law=law, tick=k, reason=bad, count=n, streak=self._law_streak)
+        if self._law_streak == limit:
+            self.get_logger().error(f"law {law} failed {limit} ticks in a row (last: {bad})")
+            self.report("error", "law_lost", law=law, tick=k, reason=bad, streak=self._law_streak)
+        return None
+
     def gate_input(self, name: str, topic: Topic, tick_offset: int = 0) -> None:
         """Feed ``topic`` into ``self.gate`` as input ``name`` (a message stamped k serves tick
         k + tick_offset). A rejected message is replaced for its tick by the last good one (or
         UNAVAILABLE): the tick still completes, lockstep goes on."""
         self.input_topics[name] = topic
+        self.gate.inputs.add(name)
 
         def good(msg):
             self.last_good[name] = msg
@@ -256,6 +335,17 @@ class QuadNode(Node):
         # rclpy Time: this runs every tick.
         self._last_progress_ns = time.monotonic_ns()
 
+    def stop_by_signal(self, signum: int) -> None:
+        """A stop signal arrived (from a signal handler: nothing is published here). The summary says
+        which one and when; the spin ends."""
+        import signal
+
+        if self.status is None:
+            self.status = "stopped"
+            self.status_detail = f"{signal.Signals(signum).name} received after tick {self.last_tick}"
+        if not self.done.done():
+            self.done.set_result("stopped")
+
     def finish(self, status: str, detail: str = "", exit_code: int = EXIT_OK) -> None:
         """End this node's run with a named status (idempotent)."""
         if self.status is not None:
@@ -286,8 +376,18 @@ class QuadNode(Node):
         self._last_progress_ns = self._steady.now().nanoseconds
 
     def _watch(self) -> None:
+        now = time.monotonic_ns()
+        late, self._last_watch_ns = now - self._last_watch_ns - int(WATCH_PERIOD_S * 1e9), now
+        if late > 0:  # the watchdog itself ran late: this node was not running
+            self._own_stall(late)
         if self.status is not None:
             return
+        gate = getattr(self, "gate", None)
+        if gate is not None and self.lockstep:
+            gate.apply_stand_ins(now - int(STAND_IN_WAIT_S * 1e9))
+        self._watch_runs += 1
+        if self._ready_sent and self._watch_runs % WRITER_CHECK_EVERY == 0:
+            self._check_writers()
         if not self._ready_sent:
             unconnected = self.unconnected()
             if not unconnected:
@@ -309,6 +409,36 @@ class QuadNode(Node):
                 missing = ", ".join(self.waiting_for()) or "its inputs"
                 self.finish("input_timeout", f"no {missing} for tick {self.last_tick + 1} within "
                             f"{self.params['graph.input_timeout_s']} s", EXIT_FAULT)
+
+    def _own_stall(self, stalled_ns: int) -> None:
+        """This node did not run for ``stalled_ns`` (its watchdog came that late): the time is not its
+        inputs' fault, so the deadlines move on by as much; a stall beyond OWN_STALL_S is also recorded
+        and reported."""
+        self._last_progress_ns += stalled_ns
+        self._created_ns += stalled_ns
+        self.on_own_stall(stalled_ns)
+        stalled_s = stalled_ns * 1e-9
+        if stalled_s < OWN_STALL_S:
+            return
+        self.stalls["count"] += 1
+        self.stalls["total_s"] = round(self.stalls["total_s"] + stalled_s, 3)
+        self.stalls["max_s"] = round(max(self.stalls["max_s"], stalled_s), 3)
+        self.get_logger().warning(f"this node did not run for {stalled_s:.2f} s (stopped or starved)")
+        if rclpy.ok() and self._ready_sent:
+            self.report("warn", "stalled", duration_s=round(stalled_s, 3), tick=self.last_tick + 1)
+
+    def on_own_stall(self, stalled_ns: int) -> None:
+        """Hook: the node itself did not run for ``stalled_ns`` (see _own_stall)."""
+
+    def _check_writers(self) -> None:
+        from quad_common.writers import WriterWatch
+
+        if self._writers is None:
+            self._writers = WriterWatch(self, self._subscribed, self.graph_nodes)
+        for writer in self._writers.check():
+            self.get_logger().error(f"foreign writer on {writer.topic}: node {writer.node!r} (gid {writer.gid}); "
+                                    "the topic table names another publisher")
+            self.report("error", "foreign_publisher", **writer.as_dict())
 
     def on_ready(self) -> None:
         """Hook: the node's publishers are connected."""
@@ -381,17 +511,26 @@ class QuadNode(Node):
     def summary(self) -> dict:
         return {"node": self.get_name(), "status": self.status or "stopped", "detail": self.status_detail,
                 "last_tick": self.last_tick, "published": dict(self.published), "received": dict(self.received),
-                "rejected": dict(self.rejected)}
+                "rejected": dict(self.rejected), "dropped": dict(self.dropped), "law_failures": self.law_failures,
+                "lost_inputs": self.lost_inputs, "foreign_publishers": self._writers.found if self._writers else [],
+                "stalls": self.stalls if self.stalls["count"] else None}
 
-    def write_summary(self) -> None:
+    def write_summary(self) -> bool:
+        """Write ``<graph.summary_dir>/<node>.json``; False (logged) when it cannot be written (a full or
+        vanished run directory): the node still exits normally."""
         directory = self.params["graph.summary_dir"]
         if not directory:
-            return
+            return True
         path = Path(directory) / f"{self.get_name()}.json"
-        path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(self.summary(), indent=2) + "\n")
-        tmp.replace(path)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp.write_text(json.dumps(self.summary(), indent=2) + "\n")
+            tmp.replace(path)
+        except OSError as err:
+            self.get_logger().error(f"cannot write the exit summary {path}: {err.strerror}")
+            return False
+        return True
 
 
 class TickGate:
@@ -403,48 +542,114 @@ class TickGate:
     In real-time mode nothing waits: ``put`` of the ``trigger`` input fires at once with the
     latest message of every other input.
 
-    ``substitute`` stands in for a rejected message: it fills the input only if that tick has none yet
-    (a plausible message of the same tick, before or after, wins)."""
+    Bounded: a message stamped more than ``horizon`` ticks past the next tick is dropped and counted
+    (``on_dropped(name, tick)``), so a flood of future-stamped messages can neither grow the queue nor
+    slow each insert down (lockstep messages are never more than about one outer period ahead).
 
-    def __init__(self, required, on_complete, realtime: bool = False, trigger: str | None = None, step: int = 1):
+    ``substitute`` stands in for a rejected message. In lockstep it does not fire the tick at once: the
+    stand-in waits until :meth:`apply_stand_ins` (the node's watchdog, ``STAND_IN_WAIT_S`` later), and a
+    plausible message of the same tick that arrives meanwhile, before or after the rejected one, wins.
+
+    Lost inputs (``on_lost(name, reason)``, once until the input recovers): ``streak_limit`` ticks in a
+    row served by a stand-in (lockstep) or rejected messages in a row (real time); and in real time an
+    input whose latest message is more than ``stale_after`` ticks older than the trigger's."""
+
+    def __init__(self, required, on_complete, realtime: bool = False, trigger: str | None = None, step: int = 1,
+                 horizon: int | None = None, streak_limit: int | None = None, stale_after: int | None = None,
+                 on_dropped=None, on_lost=None):
         self.required = required
         self.on_complete = on_complete
         self.realtime = realtime
         self.trigger = trigger
         self.step = step
+        self.horizon = horizon
+        self.streak_limit = streak_limit
+        self.stale_after = stale_after
+        self.on_dropped = on_dropped or (lambda name, tick: None)
+        self.on_lost = on_lost or (lambda name, reason: None)
+        self.inputs: set[str] = set()  # every input fed to the gate (gate_input adds them)
         self.pending: dict[int, dict[str, object]] = {}
-        self._substituted: set[tuple[int, str]] = set()  # (tick, name) filled by substitute()
+        self._substituted: set[tuple[int, str]] = set()  # (tick, name) filled by a stand-in
+        self._stand_ins: dict[tuple[int, str], tuple[object, int]] = {}  # waiting: (msg, arrival ns)
+        self.streaks: dict[str, int] = {}
+        self.lost: set[str] = set()
         self.latest: dict[str, object] = {}
+        self.latest_tick: dict[str, int] = {}
+        self._first_trigger: int | None = None
         self.fired = -step  # the first tick is 0
+
+    def _beyond_horizon(self, name: str, tick: int) -> bool:
+        if self.horizon is not None and tick > self.fired + self.step + self.horizon:
+            self.on_dropped(name, tick)
+            return True
+        return False
+
+    def _count(self, name: str, rejected: bool) -> None:
+        if not rejected:
+            self.streaks[name] = 0
+            self.lost.discard(name)
+            return
+        self.streaks[name] = n = self.streaks.get(name, 0) + 1
+        if self.streak_limit is not None and n >= self.streak_limit and name not in self.lost:
+            self.lost.add(name)
+            self.on_lost(name, f"{n} {'messages' if self.realtime else 'ticks'} in a row rejected")
 
     def put(self, name: str, tick: int, msg) -> None:
         if self.realtime:
             self.latest[name] = msg
+            self.latest_tick[name] = tick
+            self._count(name, rejected=False)
             if name == self.trigger:
+                self._check_stale(tick)
                 self.on_complete(tick, dict(self.latest))
             return
-        if tick <= self.fired:
-            return  # a late duplicate for a tick already served: nothing to do
+        if tick <= self.fired or self._beyond_horizon(name, tick):
+            return  # a late duplicate for a tick already served, or a stray far ahead
         inputs = self.pending.setdefault(tick, {})
         if name in inputs and (tick, name) not in self._substituted:
             return  # a duplicate: the first plausible message of a tick is the one used
         self._substituted.discard((tick, name))
+        self._stand_ins.pop((tick, name), None)
         inputs[name] = msg
         self._fire_ready()
 
     def substitute(self, name: str, tick: int, msg) -> None:
         if self.realtime:
+            self._count(name, rejected=True)
             if name == self.trigger:
                 self.on_complete(tick, {**self.latest, name: self.latest.get(name, msg)})
             return
-        if tick <= self.fired:
+        if tick <= self.fired or self._beyond_horizon(name, tick) or name in self.pending.get(tick, {}):
             return
-        inputs = self.pending.setdefault(tick, {})
-        if name in inputs:
+        self._stand_ins.setdefault((tick, name), (msg, time.monotonic_ns()))
+
+    def apply_stand_ins(self, arrived_before_ns: int | None = None) -> None:
+        """Fill each input still missing with its stand-in, if that arrived before ``arrived_before_ns``
+        (None: all of them), and fire what is complete."""
+        if not self._stand_ins:
             return
-        inputs[name] = msg
-        self._substituted.add((tick, name))
+        for (tick, name), (msg, arrival) in sorted(self._stand_ins.items()):
+            if arrived_before_ns is not None and arrival >= arrived_before_ns:
+                continue
+            del self._stand_ins[(tick, name)]
+            if tick <= self.fired:
+                continue
+            inputs = self.pending.setdefault(tick, {})
+            if name not in inputs:
+                inputs[name] = msg
+                self._substituted.add((tick, name))
         self._fire_ready()
+
+    def _check_stale(self, tick: int) -> None:
+        if self._first_trigger is None:
+            self._first_trigger = tick
+        if self.stale_after is None:
+            return
+        for name in self.inputs - {self.trigger}:
+            age = tick - self.latest_tick.get(name, self._first_trigger)
+            if age > self.stale_after and name not in self.lost:
+                self.lost.add(name)
+                self.on_lost(name, f"no new message for {age} ticks")
 
     def _fire_ready(self) -> None:
         while self.pending:
@@ -456,8 +661,12 @@ class TickGate:
                 return
             del self.pending[tick]
             self.fired = tick
+            for name in inputs:
+                self._count(name, rejected=(tick, name) in self._substituted)
             if self._substituted:
                 self._substituted = {entry for entry in self._substituted if entry[0] > tick}
+            if self._stand_ins:
+                self._stand_ins = {key: v for key, v in self._stand_ins.items() if key[0] > tick}
             self.on_complete(tick, inputs)
 
     def missing(self) -> list[str]:
@@ -489,6 +698,18 @@ def suspect_node(topic_name: str, waiting: dict[str, list[str]], alive: str = "p
                 seen.add(upstream)
                 queue.append(upstream)
     return first
+
+
+def _first_non_finite(value, path: str = "output") -> str | None:
+    """Where a law's result holds a non-finite number ('output[1] = nan'), or None."""
+    if isinstance(value, float):
+        return None if math.isfinite(value) else f"{path} = {value!r}"
+    if isinstance(value, (tuple, list)):
+        for i, item in enumerate(value):
+            bad = _first_non_finite(item, f"{path}[{i}]")
+            if bad is not None:
+                return bad
+    return None
 
 
 def any_unavailable(inputs: dict) -> bool:
@@ -527,14 +748,18 @@ def run_node(node_class, argv=None) -> int:
 
     SIGINT and SIGTERM end the spin without shutting the ROS context down first (rclpy's own handlers
     would), so a node stopped by Ctrl-C still hands its last messages to the recorder: nothing it
-    counted as published is lost. A second signal stops at once."""
+    counted as published is lost. The summary says which signal stopped it. A second signal stops at
+    once. The parameter services run on a thread of their own (quad_common.param_services)."""
     import signal
 
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
 
+    from quad_common.param_services import ParameterServer
+
     rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
+    server = None
     code = EXIT_OK
     signals: list[int] = []
 
@@ -543,7 +768,7 @@ def run_node(node_class, argv=None) -> int:
             raise KeyboardInterrupt
         signals.append(signum)
         if node is not None and not node.done.done():
-            node.done.set_result("stopped")
+            node.stop_by_signal(signum)
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -552,6 +777,8 @@ def run_node(node_class, argv=None) -> int:
         except ParameterError as err:
             print(f"{node_class.__name__}: parameter error: {err}", file=sys.stderr)
             return EXIT_PARAMETERS
+        server = ParameterServer()
+        server.serve(node)
         executor = EventsExecutor()
         executor.add_node(node)
         try:
@@ -572,6 +799,8 @@ def run_node(node_class, argv=None) -> int:
                 node.get_logger().warning(f"could not wait for delivery: {err}")
         node.write_summary()
     finally:
+        if server is not None:
+            server.stop()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
@@ -604,8 +833,8 @@ class OuterLoopNode(QuadNode):
         self.last_output = None
         self.pub = self.publisher(output)
         self.outer_dt = self.timing.dt * self.timing.outer_every
-        self.gate = TickGate(lambda k: ("odom", "reference"), self._on_tick, realtime=not self.lockstep,
-                             trigger="odom", step=self.timing.outer_every)
+        self.gate = self.tick_gate(lambda k: ("odom", "reference"), self._on_tick, trigger="odom",
+                                   step=self.timing.outer_every)
         self.gate_input("odom", ODOM_OUTER)
         self.gate_input("reference", REFERENCE)
 
@@ -617,16 +846,17 @@ class OuterLoopNode(QuadNode):
 
         if self.status is not None or "reference" not in inputs:
             return
-        if any_unavailable(inputs):  # an input rejected before any good one: hold, or the safe output
-            held = self.last_output if self.last_output is not None else self.safe_output
-            self.publish(self.pub, self.output_msg(k, held))
-            self.progress(k)
-            return
-        state = odometry_to_state(odometry_from_values(inputs["odom"].values))
-        law_inputs = self.law_inputs(state, self.reference_point(inputs["reference"], k))
-        self.apply_switch(k, self.last_output, law_inputs)
-        self.last_output = self.switcher.active.update(*law_inputs, self.outer_dt)
-        self.publish(self.pub, self.output_msg(k, self.last_output))
+        output = None
+        if not any_unavailable(inputs):  # else an input was rejected before any good one came
+            state = odometry_to_state(odometry_from_values(inputs["odom"].values))
+            law_inputs = self.law_inputs(state, self.reference_point(inputs["reference"], k))
+            self.apply_switch(k, self.last_output, law_inputs)
+            output = self.law_output(k, lambda: self.switcher.active.update(*law_inputs, self.outer_dt),
+                                     self.switcher.active_name)
+        if output is None:  # hold the last output, or the safe one
+            output = self.last_output if self.last_output is not None else self.safe_output
+        self.last_output = output
+        self.publish(self.pub, self.output_msg(k, output))
         self.progress(k)
 
     def reference_point(self, msg, k: int):

@@ -67,9 +67,20 @@ GRAPH_SCHEMA = ParamSchema(
         Param("graph.input_timeout_s", float, "wall-clock limit for a tick's inputs once running [s]", low=0.0,
               low_open=True),
         Param("graph.summary_dir", str, "directory for each node's exit summary (message counts); '' = none"),
+        Param("graph.rejection_limit", int, "ticks in a row on which an input had only rejected messages (or a "
+              "law only non-finite outputs) before the node declares it lost and the plant runs its failsafe",
+              low=1, high=100000),
+        Param("graph.realtime_input_deadline_s", float, "real-time mode: an input without a new message for this "
+              "much simulation time, while the node's own trigger keeps arriving, is lost (a dead outer loop) [s]",
+              low=0.0, low_open=True),
     ),
     (lambda v: next(((("graph.nodes", f"unknown node {n!r} (known: {', '.join(GRAPH_NODE_NAMES)})"))
-                     for n in v["graph.nodes"] if n not in GRAPH_NODE_NAMES), None),),
+                     for n in v["graph.nodes"] if n not in GRAPH_NODE_NAMES), None),
+     lambda v: None if "timing.outer_rate_hz" not in v or
+     v["graph.realtime_input_deadline_s"] > 2.0 / v["timing.outer_rate_hz"] else
+     ("graph.realtime_input_deadline_s", f"must exceed two outer periods (2 / timing.outer_rate_hz = "
+      f"{2.0 / v['timing.outer_rate_hz']:g} s): outer inputs arrive once per period, got "
+      f"{v['graph.realtime_input_deadline_s']!r}")),
 )
 
 SHARED_SCHEMA = MODEL_SCHEMA + TIMING_SCHEMA + GRAPH_SCHEMA

@@ -33,10 +33,11 @@ def corner_values(node: str, prefixes, rng: random.Random, tries: int = 400):
             if not p.numeric or p.kind is int or not p.name.startswith(prefixes):
                 continue
             low, low_open, high, high_open = p.effective_range()
-            corners = [low * (1 + 1e-9) + 1e-15 if low_open else low, high * (1 - 1e-9) if high_open else high,
-                       base[p.name] if not isinstance(base[p.name], list) else None]
-            pick = (lambda: rng.choice([c for c in corners if c is not None]))
-            values[p.name] = [pick() for _ in base[p.name]] if isinstance(base[p.name], list) else pick()
+            corners = [low * (1 + 1e-9) + 1e-15 if low_open else low, high * (1 - 1e-9) if high_open else high]
+            if isinstance(base[p.name], list):
+                values[p.name] = [rng.choice(corners) for _ in base[p.name]]
+            else:
+                values[p.name] = rng.choice(corners + [base[p.name]])
         try:
             yield schema.validate(values, node=node)
             found += 1

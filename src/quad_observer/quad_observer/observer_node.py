@@ -7,7 +7,7 @@ from quad_common import messages
 from quad_common.frames import odometry_from_values, odometry_to_state, wrench_from_values, wrench_to_inputs
 from quad_common.mathops import SCALAR
 from quad_common.model import commanded_rotor_relative_speed
-from quad_common.node_support import QuadNode, TickGate, any_unavailable, main_for
+from quad_common.node_support import QuadNode, any_unavailable, main_for
 from quad_common.shared_params import model_from_params
 from quad_common.topics import BODY_FRAME, DISTURBANCE_ESTIMATE, ODOM, WRENCH
 from quad_observer.params import FDO_SCHEMA, observer_from_params
@@ -21,8 +21,8 @@ class ObserverNode(QuadNode):
         self.pub = self.publisher(DISTURBANCE_ESTIMATE)
         self._msg = None  # refilled every tick (quad_common.messages, ``out``)
         # Tick 0 has no previous command; later ticks need the wrench stamped k - 1.
-        self.gate = TickGate(lambda k: ("odom", "wrench") if k > 0 else ("odom",), self.on_tick,
-                             realtime=not self.lockstep, trigger="odom")
+        self.gate = self.tick_gate(lambda k: ("odom", "wrench") if k > 0 else ("odom",), self.on_tick,
+                                   trigger="odom")
         self.gate_input("odom", ODOM)
         self.gate_input("wrench", WRENCH, tick_offset=1)
         self.estimate = (0.0, 0.0, 0.0)  # the safe output: no estimate is zero compensation
@@ -41,8 +41,10 @@ class ObserverNode(QuadNode):
             command = wrench_to_inputs(self.model.arm_length, wrench_from_values(wrench.values))
             held = command[1:]
             omega_r = commanded_rotor_relative_speed(self.model, *command, SCALAR)
-        self.estimate = self.observer.update(state.phi_dot, state.theta_dot, state.psi_dot, held, omega_r,
-                                             self.timing.dt)
+        estimate = self.law_output(k, lambda: self.observer.update(state.phi_dot, state.theta_dot, state.psi_dot,
+                                                                    held, omega_r, self.timing.dt), "fdo")
+        if estimate is not None:  # else the last estimate is held (the failure is reported)
+            self.estimate = estimate
         self.publish_estimate(k)
 
     def publish_estimate(self, k: int) -> None:

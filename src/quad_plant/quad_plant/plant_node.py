@@ -4,14 +4,25 @@ Lockstep (default): publish the state stamped t_k, wait for the wrench stamped t
 [t_k, t_k+1], repeat; start only once every node of the run is connected and ready. Real time: a
 wall-clock timer steps the plant with whatever command arrived last (nobody waits).
 
-Failsafe (docs/faults.md): once a first command has arrived, no command for the awaited tick within
-``failsafe.deadline_s`` of wall time (real time: no new command within ``failsafe.realtime_deadline_s``,
-short because the vehicle flies on the stale command meanwhile) means a node is lost. The plant then
-stops waiting and ticks on its own on a wall-clock timer at the tick rate: it holds the last good
-command for ``failsafe.hold_s`` of simulation time, applies level-hover thrust m g with zero torques
-for ``failsafe.hover_s``, and ends the run with ``node_lost``, naming the node the stall reports point
-at (quad_common.node_support.suspect_node). The failsafe is one-way: a command that arrives late does
-not resume lockstep. A rejected (implausible) command is replaced by the last good one for its tick.
+Failsafe (docs/faults.md): once a first command has arrived, the plant stops trusting the graph when
+
+* no command for the awaited tick comes within ``failsafe.deadline_s`` of wall time (real time: no new
+  command within ``failsafe.realtime_deadline_s``, short because the vehicle flies on the stale command
+  meanwhile): ``node_lost``, naming the node the stall reports point at (suspect_node), or the plant
+  itself when it was the one that did not run;
+* ``graph.rejection_limit`` commands in a row are rejected (implausible, non-finite, undecodable):
+  ``input_rejected``, naming the command's publisher;
+* a node reports an input lost (``input_lost``: rejected tick after tick, or, in real time, stale: a
+  dead outer loop whose last Vz the attitude node would otherwise fly on): ``node_lost`` (stale) or
+  ``input_rejected``, naming that input's publisher; or its law failing tick after tick (``law_lost``):
+  ``law_failed``, naming the node.
+
+It then stops waiting and ticks on its own on a wall-clock timer at the tick rate: it holds the last good
+command for ``failsafe.hold_s`` of simulation time, applies level-hover thrust m g with zero torques for
+``failsafe.hover_s``, and ends the run with that status. The failsafe is one-way: a command that arrives
+late does not resume lockstep. A rejected command is replaced by the last good one for its tick, after
+STAND_IN_WAIT_S in lockstep (a plausible command of the same tick that arrives meanwhile wins). Time the
+plant itself did not run (SIGSTOP, starved) does not count against the deadlines.
 """
 
 from __future__ import annotations
@@ -27,7 +38,8 @@ from quad_common.frames import (
     wrench_from_values,
     wrench_to_inputs,
 )
-from quad_common.node_support import EXIT_FAULT, QuadNode, main_for, suspect_node
+from quad_common.node_support import EXIT_FAULT, STAND_IN_WAIT_S, QuadNode, main_for, suspect_node
+from quad_common.shared_params import STALL_REPORT_FRACTION
 from quad_common.topics import CLOCK, DIAGNOSTICS, DISTURBANCE, IMU, ODOM, ODOM_OUTER, WRENCH
 from quad_plant.dynamics import check_limits, derivatives
 from quad_plant.params import PLANT_SCHEMA, limits_from_params, plant_from_params
@@ -60,6 +72,9 @@ class PlantNode(QuadNode):
         self.waiting_reports: dict[str, list[str]] = {}  # node -> topics it lacks, since the last tick
         self.failsafe: dict | None = None
         self.others = set(self.graph_nodes) - {"plant", "recorder"}
+        self._stand_in: tuple[int, int] | None = None  # (tick, arrival ns) of a rejected command's stand-in
+        self._rejected_in_row = 0  # commands rejected in a row (lockstep: ticks flown on a stand-in)
+        self._own_stall_ns = 0  # how long the plant itself did not run since its last tick
 
     # Start-up ----------------------------------------------------------------------------------------
 
@@ -70,9 +85,33 @@ class PlantNode(QuadNode):
             elif status.message == "waiting":
                 missing = next((kv.value for kv in status.values if kv.key == "missing"), "")
                 self.waiting_reports[status.name] = [t for t in missing.split(",") if t]
+            elif status.message in ("input_lost", "law_lost"):
+                self.on_lost_report(status.name, status.message, {kv.key: kv.value for kv in status.values})
+
+    def on_lost_report(self, node: str, message: str, values: dict) -> None:
+        """A node says an input of its own (or its law) is gone: the vehicle would fly on stale or held
+        values, so the failsafe starts, naming the input's publisher (or the node whose law failed)."""
+        if not self.started or self.failsafe is not None or self.status is not None or not self.has_command:
+            return
+        if message == "law_lost":
+            self.start_failsafe("law_failed", node, f"{node}'s law {values.get('law', '')} failed "
+                                f"{values.get('streak', '')} ticks in a row ({values.get('reason', '')})")
+            return
+        publisher = values.get("publisher", "")
+        if publisher in ("plant", ""):
+            return  # the plant's own topics: it knows its state, and its limits end a run that goes bad
+        stale = values.get("reason", "").startswith("no new message")
+        self.start_failsafe("node_lost" if stale else "input_rejected", publisher,
+                            f"{node} lost its input {values.get('topic', '')} ({values.get('reason', '')}); "
+                            f"suspect {publisher}")
+
+    def on_own_stall(self, stalled_ns: int) -> None:
+        self.last_command_ns += stalled_ns  # real time: the command did not stop, the plant did
+        self._own_stall_ns += stalled_ns
 
     def on_watch(self) -> None:
         if self.started:
+            self.apply_stand_in()
             self.check_command_deadline()
             return
         waiting = sorted(self.others - self.ready_nodes)
@@ -128,18 +167,47 @@ class PlantNode(QuadNode):
         if not self.lockstep:
             self.latest_inputs, self.has_command = inputs, True
             self.last_command_ns = time.monotonic_ns()
+            self._rejected_in_row = 0
             return
         k = self.tick_of(msg)
         if k != self.tick or not self.started or self.status is not None:
             return  # not the command this tick waits for (a late duplicate, or after the end)
         self.latest_inputs, self.has_command = inputs, True  # what the failsafe would hold
+        self._rejected_in_row = 0
         self.advance(inputs)
 
     def on_rejected_wrench(self, msg) -> None:
-        """An implausible command (counted and reported already): its tick runs on the last good one."""
-        if self.lockstep and self.failsafe is None and self.started and self.status is None \
-                and self.tick_of(msg) == self.tick:
-            self.advance(self.latest_inputs)
+        """An implausible command (counted and reported already). Lockstep: its tick runs on the last good
+        one unless a plausible command of the tick arrives within STAND_IN_WAIT_S (apply_stand_in)."""
+        if self.failsafe is not None or not self.started or self.status is not None:
+            return
+        if not self.lockstep:
+            self.count_rejected_command()
+        elif self.tick_of(msg) == self.tick and self._stand_in is None:
+            self._stand_in = (self.tick, time.monotonic_ns())
+
+    def apply_stand_in(self) -> None:
+        """On the watchdog: a rejected command's tick that got no plausible command meanwhile flies on the
+        last good one."""
+        if self._stand_in is None:
+            return
+        tick, arrival = self._stand_in
+        if tick != self.tick or self.failsafe is not None or self.status is not None:
+            self._stand_in = None
+        elif time.monotonic_ns() - arrival >= STAND_IN_WAIT_S * 1e9:
+            self._stand_in = None
+            if self.count_rejected_command():
+                self.advance(self.latest_inputs)
+
+    def count_rejected_command(self) -> bool:
+        """One more command rejected in a row; False once that starts the failsafe."""
+        self._rejected_in_row += 1
+        limit = self.params["graph.rejection_limit"]
+        if self._rejected_in_row >= limit and self.has_command:
+            self.start_failsafe("input_rejected", WRENCH.publisher,
+                                f"{self._rejected_in_row} {WRENCH.name} in a row rejected; suspect {WRENCH.publisher}")
+            return False
+        return True
 
     def realtime_tick(self) -> None:
         if self.status is not None:
@@ -158,7 +226,7 @@ class PlantNode(QuadNode):
         since_ns = self._last_progress_ns if self.lockstep else self.last_command_ns
         idle_s = (time.monotonic_ns() - since_ns) * 1e-9
         if idle_s > self.command_deadline_s:
-            self.start_failsafe(idle_s)
+            self.start_failsafe("node_lost", None, idle_s=idle_s)
 
     @property
     def command_deadline_s(self) -> float:
@@ -166,24 +234,41 @@ class PlantNode(QuadNode):
         time: the vehicle keeps flying on the stale command meanwhile, so it must be short."""
         return self.params["failsafe.deadline_s" if self.lockstep else "failsafe.realtime_deadline_s"]
 
-    def start_failsafe(self, idle_s: float) -> None:
-        suspect = suspect_node(WRENCH.name, self.waiting_reports)
-        self.failsafe = {"tick": self.tick, "time_s": self.timing.tick_time(self.tick), "idle_s": round(idle_s, 3),
-                         "suspect": suspect, "suspect_at_deadline": suspect, "waiting": dict(self.waiting_reports),
-                         "hold_s": self.params["failsafe.hold_s"], "hover_s": self.params["failsafe.hover_s"]}
+    def deadline_suspect(self) -> str:
+        """Who stopped the commands: the plant itself if it did not run long enough for the others to wait
+        on it (their stall reports then point at it), else the node the stall reports lead to."""
+        if self._own_stall_ns * 1e-9 >= STALL_REPORT_FRACTION * self.params["graph.input_timeout_s"]:
+            return "plant"
+        return suspect_node(WRENCH.name, self.waiting_reports)
+
+    def start_failsafe(self, status: str, suspect: str | None, detail: str | None = None,
+                       idle_s: float | None = None) -> None:
+        """Stop trusting the graph (see the module doc): ``status`` is how the run will end; a deadline
+        (``suspect`` None) names the suspect from the stall reports."""
+        from_deadline = suspect is None
+        if from_deadline:
+            suspect = self.deadline_suspect()
+            detail = f"no {WRENCH.name} for tick {self.tick} within {self.command_deadline_s} s; suspect {suspect}"
+            if suspect == "plant":
+                detail += f" (the plant itself did not run for {self._own_stall_ns * 1e-9:.2f} s)"
+        self.failsafe = {"status": status, "tick": self.tick, "time_s": self.timing.tick_time(self.tick),
+                         "idle_s": None if idle_s is None else round(idle_s, 3), "suspect": suspect,
+                         "suspect_at_deadline": suspect, "from_deadline": from_deadline,
+                         "waiting": dict(self.waiting_reports), "hold_s": self.params["failsafe.hold_s"],
+                         "hover_s": self.params["failsafe.hover_s"], "detail": detail}
         self.running = False  # the input deadline no longer applies: nothing is awaited any more
-        detail = (f"no {WRENCH.name} for tick {self.tick} within {self.command_deadline_s} s; "
-                  f"suspect {suspect}")
         self.get_logger().error(f"failsafe at t = {self.failsafe['time_s']:.4f} s: {detail}")
-        self.report("error", "failsafe", tick=self.tick, suspect=suspect, detail=detail)
-        self.failsafe["detail"] = detail
-        if self.lockstep:  # it no longer waits: it ticks on its own, at the tick rate
+        self.report("error", "failsafe", tick=self.tick, suspect=suspect, status=status, detail=detail)
+        # It no longer waits (lockstep) or flies on commands (real time): it ticks on its own, at the tick rate.
+        if self.lockstep:
             self.create_timer(self.timing.dt, self.failsafe_step, clock=self._steady)
 
     def final_suspect(self) -> str:
-        """The detail of node_lost: the suspect again, from every stall report received until now (a
-        report that was still in flight when the failsafe started counts too)."""
-        suspect = suspect_node(WRENCH.name, self.waiting_reports)
+        """The detail of the end: for a deadline, the suspect again, from every stall report received
+        until now (a report that was still in flight when the failsafe started counts too)."""
+        if not self.failsafe["from_deadline"]:
+            return self.failsafe["detail"]
+        suspect = self.deadline_suspect()
         self.failsafe.update(suspect=suspect, waiting=dict(self.waiting_reports))
         return (f"no {WRENCH.name} for tick {self.failsafe['tick']} within {self.command_deadline_s} s; "
                 f"suspect {suspect}")
@@ -194,7 +279,7 @@ class PlantNode(QuadNode):
         elapsed = self.timing.tick_time(self.tick) - self.failsafe["time_s"]
         hold, hover = self.params["failsafe.hold_s"], self.params["failsafe.hover_s"]
         if elapsed >= hold + hover - 0.5 * self.timing.dt:
-            self.finish("node_lost", f"{self.final_suspect()}; held the last command {hold} s, "
+            self.finish(self.failsafe["status"], f"{self.final_suspect()}; held the last command {hold} s, "
                         f"hovered {hover} s", EXIT_FAULT)
             return
         self.advance(self.latest_inputs if elapsed < hold - 0.5 * self.timing.dt else self.hover_inputs)
@@ -203,6 +288,7 @@ class PlantNode(QuadNode):
         k = self.tick
         self.plant.step(self.timing.tick_time(k), self.timing.dt, *inputs)
         self.tick = k + 1
+        self._own_stall_ns = 0
         self.progress(k)
         if self.waiting_reports and self.failsafe is None:
             self.waiting_reports.clear()  # reports describe one stall; this tick ended it
@@ -214,8 +300,8 @@ class PlantNode(QuadNode):
             self.finish(fault, f"at t = {self.timing.tick_time(self.tick):.4f} s", EXIT_FAULT)
         elif self.tick >= self.total_ticks:
             if self.failsafe is not None:  # the end came during the failsafe: the run still lost a node
-                self.finish("node_lost", f"{self.final_suspect()}; the run's end came during the failsafe",
-                            EXIT_FAULT)
+                self.finish(self.failsafe["status"], f"{self.final_suspect()}; the run's end came during the "
+                            "failsafe", EXIT_FAULT)
             else:
                 self.finish("completed", f"{self.tick} ticks")
 

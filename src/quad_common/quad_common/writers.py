@@ -1,0 +1,90 @@
+"""Who writes a graph topic: the topic table names each topic's publisher, and any other writer is foreign.
+
+rclpy 7.1 hands a subscription callback the message only (no writer identity; the EventsExecutor does not
+support the message-info form at all, measured), so a node cannot tell per message who sent it. What keeps
+foreign messages out is the run's DDS partition (quad_bringup.dds.run_profile_xml): a writer outside it
+never matches the graph's readers. This module is the other half: the graph cache still lists every writer
+of the domain, inside the partition or not, so a node (and the recorder) looks at the writers of the
+topics it subscribes to and reports each one the table does not name (a ``_NODE_NAME_UNKNOWN_`` writer is
+one whose participant is not in the run's partition).
+
+A topic whose table publisher is not part of the run (``graph.nodes``: a node started alone, or fed by
+``quad replay --check``) has no expected writer, and every writer is accepted.
+
+The graph cache learns a writer (DDS endpoint discovery) and its node name (rmw's own discovery topic)
+separately, so a legitimate writer shows up as ``_NODE_NAME_UNKNOWN_`` for a moment after it appears, and
+again after its node exits (measured on the graph's own writers). A writer seen under an allowed name is
+therefore never foreign afterwards, and a nameless one only once it has stayed nameless for
+``UNNAMED_CONFIRM_S``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
+UNNAMED_CONFIRM_S = 3.0
+
+from quad_common.topics import BY_NAME, Topic
+
+
+@dataclass(frozen=True)
+class ForeignWriter:
+    topic: str
+    node: str  # the writer's node name as the graph knows it ('_NODE_NAME_UNKNOWN_' outside the partition)
+    namespace: str
+    gid: str  # hex
+
+    def as_dict(self) -> dict:
+        return {"topic": self.topic, "node": self.node, "namespace": self.namespace, "gid": self.gid}
+
+
+def allowed_writers(topic: Topic, graph_nodes) -> set[str] | None:
+    """The node names that may write ``topic`` in a run of ``graph_nodes``; None when any writer may (its
+    publisher is not part of this run)."""
+    if topic.publisher == "*":
+        return {n for n in graph_nodes if n != "recorder"}
+    return {topic.publisher} if topic.publisher in graph_nodes else None
+
+
+class WriterWatch:
+    """Finds foreign writers of the topics a node subscribes to, each once (``check`` returns the new ones).
+
+    ``node`` is the rclpy node that asks the graph; ``topics`` the topic names it reads."""
+
+    def __init__(self, node, topics, graph_nodes):
+        self.node = node
+        self.allowed = {}
+        for name in topics:
+            topic = BY_NAME.get(name)
+            allowed = allowed_writers(topic, graph_nodes) if topic is not None else None
+            if allowed is not None:
+                self.allowed[name] = allowed
+        self.seen: dict[str, ForeignWriter] = {}  # gid -> writer
+        self._named: set[str] = set()  # gids seen under an allowed name: the graph's own writers
+        self._unnamed_since: dict[str, float] = {}  # gid -> when it was first seen without a node name
+
+    def check(self) -> list[ForeignWriter]:
+        new = []
+        now = time.monotonic()
+        for name, allowed in self.allowed.items():
+            for info in self.node.get_publishers_info_by_topic(name):
+                gid = bytes(info.endpoint_gid).hex()
+                if info.node_name in allowed and info.node_namespace in ("/", ""):
+                    self._named.add(gid)
+                    self._unnamed_since.pop(gid, None)
+                    continue
+                if gid in self.seen or gid in self._named:
+                    continue
+                if info.node_name == UNKNOWN_NODE and \
+                        now - self._unnamed_since.setdefault(gid, now) < UNNAMED_CONFIRM_S:
+                    continue  # maybe a writer whose node name has not been discovered yet
+                writer = ForeignWriter(name, info.node_name, info.node_namespace, gid)
+                self.seen[gid] = writer
+                new.append(writer)
+        return new
+
+    @property
+    def found(self) -> list[dict]:
+        return [w.as_dict() for w in self.seen.values()]
