@@ -577,6 +577,7 @@ class TickGate:
         self.latest_tick: dict[str, int] = {}
         self._first_trigger: int | None = None
         self.fired = -step  # the first tick is 0
+        self._next_since_ns = time.monotonic_ns()  # when the next tick became the next one
 
     def _beyond_horizon(self, name: str, tick: int) -> bool:
         if self.horizon is not None and tick > self.fired + self.step + self.horizon:
@@ -623,17 +624,20 @@ class TickGate:
             return
         self._stand_ins.setdefault((tick, name), (msg, time.monotonic_ns()))
 
-    def apply_stand_ins(self, arrived_before_ns: int | None = None) -> None:
-        """Fill each input still missing with its stand-in, if that arrived before ``arrived_before_ns``
-        (None: all of them), and fire what is complete."""
+    def apply_stand_ins(self, waited_since_ns: int | None = None) -> None:
+        """Fill the next tick's inputs that are still missing with their stand-ins, if each has waited
+        since before ``waited_since_ns`` (None: at once) both as a stand-in and as the next tick's gap,
+        and fire what is complete. Only the next tick: a stand-in for a tick further ahead must not be
+        in place when that tick's plausible message is merely not there yet."""
         if not self._stand_ins:
             return
-        for (tick, name), (msg, arrival) in sorted(self._stand_ins.items()):
-            if arrived_before_ns is not None and arrival >= arrived_before_ns:
+        tick = self.fired + self.step
+        for (stand_tick, name), (msg, arrival) in list(self._stand_ins.items()):
+            if stand_tick != tick:
                 continue
-            del self._stand_ins[(tick, name)]
-            if tick <= self.fired:
+            if waited_since_ns is not None and max(arrival, self._next_since_ns) >= waited_since_ns:
                 continue
+            del self._stand_ins[(stand_tick, name)]
             inputs = self.pending.setdefault(tick, {})
             if name not in inputs:
                 inputs[name] = msg
@@ -661,6 +665,7 @@ class TickGate:
                 return
             del self.pending[tick]
             self.fired = tick
+            self._next_since_ns = time.monotonic_ns()
             for name in inputs:
                 self._count(name, rejected=(tick, name) in self._substituted)
             if self._substituted:

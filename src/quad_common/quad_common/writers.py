@@ -23,10 +23,10 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+from quad_common.topics import BY_NAME, Topic
+
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
 UNNAMED_CONFIRM_S = 3.0
-
-from quad_common.topics import BY_NAME, Topic
 
 
 @dataclass(frozen=True)

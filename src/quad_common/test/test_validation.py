@@ -133,20 +133,87 @@ def test_the_failsafe_deadline_must_leave_time_for_the_stall_reports():
 
 # The tick gate --------------------------------------------------------------------------------------
 
-def gate(required=("a", "b"), step=1):
+def gate(required=("a", "b"), step=1, **options):
     fired = []
-    return TickGate(lambda k: required, lambda k, inputs: fired.append((k, dict(inputs))), step=step), fired
+    g = TickGate(lambda k: required, lambda k, inputs: fired.append((k, dict(inputs))), step=step, **options)
+    g.inputs.update(required)
+    return g, fired
 
 
-def test_a_stand_in_completes_the_tick_and_a_plausible_message_replaces_it():
+def test_a_stand_in_completes_the_tick_only_once_it_has_waited_and_a_plausible_message_replaces_it():
     g, fired = gate()
     g.put("a", 0, "a0")
     g.substitute("b", 0, "last good b")
+    assert fired == []  # it waits: the tick's plausible message may still come
+    g.apply_stand_ins()
     assert fired == [(0, {"a": "a0", "b": "last good b"})]
     g.substitute("a", 1, UNAVAILABLE)
     g.put("a", 1, "a1")  # the plausible message of the same tick wins
     g.put("b", 1, "b1")
     assert fired[-1] == (1, {"a": "a1", "b": "b1"})
+
+
+def test_a_rejected_message_that_arrives_first_does_not_decide_the_tick():
+    """Issue 15, item 5: NaN odometry stamped for tick k arrived before the real one and its stand-in made
+    the tick fire; 2944 of 4001 ticks differed from the undisturbed run. The stand-in now waits."""
+    g, fired = gate(("odom", "wrench"))
+    g.substitute("odom", 0, "held odom")  # the bad message, early
+    g.put("wrench", 0, "w0")
+    g.apply_stand_ins(waited_since_ns=0)  # the watchdog came before the wait was over: nothing happens
+    assert fired == []
+    g.put("odom", 0, "odom0")  # the real one
+    assert fired == [(0, {"odom": "odom0", "wrench": "w0"})]
+
+
+def test_a_stand_in_for_a_tick_further_ahead_waits_until_that_tick_is_next():
+    g, fired = gate()
+    g.substitute("a", 3, "held a")
+    g.apply_stand_ins()
+    for k in range(3):
+        g.put("a", k, f"a{k}")
+        g.put("b", k, f"b{k}")
+    g.put("b", 3, "b3")
+    assert [k for k, _ in fired] == [0, 1, 2]  # tick 3 waits for its own message first
+    g.put("a", 3, "a3")
+    assert fired[-1] == (3, {"a": "a3", "b": "b3"})
+
+
+def test_messages_beyond_the_horizon_are_dropped_and_counted():
+    dropped = []
+    g, fired = gate(horizon=10, on_dropped=lambda name, tick: dropped.append((name, tick)))
+    for tick in range(1000, 5000):  # a flood of future stamps: nothing queues up
+        g.put("a", tick, "future")
+    assert len(dropped) == 4000 and not g.pending
+    g.put("a", 10, "a10")  # within the horizon (the next tick, 0, plus 10): kept for its turn
+    assert list(g.pending) == [10]
+
+
+def test_ticks_flown_on_stand_ins_in_a_row_lose_the_input():
+    lost = []
+    g, fired = gate(streak_limit=3, on_lost=lambda name, reason: lost.append((name, reason)))
+    for k in range(5):
+        g.put("a", k, f"a{k}")
+        g.substitute("b", k, "held b")
+        g.apply_stand_ins()
+    assert len(fired) == 5 and lost == [("b", "3 ticks in a row rejected")]  # once, not at every tick after
+    g.put("a", 5, "a5")
+    g.put("b", 5, "b5")  # recovered: the count starts again
+    assert g.streaks["b"] == 0 and "b" not in g.lost
+
+
+def test_a_stale_input_of_a_real_time_gate_is_lost_once():
+    """Issue 15, item 1: a dead altitude node in real time left the attitude node flying on its last Vz."""
+    lost = []
+    fired = []
+    g = TickGate(lambda k: ("odom", "accel_z"), lambda k, inputs: fired.append(k), realtime=True,
+                 trigger="odom", stale_after=10, on_lost=lambda name, reason: lost.append((name, reason)))
+    g.inputs.update(("odom", "accel_z"))
+    g.put("accel_z", 0, "vz0")
+    for k in range(25):
+        g.put("odom", k, f"odom{k}")
+    assert len(fired) == 25 and lost == [("accel_z", "no new message for 11 ticks")]
+    g.put("accel_z", 30, "vz30")
+    assert "accel_z" not in g.lost
 
 
 def test_a_stand_in_never_displaces_a_plausible_message():
