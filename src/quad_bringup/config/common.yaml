@@ -33,4 +33,4 @@
       input_timeout_s: 5.0      # wall clock: a running tick's inputs must arrive within this
       summary_dir: ""           # set by scripts/quad run to runs/<id>/nodes
       rejection_limit: 10       # ticks in a row with only rejected input (or non-finite law output): lost
-      realtime_input_deadline_s: 0.1  # real time: an input this stale (simulation time) is lost
+      realtime_input_deadline_s: 0.25  # real time: an input this stale (simulation time) is lost

@@ -136,6 +136,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("quad: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (quad param list | head): nothing to say to it
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except OSError as err:
         where = f": {err.filename}" if err.filename else ""
         print(f"quad: error: {err.strerror or err}{where}", file=sys.stderr)

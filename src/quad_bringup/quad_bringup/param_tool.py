@@ -17,7 +17,7 @@ import yaml
 from quad_bringup.errors import QuadError
 from quad_common.params import load_yaml
 
-TIMEOUT_S = 10.0
+TIMEOUT_S = 20.0  # discovery of a node's services took over 10 s on this loaded machine
 
 
 class ToolError(QuadError):

@@ -259,8 +259,12 @@ class QuadNode(Node):
         topic = self.input_topics[name] if name in self.input_topics else None
         topic_name = topic.name if topic is not None else name
         publisher = topic.publisher if topic is not None else ""
+        episodes = [e for e in self.lost_inputs if e["topic"] == topic_name]
+        if episodes:  # reported once (the plant acts on the first); later episodes are only counted
+            episodes[0]["episodes"] += 1
+            return
         self.lost_inputs.append({"topic": topic_name, "publisher": publisher, "reason": reason,
-                                 "tick": self.last_tick + 1})
+                                 "tick": self.last_tick + 1, "episodes": 1})
         self.get_logger().error(f"input {topic_name} lost ({reason}); its publisher is {publisher}")
         self.report("error", "input_lost", topic=topic_name, publisher=publisher, reason=reason,
                     tick=self.last_tick + 1)

@@ -203,7 +203,7 @@ class PlantNode(QuadNode):
         """One more command rejected in a row; False once that starts the failsafe."""
         self._rejected_in_row += 1
         limit = self.params["graph.rejection_limit"]
-        if self._rejected_in_row >= limit and self.has_command:
+        if self._rejected_in_row >= limit:  # also before any good command: hover thrust is no control
             self.start_failsafe("input_rejected", WRENCH.publisher,
                                 f"{self._rejected_in_row} {WRENCH.name} in a row rejected; suspect {WRENCH.publisher}")
             return False
