@@ -66,6 +66,7 @@ import numpy as np
 import yaml
 
 from quad_bringup.run_files import read_json
+from quad_common.params import yaml_error_text
 from quad_common.topics import BY_NAME
 
 
@@ -496,7 +497,7 @@ def _load_metadata(bag_dir: Path) -> dict:
     except OSError as err:
         raise BagError(f"cannot read {path}: {err.strerror}") from None
     except yaml.YAMLError as err:
-        raise BagError(f"{path} is not valid YAML: {err}") from None
+        raise BagError(f"{path} is not valid YAML: {yaml_error_text(err)}") from None
     info = data.get("rosbag2_bagfile_information") if isinstance(data, dict) else None
     if not isinstance(info, dict):
         raise BagError(f"{path} is not rosbag2 metadata (no rosbag2_bagfile_information mapping)")

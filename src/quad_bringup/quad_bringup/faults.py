@@ -15,7 +15,7 @@ itself. Each is judged by what it left behind:
     quad faults [--only NAME ...] [--runs-dir DIR] [--jobs N] [--json]
     quad faults inject RUN_DIR [--outsider] [--flood KIND --seconds S --rate HZ]   (the injector)
 
-Faults run ``--jobs`` at a time (default 3; each run has its own DDS domain and partition, so they do not
+Faults run ``--jobs`` at a time (default 2; each run has its own DDS domain and partition, so they do not
 see each other), the real-time ones afterwards, one at a time (they need the CPU on time). The tests run a
 subset through :func:`run_suite`. docs/faults.md describes the fault model and shows the last table.
 """
@@ -676,11 +676,11 @@ FAULTS: tuple[Fault, ...] = (
     # An insider (the run's own partition, as a faulty node would be): every kind of bad message.
     Fault("bad_messages", "NaN, inf, absurd values, broken structure and undecodable bytes on every node input, "
           "from a writer inside the run's partition", "completed", "5", findings=INSIDER,
-          may=frozenset({"dropped_inputs"}), action=injector(), injected=True,
+          action=injector(), injected=True,
           check=_all_of(_rejected_exactly(22), _tracking_within(0.2)), **TOOL),
     Fault("rejected_command_stream", "an insider answers every state with a NaN command and the attitude "
           "controller hangs: nothing but rejected commands", "input_rejected", "3", suspect="attitude_controller",
-          findings=INSIDER - {"undecodable_messages"}, may=frozenset({"dropped_inputs"}),
+          findings=INSIDER - {"undecodable_messages"},
           action=replace_commands_with_nan, injected=True, check=_failsafe_ran_both_phases, **TOOL),
     # Outsiders: a program in the run's domain without its partition.
     Fault("foreign_wrench_flood", "a foreign node publishing plausible wrenches at 2 kHz into the run's domain",
@@ -774,7 +774,7 @@ def _replay_source(runs_dir: Path) -> None:
                                  "--quiet", *_fast_settings()), capture_output=True, timeout=RUN_TIMEOUT_S)
 
 
-def run_suite(faults, runs_dir: Path, jobs: int = 3, progress=lambda text: None) -> list[FaultResult]:
+def run_suite(faults, runs_dir: Path, jobs: int = 2, progress=lambda text: None) -> list[FaultResult]:
     """Run ``faults``: the ones that may share the machine ``jobs`` at a time, then the real-time ones alone.
     Results in the order given."""
     runs_dir = Path(runs_dir)
@@ -1108,7 +1108,7 @@ def add_commands(sub) -> None:
     p.add_argument("--only", action="append", default=[], metavar="FAULT",
                    help=f"run only this fault (repeatable): {', '.join(BY_NAME)}")
     p.add_argument("--runs-dir", default=None, help="where the fault runs go (default: a new temporary directory)")
-    p.add_argument("--jobs", type=int, default=3, help="faults run at the same time (real-time ones run alone)")
+    p.add_argument("--jobs", type=int, default=2, help="faults run at the same time (real-time ones run alone)")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--outsider", action="store_true", help="inject: join the run's domain but not its partition")
     p.add_argument("--flood", default=None, help="inject: a flood of this kind (" + ", ".join(

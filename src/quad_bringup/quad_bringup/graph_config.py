@@ -23,6 +23,7 @@ from quad_common.params import (
     load_node_parameters,
     load_yaml,
     read_parameter_file,
+    yaml_error_text,
 )
 from quad_common.shared_params import SHARED_SCHEMA
 from quad_observer.params import FDO_SCHEMA
@@ -119,7 +120,7 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     try:
         value = load_yaml(raw)
     except yaml.YAMLError as err:
-        raise ParameterError(key, f"value {raw!r} is not valid YAML: {err}") from None
+        raise ParameterError(key, f"value {raw!r} is not valid YAML: {yaml_error_text(err)}") from None
     return node, param, value
 
 

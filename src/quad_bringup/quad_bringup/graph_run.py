@@ -529,4 +529,6 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
              if result["unaccounted_publishers"] else "") + f"; wrote {run_dir}")
     for reason in verdict.reasons[1 if verdict.reasons and verdict.reasons[0].startswith("status ") else 0:]:
         print(f"finding: {reason}")
+    for note in verdict.notes:
+        print(f"note: {note}")
     return verdict.exit_code

@@ -7,6 +7,7 @@ the environment's ROS_DOMAIN_ID is used. A refused ``set`` prints the node's rea
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import sys
@@ -15,7 +16,7 @@ from pathlib import Path
 import yaml
 
 from quad_bringup.errors import QuadError
-from quad_common.params import load_yaml
+from quad_common.params import load_yaml, yaml_error_text
 
 TIMEOUT_S = 20.0  # discovery of a node's services took over 10 s on this loaded machine
 
@@ -100,12 +101,20 @@ def run(args) -> int:
                 raise ToolError(f"node {args.node!r} did not reply within {TIMEOUT_S} s")
             return future.result()
 
+        declared = set(call(client.list_parameters()).result.names)
         if args.action == "list":
-            names = sorted(call(client.list_parameters()).result.names)
-            print("\n".join(names))
+            print("\n".join(sorted(declared)))
             return 0
+        wanted = args.names if args.action in ("get", "describe") else [args.name]
+        unknown = [n for n in wanted if n not in declared]
+        if unknown:  # the services answer nothing at all when one name is unknown: say which
+            print(f"quad param: node {args.node!r} has no parameter {', '.join(repr(n) for n in unknown)} "
+                  f"(quad param list {args.node} shows them all)", file=sys.stderr)
+            return 1
         if args.action == "get":
             values = call(client.get_parameters(args.names)).values
+            if len(values) != len(args.names):
+                raise ToolError(f"node {args.node!r} answered {len(values)} values for {len(args.names)} names")
             for name, value in zip(args.names, values):
                 print(f"{name}: {_value_text(value)}")
             return 0 if all(v.type != 0 for v in values) else 1
@@ -118,11 +127,9 @@ def run(args) -> int:
         try:
             value = load_yaml(args.value)
         except yaml.YAMLError as err:
-            raise ToolError(f"value {args.value!r} is not valid YAML: {err}") from None
+            raise ToolError(f"value {args.value!r} is not valid YAML: {yaml_error_text(err)}") from None
         types = call(client.get_parameter_types([args.name])).types
-        if not types or types[0] == 0:
-            raise ToolError(f"node {args.node!r} has no parameter {args.name!r}")
-        value = _coerce(value, types[0])
+        value = _coerce(value, types[0] if types else 0)
         try:
             parameter = Parameter(args.name, value=value)
         except (TypeError, ValueError) as err:
@@ -140,18 +147,17 @@ def run(args) -> int:
 
 def add_commands(subparsers) -> None:
     p = subparsers.add_parser("param", help="list, get, set or describe parameters of a running node")
-    p.add_argument("--run", default=None, help="the run directory whose graph to talk to (default: ROS_DOMAIN_ID)")
+    run_help = "the run directory whose graph to talk to (default: ROS_DOMAIN_ID)"
+    p.add_argument("--run", default=None, help=run_help)
     actions = p.add_subparsers(dest="action", required=True)
-    for name in ("list",):
-        actions.add_parser(name).add_argument("node")
-    for name in ("get", "describe"):
-        a = actions.add_parser(name)
+    parsers = {name: actions.add_parser(name) for name in ("list", "get", "describe", "set")}
+    for a in parsers.values():
+        a.add_argument("--run", default=argparse.SUPPRESS, help=run_help)  # before or after the action
         a.add_argument("node")
-        a.add_argument("names", nargs="+")
-    s = actions.add_parser("set")
-    s.add_argument("node")
-    s.add_argument("name")
-    s.add_argument("value", help="parsed as YAML: 2.5, true, [1, 2, 3], bsmc")
+    for name in ("get", "describe"):
+        parsers[name].add_argument("names", nargs="+")
+    parsers["set"].add_argument("name")
+    parsers["set"].add_argument("value", help="parsed as YAML: 2.5, 1e-3, true, [1, 2, 3], bsmc")
     p.set_defaults(handler=_handle)
 
 

@@ -88,11 +88,13 @@ def _count(value) -> int:
 @dataclass(frozen=True)
 class Finding:
     """Something that went wrong in a run, read from ``metrics.json``: ``reason(result)`` returns one line
-    naming it, or None when absent."""
+    naming it, or None when absent. A finding that ``fails`` makes the exit code 3; one that does not is a
+    note (it is said, and it comes with a failing status or finding when it matters)."""
 
     key: str
     meaning: str
     reason: Callable[[Mapping], str | None]
+    fails: bool = True
 
 
 def _deaths(result):
@@ -137,8 +139,15 @@ FINDINGS: tuple[Finding, ...] = (
     Finding("foreign_publishers", "writers on a graph topic that the topic table does not name", _foreign),
     Finding("rejected_inputs", "input messages the nodes rejected as implausible or undecodable",
             _counted("rejected_inputs", "input messages rejected")),
-    Finding("dropped_inputs", "input messages stamped beyond a tick gate's horizon, dropped",
-            _counted("dropped_inputs", "input messages dropped (stamped too far ahead)")),
+    # A note: in lockstep the graph's own messages are never that far ahead unless a node stopped (the
+    # plant then ticks on in its failsafe, past the stalled gates), and foreign ones come with findings
+    # of their own.
+    Finding("dropped_inputs", "input messages stamped beyond a tick gate's horizon, dropped (a note)",
+            _counted("dropped_inputs", "input messages dropped (stamped too far ahead)"), fails=False),
+    Finding("stalls", "processes that did not run for a while (stopped, starved), named (a note)",
+            lambda r: ("did not run for a while: " + ", ".join(
+                f"{name} ({s['max_s']:g} s)" for name, s in (r.get("stalls") or {}).items())) if r.get("stalls")
+            else None, fails=False),
     Finding("law_failures", "ticks on which a law returned a non-finite value or raised",
             _counted("law_failures", "law outputs that were not finite")),
     Finding("undecodable_messages", "recorded messages whose bytes do not decode (left out of the metrics)",
@@ -155,8 +164,9 @@ METRIC_VERDICTS: tuple[Callable[[Mapping], str | None], ...] = ()
 class Verdict:
     status: str
     exit_code: int
-    reasons: tuple[str, ...]  # one line per finding, and the status's own when it is not ok
-    findings: tuple[str, ...]  # the keys of the findings present
+    reasons: tuple[str, ...]  # one line per failing finding, and the status's own when it is not ok
+    findings: tuple[str, ...]  # the keys of the failing findings present
+    notes: tuple[str, ...] = ()  # one line per note
 
     @property
     def ok(self) -> bool:
@@ -164,7 +174,7 @@ class Verdict:
 
     def as_dict(self) -> dict:
         return {"ok": self.ok, "exit_code": self.exit_code, "reasons": list(self.reasons),
-                "findings": list(self.findings)}
+                "findings": list(self.findings), "notes": list(self.notes)}
 
 
 def judge(result: Mapping) -> Verdict:
@@ -181,13 +191,16 @@ def judge(result: Mapping) -> Verdict:
     if row is None or not row.ok:
         detail = result.get("detail") or (row.meaning if row is not None else "an unknown status")
         reasons.append(f"status {status}: {detail}")
+    notes = []
     for finding in FINDINGS:
         reason = finding.reason(result)
-        if reason:
+        if reason and finding.fails:
             reasons.append(reason)
             present.append(finding.key)
+        elif reason:
+            notes.append(reason)
     ok = row is not None and row.ok and not present
-    return Verdict(status, EXIT_OK if ok else EXIT_RUN_FAILED, tuple(reasons), tuple(present))
+    return Verdict(status, EXIT_OK if ok else EXIT_RUN_FAILED, tuple(reasons), tuple(present), tuple(notes))
 
 
 def markdown_tables() -> str:

@@ -109,22 +109,37 @@ def declare_schema(node: Node, schema: ParamSchema, mutable=lambda name: False) 
             ptype = Parameter.Type.STRING_ARRAY if p.item is str else Parameter.Type.DOUBLE_ARRAY
         else:
             ptype = _PARAM_TYPES[p.kind]
+        descriptor = _descriptor(p, read_only=not mutable(p.name))
         try:
-            node.declare_parameter(p.name, ptype, _descriptor(p, read_only=not mutable(p.name)))
+            node.declare_parameter(p.name, ptype, descriptor)
         except Exception as err:  # rclpy raises several types for a wrongly typed override
             raise ParameterError(p.name, f"has the wrong type: {err}", node=node.get_name()) from None
         try:
             value = node.get_parameter(p.name).value
         except ParameterUninitializedException:
-            # A ROS parameter file cannot carry an empty array (it has no type), so rcl drops it: an
-            # absent list reads as empty. The bring-up validated the full file before starting us.
-            value = [] if p.kind is list else None
+            value = None
+        if value is None and p.kind is list:
+            # A ROS parameter file cannot carry an empty array (it has no type), so rcl drops it: an absent
+            # list is empty (the bring-up validated the full file before starting us). Declared without a
+            # value it would be "not set": the parameter services then answer a get with nothing at all and
+            # a set with "no such parameter". Declare it again with the empty list (rclpy can type an empty
+            # list only dynamically; the schema still checks every change).
+            _redeclare_empty(node, p.name, descriptor)
+            value = []
         if value is None:
             raise ParameterError(p.name, f"is missing (expected {p.rule()}: {p.description})", node=node.get_name())
         if p.kind is list:
             value = list(value)
         raw[p.name] = value
     return schema.validate(raw, node=node.get_name())
+
+
+def _redeclare_empty(node: Node, name: str, descriptor: ParameterDescriptor) -> None:
+    read_only, descriptor.read_only = descriptor.read_only, False  # rclpy refuses to undeclare a read-only one
+    node.undeclare_parameter(name)
+    descriptor.read_only, descriptor.dynamic_typing = read_only, True
+    descriptor.type = 0
+    node.declare_parameter(name, [], descriptor)
 
 
 class QuadNode(Node):

@@ -46,6 +46,13 @@ _Yaml12Loader.add_implicit_resolver(
     list("-+0123456789"))
 
 
+def yaml_error_text(err: yaml.YAMLError) -> str:
+    """A YAML error in one line: what is wrong and where (PyYAML's own text spans several lines)."""
+    problem = getattr(err, "problem", None) or getattr(err, "context", None) or str(err).splitlines()[0]
+    mark = getattr(err, "problem_mark", None) or getattr(err, "context_mark", None)
+    return f"{problem} (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else problem
+
+
 def load_yaml(text: str):
     """Parse YAML text as the project does everywhere (files, ``--set`` values, ``quad param set``,
     schedules): PyYAML's safe loader plus YAML 1.2's exponent floats. Raises yaml.YAMLError."""
@@ -270,7 +277,7 @@ def read_parameter_file(path: str | Path) -> dict[str, dict[str, Any]]:
     try:
         data = load_yaml(text)
     except yaml.YAMLError as err:
-        raise ParameterError("<file>", f"is not valid YAML: {err}", source=source) from None
+        raise ParameterError("<file>", f"is not valid YAML: {yaml_error_text(err)}", source=source) from None
     if not isinstance(data, Mapping) or not data:
         raise ParameterError("<file>", "must be a mapping of node names to {ros__parameters: ...}",
                              source=source)
