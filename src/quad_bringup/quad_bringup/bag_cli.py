@@ -121,19 +121,34 @@ def cmd_replay(args) -> int:
                           remap=args.remap, start_offset_s=args.start_offset, start_paused=args.start_paused,
                           clock_hz=args.clock, wait_for_subscribers=args.wait_for_subscribers,
                           keyboard=not args.disable_keyboard_controls)
+    from quad_bringup.dds import DomainUnavailable, applied_environment, graph_environment, lease_domain_id
+
     try:
         player = Player(load_recording(args.path), options, log=lambda text: print(text, file=sys.stderr, flush=True))
-        if args.domain_id is not None:
-            from quad_bringup.dds import applied_environment, graph_environment
-
-            with applied_environment(graph_environment(args.domain_id)):
+        # The domain's lease, for the whole replay: a live run holds its domain's, so a replay into it is
+        # refused (it would mix recorded commands into the run's graph), and no run starts into the replay's.
+        domain = args.domain_id if args.domain_id is not None else _environment_domain()
+        with lease_domain_id(domain, purpose="quad replay"):
+            if args.domain_id is not None:
+                with applied_environment(graph_environment(args.domain_id)):
+                    report = player.run()
+            else:
                 report = player.run()
-        else:
-            report = player.run()
-    except (BagError, ValueError) as err:
+    except (BagError, ValueError, DomainUnavailable) as err:
         return _fail(err)
     print(format_report(report))
     return 0 if not report.interrupted and report.acknowledged else 3
+
+
+def _environment_domain() -> int:
+    """The DDS domain rcl will use: ROS_DOMAIN_ID, or 0."""
+    import os
+
+    text = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    try:
+        return int(text) if text else 0
+    except ValueError:
+        raise ValueError(f"ROS_DOMAIN_ID={text!r} is not a domain number") from None
 
 
 def add_commands(subparsers) -> None:

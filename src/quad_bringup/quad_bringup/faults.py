@@ -353,36 +353,68 @@ def _tool(run: FaultRun, *args: str, timeout: float = 90.0) -> subprocess.Comple
     return done
 
 
+@contextlib.contextmanager
+def plant_paused(run: FaultRun):
+    """The plant stopped (SIGSTOP) while a tool starts and finds the graph, resumed after. A tool needs many
+    seconds for that on a loaded machine (measured: up to 50 s with three graphs and other test suites
+    running), longer than a short run lasts; with the plant stopped, the lockstep graph waits (the
+    stop_plant fault shows it completes unharmed) and its CPU is the tool's. The tool faults run with
+    input deadlines long enough for that wait (TOOL)."""
+    pid = run.processes["plant"]
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        yield
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGCONT)
+
+
+def _start_tool(run: FaultRun, *args: str) -> tuple[subprocess.Popen, str]:
+    """Start ``quad ARGS`` and wait for its first line (a tool says when it is connected); (process, line)."""
+    proc = subprocess.Popen(quad_argv(*args), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    return proc, proc.stdout.readline().strip()
+
+
+def _finish_tool(run: FaultRun, proc: subprocess.Popen, first: str, expect: str, args) -> str:
+    """Wait for a tool started by _start_tool; its last line. A problem if it failed or never said ``expect``."""
+    out, err = proc.communicate(timeout=120)
+    last = (out.strip().splitlines() or [first])[-1]
+    run.notes.append(f"quad {' '.join(args[:5])}: exit {proc.returncode}: {(last or err.strip())[:200]}")
+    if proc.returncode != 0 or not first.startswith(expect):
+        _problem(run, f"{args[0]} {args[1]} failed: {(first + ' ' + err).strip()[-300:]}")
+    return last
+
+
 def injector(*flags: str):
-    """Run ``quad faults inject RUN_DIR FLAGS`` against the live run."""
+    """``quad faults inject RUN_DIR FLAGS`` against the live run: connected while the plant waits, then it
+    injects once the graph ticks again."""
     def action(run: FaultRun) -> None:
-        done = _tool(run, "faults", "inject", str(run.run_dir), *flags)
-        if done.returncode != 0:
-            _problem(run, f"injector failed: {done.stderr.strip()[-300:]}")
+        args = ("faults", "inject", str(run.run_dir), *flags)
+        with plant_paused(run):
+            proc, first = _start_tool(run, *args)
+        _finish_tool(run, proc, first, "connected", args)
     return action
 
 
 def replace_commands_with_nan(run: FaultRun) -> None:
-    """An insider answers every state with a NaN command, then the attitude controller hangs (SIGSTOP): the
+    """An insider answers every state with a NaN command, and the attitude controller hangs (SIGSTOP): the
     plant gets nothing but rejected commands."""
-    flood = subprocess.Popen(quad_argv("faults", "inject", str(run.run_dir), "--flood", "wrench-nan-now",
-                                       "--seconds", "4"), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        # The injector says when it answers (its first line): only then does the controller stop.
-        first = flood.stdout.readline()
-        if first.startswith("answering"):
-            os.kill(run.processes["attitude_controller"], signal.SIGSTOP)
-    finally:
-        out, err = flood.communicate(timeout=120)
-    if flood.returncode != 0 or not first.startswith("answering"):
-        _problem(run, f"injector failed: {(first + err).strip()[-300:]}")
+    args = ("faults", "inject", str(run.run_dir), "--flood", "wrench-nan-now", "--seconds", "4")
+    with plant_paused(run):
+        proc, first = _start_tool(run, *args)
+    # Once it answers states (the plant ticks again), the controller stops: from then on only NaN commands.
+    if first.startswith("connected") and proc.stdout.readline().startswith("answering"):
+        os.kill(run.processes["attitude_controller"], signal.SIGSTOP)
+    _finish_tool(run, proc, first, "connected", args)
 
 
 def replay_into_run(run: FaultRun) -> None:
     """``quad replay --domain-id D`` of an earlier run into this live run's leased domain: refused."""
     domain = (read_json(run.run_dir / "run.json") or {})["domain_id"]
     source = run.run_dir.parent / "_replay_source"
-    done = _tool(run, "replay", str(source), "--domain-id", str(domain), "--disable-keyboard-controls")
+    with plant_paused(run):
+        done = _tool(run, "replay", str(source), "--domain-id", str(domain), "--disable-keyboard-controls")
     if done.returncode != 2 or "leased" not in done.stderr:
         _problem(run, f"replay into a leased domain was not refused: exit {done.returncode}: "
                       f"{done.stderr.strip()[-200:]}")
@@ -390,21 +422,28 @@ def replay_into_run(run: FaultRun) -> None:
 
 def gain_overflow(run: FaultRun) -> None:
     """The values that overflowed the attitude law (OverflowError; every command non-finite) are refused."""
-    for name, value in (("nftsmc.exponent_q", "1.0e+308"), ("nftsmc.rho", "[1e308, 1e308, 1e308]")):
-        done = _tool(run, "param", "--run", str(run.run_dir), "set", "attitude_controller", name, value)
-        if done.returncode != 1 or "refused" not in done.stderr:
-            _problem(run, f"set {name} {value} was not refused: exit {done.returncode}: {done.stderr.strip()[-200:]}")
+    with plant_paused(run):
+        for name, value in (("nftsmc.exponent_q", "1.0e+308"), ("nftsmc.rho", "[1e308, 1e308, 1e308]")):
+            done = _tool(run, "param", "--run", str(run.run_dir), "set", "attitude_controller", name, value)
+            if done.returncode != 1 or "refused" not in done.stderr:
+                _problem(run, f"set {name} {value} was not refused: exit {done.returncode}: "
+                              f"{done.stderr.strip()[-200:]}")
 
 
 def param_burst(run: FaultRun) -> None:
     """A burst of list, get and describe calls on every controller, from one client as fast as they are
-    answered, while a real-time graph flies."""
-    done = subprocess.run([sys.executable, "-m", "quad_bringup.faults", "burst", str(run.run_dir), "150"],
-                          capture_output=True, text=True, timeout=120)
-    if done.returncode != 0:
-        _problem(run, f"burst failed: {done.stderr.strip()[-300:]}")
+    answered, while a real-time graph flies (the client connects while the plant waits)."""
+    args = ("faults", "burst", str(run.run_dir), "150")
+    with plant_paused(run):
+        proc, first = _start_tool(run, *args)
+    if first.startswith("connected"):
+        proc.stdin.write("go\n")
+        proc.stdin.flush()
+    last = _finish_tool(run, proc, first, "connected", args)
+    try:
+        counts = json.loads(last)
+    except ValueError:
         return
-    run.extra["burst"] = counts = json.loads(done.stdout.strip().splitlines()[-1])
     run.notes.append(f"burst: {counts}")
     if counts.get("unanswered") or not counts.get("answered"):
         _problem(run, f"burst not answered: {counts}")
@@ -665,9 +704,10 @@ def _stopped(process: str, seconds: float) -> Fault:
                  check=_failsafe_ran_both_phases)
 
 
-#: A fault through a tool (an injector, quad param): such a tool needs seconds to start and to discover the
-#: graph on a loaded machine, so it starts early, on a longer run.
-TOOL = {"duration_s": 8.0, "at_s": 0.1}
+#: A fault through a tool (an injector, quad param), connected while the plant waits (plant_paused): the
+#: other nodes' input deadline and the plant's failsafe deadline are long enough for that wait.
+TOOL = {"duration_s": 4.0, "at_s": 0.5, "settings": FAST + ("plant.failsafe.deadline_s=20",
+                                                              "/**.graph.input_timeout_s=60")}
 #: What an insider's bad messages leave: rejections, the injected messages beyond what the graph published,
 #: the injector as a writer the topic table does not name, and its undecodable bytes in the bag.
 INSIDER = frozenset({"rejected_inputs", "messages_surplus", "foreign_publishers", "undecodable_messages"})
@@ -938,7 +978,7 @@ def inject(run_dir: str | Path, ticks_ahead: int = 40, spacing: int = 7, outside
     if flood is not None and flood not in floods:
         raise ToolError(f"unknown flood {flood!r} (known: {', '.join(floods)})")
     items = [(floods[flood][0], flood, floods[flood][1])] if flood else _corruptions()
-    rclpy.init(args=None)
+    rclpy.init(args=[])  # not our command line (rcl would read it as ROS arguments)
     node = rclpy.create_node("fault_injector")
     try:
         now_ns = []
@@ -956,15 +996,14 @@ def inject(run_dir: str | Path, ticks_ahead: int = 40, spacing: int = 7, outside
                 if all(node.get_publishers_info_by_topic(name) for name in publishers):
                     break
                 continue
-            matched = all(pub.get_subscription_count() >= len(topic.subscribers)
-                          for topic, pub in publishers.values())
-            if now_ns and matched:
+            # Every subscriber but the plant's, which the fault suite holds stopped while a tool connects.
+            if all(pub.get_subscription_count() >= len(set(topic.subscribers) - {"plant"})
+                   for topic, pub in publishers.values()):
                 break
         else:
             short = [f"{topic.name} ({pub.get_subscription_count()}/{len(topic.subscribers)})"
                      for topic, pub in publishers.values() if pub.get_subscription_count() < len(topic.subscribers)]
-            raise TimeoutError(f"the graph did not show up within {DISCOVERY_TIMEOUT_S} s (/clock "
-                               f"{'heard' if now_ns else 'not heard'}; subscribers short: "
+            raise TimeoutError(f"the graph did not show up within {DISCOVERY_TIMEOUT_S} s (subscribers short: "
                                f"{', '.join(short) or 'none'})")
         sent: dict[str, int] = {}
         if flood == "wrench-nan-now":  # answer every state stamped k with a command stamped k
@@ -972,16 +1011,32 @@ def inject(run_dir: str | Path, ticks_ahead: int = 40, spacing: int = 7, outside
             pub = publishers[topic.name][1]
 
             def answer(msg):
+                if not sent:
+                    say("answering")
                 pub.publish(make(stamp_ns(msg.header.stamp), None))
                 sent[topic.name] = sent.get(topic.name, 0) + 1
 
             node.create_subscription(messages_type(ODOM), ODOM.name, answer, to_rclpy_qos(ODOM.qos))
-            say("answering")
-            end = time.monotonic() + seconds
-            while time.monotonic() < end:
+            say("connected")
+            deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+            while not sent and time.monotonic() < deadline:
                 rclpy.spin_once(node, timeout_sec=0.05)
+            end = time.monotonic() + seconds
+            while sent and time.monotonic() < end:
+                rclpy.spin_once(node, timeout_sec=0.05)
+            if not sent:
+                raise TimeoutError(f"no state to answer within {DISCOVERY_TIMEOUT_S} s")
             pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
             return sent
+        say("connected")
+        if not outsider:  # the current simulation time (the next /clock) and every subscriber, the plant's too
+            now_ns.clear()
+            deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+            while time.monotonic() < deadline and not (now_ns and all(
+                    pub.get_subscription_count() >= len(topic.subscribers) for topic, pub in publishers.values())):
+                rclpy.spin_once(node, timeout_sec=0.05)
+            if not now_ns:
+                raise TimeoutError(f"no /clock within {DISCOVERY_TIMEOUT_S} s")
         if flood:
             topic, _, make = items[0]
             rng, period = random.Random(1), 1.0 / rate_hz
@@ -1010,7 +1065,7 @@ def inject(run_dir: str | Path, ticks_ahead: int = 40, spacing: int = 7, outside
         rclpy.try_shutdown()
 
 
-def burst(run_dir: str | Path, calls: int) -> dict:
+def burst(run_dir: str | Path, calls: int, say=lambda text: None, wait=lambda: None) -> dict:
     """``calls`` parameter requests (list, get of every parameter, describe) spread over the controllers of
     the run, each sent when the previous one is answered; how many were answered within 10 s each."""
     import rclpy
@@ -1019,7 +1074,7 @@ def burst(run_dir: str | Path, calls: int) -> dict:
     from quad_bringup.param_tool import join_run_domain
 
     join_run_domain(str(run_dir))
-    rclpy.init(args=None)
+    rclpy.init(args=[])  # not our command line (rcl would read it as ROS arguments)
     node = rclpy.create_node("quad_param_burst")
     answered = unanswered = 0
     try:
@@ -1028,6 +1083,8 @@ def burst(run_dir: str | Path, calls: int) -> dict:
         for client in clients:
             if not client.wait_for_services(timeout_sec=DISCOVERY_TIMEOUT_S):
                 raise TimeoutError(f"no parameter services of {client.remote_node_name}")
+        say("connected")
+        wait()  # until told to go (the fault suite resumes the plant first)
         names: dict[str, list[str]] = {}
         for i in range(calls):
             client = clients[i % len(clients)]
@@ -1059,7 +1116,8 @@ def cmd_faults(args) -> int:
             return 2
         try:
             if args.action == "burst":
-                print(json.dumps(burst(args.run, int(args.calls))))
+                print(json.dumps(burst(args.run, int(args.calls), say=lambda text: print(text, flush=True),
+                                       wait=sys.stdin.readline)))
             else:
                 print(json.dumps(inject(args.run, outsider=args.outsider, flood=args.flood, seconds=args.seconds,
                                         rate_hz=args.rate, say=lambda text: print(text, flush=True))))

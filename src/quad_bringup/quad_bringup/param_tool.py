@@ -88,7 +88,7 @@ def run(args) -> int:
     from rclpy.parameter_client import AsyncParameterClient
 
     join_run_domain(args.run)
-    rclpy.init(args=None)
+    rclpy.init(args=[])  # not sys.argv: rcl would read a value such as a:=b as a remap rule
     node = rclpy.create_node("quad_param_tool")
     try:
         client = AsyncParameterClient(node, args.node)

@@ -26,6 +26,10 @@ bag's own ``/clock`` is then not republished.
 **Domain.** By default the environment's DDS settings (``ROS_DOMAIN_ID``, the user's own nodes);
 ``--domain-id N`` uses domain N with the project's loopback-only profile (quad_bringup.dds).
 
+**Gaps.** A stretch of more than ``MAX_GAP_S`` of recorded time without any message (a bag holding one
+message stamped far in the future, say) is not waited out: the schedule skips it, and the banner says how
+much was skipped (``ros2 bag play`` would wait, forever in practice). The stamps are still sent unchanged.
+
 **Unfinished bags.** A recording still being written (an MCAP file without a footer and without a
 ``metadata.yaml`` listing it) is read leniently (quad_bringup.bag_tools.scan_mcap): only its complete
 records are replayed, and a note says so. A file listed in a ``metadata.yaml`` but without a footer was
@@ -46,6 +50,10 @@ from pathlib import Path
 from quad_bringup.bag import qos_from_offered
 from quad_bringup.bag_tools import MCAP_MAGIC, BagError, McapChannel, McapSchema, parse_qos_text, resolve_bag, scan_mcap
 from quad_common.topics import BY_NAME, CLOCK, QosSpec
+
+#: Recorded time without any message beyond which the schedule skips ahead (see the module doc): longer
+#: than any pause of the graph's own (its slowest topic is the outer rate, 10 ms).
+MAX_GAP_S = 10.0
 
 
 class ReplayError(BagError):
@@ -288,6 +296,19 @@ def _plan(recording: Recording, options: PlayOptions):
     return chosen, remaps, classes, plan, start
 
 
+def pace_times(log_times: list[int], start_ns: int, max_gap_ns: int = round(MAX_GAP_S * 1e9)):
+    """When each message is due, in recorded time, with every gap longer than ``max_gap_ns`` shortened to
+    zero; and the gaps skipped, as (log time after the gap, seconds skipped)."""
+    paced, skipped, shift, previous = [], [], 0, start_ns
+    for log_ns in log_times:
+        if log_ns - previous > max_gap_ns:
+            shift += log_ns - previous
+            skipped.append((log_ns, (log_ns - previous) * 1e-9))
+        previous = log_ns
+        paced.append(log_ns - shift)
+    return paced, skipped
+
+
 class _Keyboard:
     """Space toggles pause when stdin is a terminal (cbreak mode, restored on close)."""
 
@@ -326,6 +347,7 @@ class Player:
     def __init__(self, recording: Recording, options: PlayOptions, log=print):
         self.recording, self.options, self.log = recording, options, log
         self.chosen, self.remaps, self.classes, self.plan, self.start_ns = _plan(recording, options)
+        self.paced, self.skipped = pace_times([m[1] for m in self.plan], self.start_ns)
         self._cond = threading.Condition()
         self._pacer: Pacer | None = None
         self._paused_request = options.start_paused
@@ -367,7 +389,9 @@ class Player:
         from quad_common.topics import to_rclpy_qos
 
         context = rclpy.Context()
-        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+        # args=[]: rcl would otherwise read our own command line (sys.argv) as ROS arguments, and take a
+        # --remap FROM:=TO for its deprecated remap syntax (a warning, and the remap applied twice).
+        rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
         report = PlayReport()
         keyboard = node = executor = spinner = None
         stop_spinning = threading.Event()
@@ -428,6 +452,9 @@ class Player:
                 (", paused (space, or call ~/resume)" if opts.start_paused else ""))
         if self.recording.note:
             text += f"\nreplay: note: {self.recording.note}"
+        for log_ns, seconds in self.skipped:
+            text += (f"\nreplay: note: no message for {seconds:.1f} s of recorded time before log time {log_ns} ns: "
+                     f"skipped (longer than {MAX_GAP_S:g} s)")
         return text
 
     def _wait_for_subscribers(self, pubs) -> None:
@@ -454,17 +481,20 @@ class Player:
             clock_msg = Clock()
         with self._cond:
             self._pacer = Pacer(self.start_ns, self.options.rate, time.monotonic(), paused=self._paused_request)
-        next_clock = time.monotonic()
+        # Without --clock there is no clock to publish: never "due" (a past time here made the wait below
+        # return at once, a busy loop of 7.7 s CPU for an 8 s replay).
+        next_clock = time.monotonic() if clock_pub is not None else math.inf
         first_wall = None
         last_wall = 0.0
+        shift = 0  # recorded time skipped so far (pace_times): the clock shows recorded time
         i = 0
         while i < len(self.plan):
             topic, log_ns, data = self.plan[i]
             with self._cond:
                 now = time.monotonic()
-                due = self._pacer.due(log_ns)
+                due = self._pacer.due(self.paced[i])
                 if clock_pub is not None and now >= next_clock:
-                    clock_msg.clock.sec, clock_msg.clock.nanosec = divmod(max(self._pacer.sim_now(now), 0),
+                    clock_msg.clock.sec, clock_msg.clock.nanosec = divmod(max(self._pacer.sim_now(now) + shift, 0),
                                                                           1_000_000_000)
                     clock_pub.publish(clock_msg)
                     report.clock_messages += 1
@@ -475,6 +505,7 @@ class Player:
                                     else 0.2)
                     continue
             pubs[topic].publish(data)
+            shift = log_ns - self.paced[i]
             report.published[topic] += 1
             last_wall = time.monotonic()
             if first_wall is None:

@@ -307,7 +307,7 @@ def _run_node(node, values, tmp: Path, recording: Recording, inputs, outputs, fe
             from quad_common.topics import to_rclpy_qos
 
             context = rclpy.Context()
-            rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+            rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)  # not our argv
             checker = None
             try:
                 checker = rclpy.create_node(CHECKER_NODE, context=context)
