@@ -404,9 +404,12 @@ def replace_commands_with_nan(run: FaultRun) -> None:
     with plant_paused(run):
         proc, first = _start_tool(run, *args)
     # Once it answers states (the plant ticks again), the controller stops: from then on only NaN commands.
-    if first.startswith("connected") and proc.stdout.readline().startswith("answering"):
+    stopped = first.startswith("connected") and proc.stdout.readline().startswith("answering")
+    if stopped:
         os.kill(run.processes["attitude_controller"], signal.SIGSTOP)
     _finish_tool(run, proc, first, "connected", args)
+    if stopped:  # it goes on, so that it ends normally with the run and its summary counts what it sent
+        os.kill(run.processes["attitude_controller"], signal.SIGCONT)
 
 
 def replay_into_run(run: FaultRun) -> None:
@@ -725,15 +728,15 @@ FAULTS: tuple[Fault, ...] = (
     # Outsiders: a program in the run's domain without its partition.
     Fault("foreign_wrench_flood", "a foreign node publishing plausible wrenches at 2 kHz into the run's domain",
           "completed", "4", findings=frozenset({"foreign_publishers"}),
-          action=injector("--outsider", "--flood", "wrench", "--seconds", "3", "--rate", "2000"),
+          action=injector("--outsider", "--flood", "wrench", "--seconds", "4", "--rate", "2000"),
           check=_all_of(_nothing_reached_the_graph, _tracking_within(0.2)), **TOOL),
     Fault("foreign_nan_odometry", "a foreign node sending NaN odometry stamped for the coming ticks",
           "completed", "5", findings=frozenset({"foreign_publishers"}),
-          action=injector("--outsider", "--flood", "odom-nan", "--seconds", "3", "--rate", "500"),
+          action=injector("--outsider", "--flood", "odom-nan", "--seconds", "4", "--rate", "500"),
           check=_nothing_reached_the_graph, **TOOL),
     Fault("foreign_future_flood", "a foreign node sending plausible odometry with random future stamps at 3 kHz",
           "completed", "5", findings=frozenset({"foreign_publishers"}),
-          action=injector("--outsider", "--flood", "odom-future", "--seconds", "3", "--rate", "3000"),
+          action=injector("--outsider", "--flood", "odom-future", "--seconds", "4", "--rate", "3000"),
           check=_nothing_reached_the_graph, **TOOL),
     Fault("replay_into_live_run", "quad replay --domain-id of the live run's leased domain", "completed", "4",
           action=replay_into_run, **TOOL),

@@ -205,7 +205,7 @@ class _StopRequest:
 
 
 SPIN_SLICE_S = 0.1  # how often the spin looks for a signal and whether the bag flush is due
-WRITER_CHECK_S = 0.5  # how often the recorder lists the writers of its topics
+WRITER_CHECK_S = 0.25  # how often the recorder lists the writers of its topics (once the graph ticks)
 #: A gap between two watch runs longer than this is the recorder itself not running (stopped, starved).
 STALL_RECORD_S = 0.3
 
@@ -251,7 +251,9 @@ class SpinUntilStopped:
         if now - self._last_flush >= self.recorder.flush_period_s:
             self.recorder.bag.flush()
             self._last_flush = now
-        if now - self._last_writer_check >= WRITER_CHECK_S:
+        # Only once the graph ticks (its first /clock): before, the graph's own writers are still appearing,
+        # and a writer's node name is discovered after the writer itself (quad_common.writers).
+        if self.recorder.bag.counts.get("/clock") and now - self._last_writer_check >= WRITER_CHECK_S:
             self._last_writer_check = now
             for writer in self.recorder.writers.check():
                 self.recorder.get_logger().error(f"foreign writer on {writer.topic}: node {writer.node!r} (gid "

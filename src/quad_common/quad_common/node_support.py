@@ -58,8 +58,8 @@ WATCH_PERIOD_S = 0.05  # the wall-clock watchdog: deadlines, stall reports, stan
 OWN_STALL_S = 0.15
 #: How long a stand-in for a rejected message waits for a plausible message of the same tick (lockstep).
 STAND_IN_WAIT_S = 0.05
-#: Watchdog runs between two looks at the writers of the node's input topics (quad_common.writers): 0.5 s.
-WRITER_CHECK_EVERY = 10
+#: Watchdog runs between two looks at the writers of the node's input topics (quad_common.writers): 0.25 s.
+WRITER_CHECK_EVERY = 5
 #: A lockstep gate drops a message stamped more than this many outer periods past its next tick.
 GATE_HORIZON_OUTER_PERIODS = 4
 

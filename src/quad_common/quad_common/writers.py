@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from quad_common.topics import BY_NAME, Topic
 
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
-UNNAMED_CONFIRM_S = 1.0
+UNNAMED_CONFIRM_S = 0.5
 
 
 @dataclass(frozen=True)
