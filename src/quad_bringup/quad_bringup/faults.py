@@ -85,6 +85,7 @@ class Fault:
     cli: Callable[[Fault, Path], FaultResult] | None = None  # a command-line fault (no graph of its own)
     namespace: str | None = None  # run inside `unshare -r -m` with this tmpfs ("disk:3m", "shm:2m")
     injected: bool = False  # insider messages marked INJECTED_FRAME are in the bag
+    bag: bool = True  # a valid (or recoverable) bag is expected; False: the fault takes it away
 
     @property
     def solo(self) -> bool:
@@ -106,6 +107,7 @@ class FaultResult:
     problems: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     run_dir: Path | None = None
+    lost_per_topic: dict | None = None  # after a recorder death: published minus recovered, per topic
 
     @property
     def ok(self) -> bool:
@@ -245,7 +247,9 @@ def _judge(result: FaultResult, run_dir: Path, context: FaultRun) -> None:
     if metrics and not run_info.get("finished"):
         result.problems.append("run.json does not say finished")
     bag = run_dir / "bag"
-    if "bag_error" not in metrics and (bag / "metadata.yaml").exists():
+    if not result.fault.bag:
+        result.bag_valid = None
+    elif "bag_error" not in metrics and (bag / "metadata.yaml").exists():
         result.bag_valid = True
     else:  # the recorder died: its completed chunks must be recoverable
         from quad_bringup.bag_tools import BagError, recover
@@ -255,12 +259,13 @@ def _judge(result: FaultResult, run_dir: Path, context: FaultRun) -> None:
             result.bag_valid = report["total"] > 0 and not report["corrupt"]
             lost = report.get("lost_messages")
             result.messages_lost = sum(lost.values()) if lost else None
+            result.lost_per_topic = lost
             result.notes.append(f"recovered {report['total']} messages into {report['output']}")
             bag = run_dir / "bag_recovered"
         except BagError as err:
             result.bag_valid = False
             result.notes.append(f"no valid bag: {err}")
-    if result.bag_valid:
+    if result.bag_valid and result.fault.bag:
         try:
             result.non_finite_outputs = count_non_finite(bag)
         except Exception as err:  # a bag that opens but does not read is not valid
@@ -369,17 +374,29 @@ def plant_paused(run: FaultRun):
             os.kill(pid, signal.SIGCONT)
 
 
+#: What a tool says on stdout (its other lines there are Fast DDS's own log, e.g. a transient SHM port error).
+TOOL_WORDS = ("connected", "answering")
+
+
+def _next_word(proc: subprocess.Popen) -> str:
+    """The tool's next line that is one of TOOL_WORDS ('' when it ends first)."""
+    for line in proc.stdout:
+        if line.strip() in TOOL_WORDS:
+            return line.strip()
+    return ""
+
+
 def _start_tool(run: FaultRun, *args: str) -> tuple[subprocess.Popen, str]:
-    """Start ``quad ARGS`` and wait for its first line (a tool says when it is connected); (process, line)."""
+    """Start ``quad ARGS`` and wait until it says it is connected; (process, what it said)."""
     proc = subprocess.Popen(quad_argv(*args), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    return proc, proc.stdout.readline().strip()
+    return proc, _next_word(proc)
 
 
 def _finish_tool(run: FaultRun, proc: subprocess.Popen, first: str, expect: str, args) -> str:
     """Wait for a tool started by _start_tool; its last line. A problem if it failed or never said ``expect``."""
     out, err = proc.communicate(timeout=120)
-    last = (out.strip().splitlines() or [first])[-1]
+    last = ([ln for ln in out.strip().splitlines() if ln.startswith("{")] or [first])[-1]  # its JSON result
     run.notes.append(f"quad {' '.join(args[:5])}: exit {proc.returncode}: {(last or err.strip())[:200]}")
     if proc.returncode != 0 or not first.startswith(expect):
         _problem(run, f"{args[0]} {args[1]} failed: {(first + ' ' + err).strip()[-300:]}")
@@ -404,7 +421,7 @@ def replace_commands_with_nan(run: FaultRun) -> None:
     with plant_paused(run):
         proc, first = _start_tool(run, *args)
     # Once it answers states (the plant ticks again), the controller stops: from then on only NaN commands.
-    stopped = first.startswith("connected") and proc.stdout.readline().startswith("answering")
+    stopped = first == "connected" and _next_word(proc) == "answering"
     if stopped:
         os.kill(run.processes["attitude_controller"], signal.SIGSTOP)
     _finish_tool(run, proc, first, "connected", args)
@@ -519,8 +536,10 @@ def _shared_memory_off(result, metrics, run_dir):
 
 def _recovered_loss(zero: bool):
     def check(result, metrics, run_dir):
-        if zero and result.messages_lost != 0:
-            return [f"{result.messages_lost} messages lost after a quiet flush period"]
+        # /diagnostics aside: the nodes report their stall during the quiet period itself.
+        data = {t: n for t, n in (result.lost_per_topic or {}).items() if t != "/diagnostics" and n}
+        if zero and (result.lost_per_topic is None or data):
+            return [f"messages lost after a quiet flush period: {data or 'not counted'}"]
         if not zero and not result.messages_lost:
             return ["the recover report counts no loss"]
         return []
@@ -764,9 +783,11 @@ FAULTS: tuple[Fault, ...] = (
           realtime=True, action=pause("plant", 0.08), check=_bag_counts_match),
     _stopped("attitude_controller", 3.0),
     _stopped("altitude_controller", 3.0),
+    # Whether the writers' histories (1000 messages) overflow in 5 s depends on how fast the graph ticks
+    # meanwhile: a loss is counted when there is one, and the metrics hold across the gap.
     Fault("stop_recorder", "SIGSTOP the recorder for 5 s, then SIGCONT", "completed", "8",
-          findings=frozenset({"messages_lost"}), may=frozenset({"metrics_error"}), action=pause("recorder", 5.0),
-          duration_s=8.0, check=_all_of(_stalled("recorder", 4.0), _metrics_despite_the_gap)),
+          may=frozenset({"messages_lost"}), action=pause("recorder", 5.0), duration_s=8.0,
+          check=_all_of(_stalled("recorder", 4.0), _metrics_despite_the_gap)),
     # Signals from outside.
     Fault("term_plant", "SIGTERM the plant", "plant_stopped", "8", action=kill("plant", signal.SIGTERM),
           check=_detail_names("SIGTERM")),
@@ -783,7 +804,7 @@ FAULTS: tuple[Fault, ...] = (
           "12", realtime=True, action=param_burst, duration_s=10.0, at_s=0.1),
     # Files and the environment.
     Fault("run_dir_deleted", "the run directory deleted while the graph flies", "run_dir_lost", "7",
-          action=delete_run_dir, may=frozenset({"messages_lost", "metrics_error"})),
+          action=delete_run_dir, may=frozenset({"messages_lost", "metrics_error"}), bag=False),
     Fault("disk_full", "the recorder's file size capped at its current size (RLIMIT_FSIZE)", "recorder_failed", "7",
           may=frozenset({"messages_lost"}), action=cap_recorder_file_size),
     Fault("disk_full_tmpfs", "the runs directory on a 3 MiB tmpfs that fills up mid-run (a real full disk)",
