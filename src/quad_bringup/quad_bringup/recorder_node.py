@@ -123,12 +123,14 @@ class Recorder(Node):
         self.out_of_order: dict[str, int] = {}
         self.stop_reason: str | None = None
         self.stalls = {"count": 0, "total_s": 0.0, "max_s": 0.0}
-        self.writers = WriterWatch(self, [t.name for t in self.topics], GRAPH_NODE_NAMES)
         self._started = time.monotonic()
+        subscriptions = {}
         for topic in self.topics:
             self.bag.add_topic(topic.name, topic.type_name, topic.qos)
-            self.create_subscription(message_class(topic.type_name), topic.name,
-                                     self._callback_for(topic.name), subscription_qos(topic), raw=True)
+            subscriptions[topic.name] = self.create_subscription(
+                message_class(topic.type_name), topic.name, self._callback_for(topic.name), subscription_qos(topic),
+                raw=True)
+        self.writers = WriterWatch(self, subscriptions, GRAPH_NODE_NAMES)
         self.get_logger().info(f"recording {len(self.topics)} topics into {self.output_dir}")
 
     def _callback_for(self, topic: str):

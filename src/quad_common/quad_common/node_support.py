@@ -163,7 +163,7 @@ class QuadNode(Node):
         self._law_streak = 0
         self.lost_inputs: list[dict] = []  # inputs declared lost (reported as input_lost)
         self.stalls = {"count": 0, "total_s": 0.0, "max_s": 0.0}
-        self._subscribed: list[str] = []  # topic names this node reads (for the writer check)
+        self._subscribed: dict[str, object] = {}  # topic name -> subscription (for the writer check)
         self._writers = None  # quad_common.writers.WriterWatch, once ready
         self._watch_runs = 0
         self.bounds = Bounds.from_params(self.params)
@@ -227,8 +227,6 @@ class QuadNode(Node):
             def read(msg):
                 return msg, (check(msg) if check is not None else None)
 
-        self._subscribed.append(topic.name)
-
         def on_message(msg, _name=topic.name):
             self.received[_name] += 1
             item, bad = read(msg)
@@ -238,8 +236,10 @@ class QuadNode(Node):
                     on_rejected(item)
                 return
             callback(item)
-        return self.create_subscription(messages_type(topic), topic.name, on_message, to_rclpy_qos(topic.qos),
-                                        raw=raw or decode is not None)
+        subscription = self.create_subscription(messages_type(topic), topic.name, on_message,
+                                                to_rclpy_qos(topic.qos), raw=raw or decode is not None)
+        self._subscribed[topic.name] = subscription
+        return subscription
 
     def reject(self, topic_name: str, msg, rejection) -> None:
         """Count an implausible message and report it (the first REPORT_FIRST, then every REPORT_EVERY-th)."""
@@ -405,7 +405,8 @@ class QuadNode(Node):
         if gate is not None and self.lockstep:
             gate.apply_stand_ins(now - int(STAND_IN_WAIT_S * 1e9))
         self._watch_runs += 1
-        if self._ready_sent and self._watch_runs % WRITER_CHECK_EVERY == 0:
+        # Once the graph ticks (the node's first tick came): by then every writer of the run exists.
+        if self.running and self._watch_runs % WRITER_CHECK_EVERY == 0:
             self._check_writers()
         if not self._ready_sent:
             unconnected = self.unconnected()

@@ -12,10 +12,15 @@ A topic whose table publisher is not part of the run (``graph.nodes``: a node st
 ``quad replay --check``) has no expected writer, and every writer is accepted.
 
 The graph cache learns a writer (DDS endpoint discovery) and its node name (rmw's own discovery topic)
-separately, so a legitimate writer shows up as ``_NODE_NAME_UNKNOWN_`` for a moment after it appears, and
-again after its node exits (measured on the graph's own writers). A writer seen under an allowed name is
-therefore never foreign afterwards, and a nameless one only once it has stayed nameless for
-``UNNAMED_CONFIRM_S``.
+separately, so a legitimate writer shows up as ``_NODE_NAME_UNKNOWN_`` for a moment after it appears (on
+a loaded machine for more than half a second, measured), and again after its node exits. So a writer seen
+under an allowed name is never foreign afterwards, and a nameless one is foreign when
+
+* it has stayed nameless for ``UNNAMED_CONFIRM_S`` and the subscription has matched fewer writers than
+  the graph lists (so at least that many are outside the partition: a writer of the run's own is matched
+  as soon as it exists), or
+* it has stayed nameless for ``UNNAMED_LAST_S`` whatever the count (a nameless writer inside the
+  partition is a program the topic table does not name either).
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from quad_common.topics import BY_NAME, Topic
 
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
 UNNAMED_CONFIRM_S = 0.5
+UNNAMED_LAST_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -51,10 +57,12 @@ def allowed_writers(topic: Topic, graph_nodes) -> set[str] | None:
 class WriterWatch:
     """Finds foreign writers of the topics a node subscribes to, each once (``check`` returns the new ones).
 
-    ``node`` is the rclpy node that asks the graph; ``topics`` the topic names it reads."""
+    ``node`` is the rclpy node that asks the graph; ``topics`` maps the topic names it reads to its
+    subscription of each (for the matched-writer count)."""
 
-    def __init__(self, node, topics, graph_nodes):
+    def __init__(self, node, topics: dict, graph_nodes):
         self.node = node
+        self.subscriptions = dict(topics)
         self.allowed = {}
         for name in topics:
             topic = BY_NAME.get(name)
@@ -69,7 +77,11 @@ class WriterWatch:
         new = []
         now = time.monotonic()
         for name, allowed in self.allowed.items():
-            for info in self.node.get_publishers_info_by_topic(name):
+            infos = self.node.get_publishers_info_by_topic(name)
+            nameless = [i for i in infos if i.node_name == UNKNOWN_NODE]
+            subscription = self.subscriptions.get(name)
+            unmatched = len(infos) - subscription.get_publisher_count() if subscription is not None else len(infos)
+            for info in infos:
                 gid = bytes(info.endpoint_gid).hex()
                 if info.node_name in allowed and info.node_namespace in ("/", ""):
                     self._named.add(gid)
@@ -77,9 +89,11 @@ class WriterWatch:
                     continue
                 if gid in self.seen or gid in self._named:
                     continue
-                if info.node_name == UNKNOWN_NODE and \
-                        now - self._unnamed_since.setdefault(gid, now) < UNNAMED_CONFIRM_S:
-                    continue  # maybe a writer whose node name has not been discovered yet
+                if info.node_name == UNKNOWN_NODE:
+                    age = now - self._unnamed_since.setdefault(gid, now)
+                    outside = unmatched >= len(nameless)  # none of the nameless ones can be matched
+                    if age < (UNNAMED_CONFIRM_S if outside else UNNAMED_LAST_S):
+                        continue  # maybe a writer whose node name has not been discovered yet
                 writer = ForeignWriter(name, info.node_name, info.node_namespace, gid)
                 self.seen[gid] = writer
                 new.append(writer)
