@@ -3,8 +3,12 @@
 A bag is a directory holding ``metadata.yaml`` and ``<name>.mcap``, written through
 ``rosbags.rosbag2.Writer`` so that the layout follows rosbag2 exactly: MCAP profile ``ros2``, schemas
 ``pkg/msg/Type`` encoded ``ros2msg`` (with every dependency, as rosbag2 writes them), messages
-``cdr``, channel metadata ``offered_qos_profiles``, and a ``rosbag2`` metadata record. Bag version 8
-(the Jazzy layout: QoS enums as integers); rosbag2 reads every version up to its own.
+``cdr``, channel metadata ``offered_qos_profiles``, and a ``rosbag2`` metadata record. Bag version 9, as
+Jazzy's rosbag2 writes it (rosbag2_storage's metadata_io and yaml.hpp on the jazzy branch): QoS policies by
+name (``keep_last``, ``reliable``, ``volatile``, ``automatic``) and ``offered_qos_profiles`` a YAML list in
+``metadata.yaml``, ``type_description_hash`` per topic, ``custom_data``, and ``ros_distro: jazzy`` (rosbags
+writes ``rosbags`` there; :func:`open_bag_writer` puts the distro in both places). Not written: the MCAP
+channel key ``topic_type_hash``, which Jazzy's reader takes when present and does without otherwise.
 
 Log time is the message's own header stamp (simulation time, :func:`stamp_ns_from_cdr`), never the
 wall clock, so two runs of the same scenario give the same bag.
@@ -20,6 +24,7 @@ the kernel, which survives the death of the process; it is not an fsync (a power
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -31,8 +36,36 @@ from quad_common.topics import BY_NAME, LOCKSTEP_QOS, QosSpec
 #: chunk index entry (about 60 bytes) plus one write per chunk; at 700-byte odometry messages,
 #: 256 KiB is about 370 messages.
 DEFAULT_CHUNK_BYTES = 256 * 1024
-#: rosbag2 metadata version written: the Jazzy format (integer QoS enums).
-BAG_VERSION = 8
+#: rosbag2 metadata version written: what Jazzy's rosbag2 writes (QoS policies by name).
+BAG_VERSION = 9
+ROS_DISTRO = "jazzy"
+
+
+def _as_jazzy(metadata_text: str) -> str:
+    return re.sub(r"^(\s*)ros_distro: rosbags$", rf"\1ros_distro: {ROS_DISTRO}", metadata_text, flags=re.M)
+
+
+def open_bag_writer(path: Path):
+    """A rosbags rosbag2 writer (MCAP, BAG_VERSION), opened, whose metadata names the distro as rosbag2 does.
+    Close it with :func:`close_bag_writer`."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    writer = Writer(path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    storage = writer.storage
+    storage_close = storage.close
+    # The MCAP file's rosbag2 metadata record is written by the storage's close: hand it the distro too.
+    storage.close = lambda version, metadata: storage_close(version, _as_jazzy(metadata))
+    return writer
+
+
+def close_bag_writer(writer) -> None:
+    """Close a writer of :func:`open_bag_writer`; its metadata.yaml then names the distro."""
+    writer.close()
+    meta = writer.metapath
+    tmp = meta.with_suffix(".yaml.tmp")
+    tmp.write_text(_as_jazzy(meta.read_text()))
+    tmp.replace(meta)
 
 _INFINITE = (9223372036, 854775807)  # RMW_DURATION_INFINITE as rmw reports it (sec, nsec)
 
@@ -129,14 +162,11 @@ class BagWriter:
     """
 
     def __init__(self, path: str | Path, *, chunk_bytes: int = DEFAULT_CHUNK_BYTES):
-        from rosbags.rosbag2 import StoragePlugin, Writer
-
         if chunk_bytes <= 0:
             raise ValueError("chunk_bytes must be positive")
         self.path = Path(path)
         self.chunk_bytes = int(chunk_bytes)
-        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
-        self._writer.open()
+        self._writer = open_bag_writer(self.path)
         self._storage = self._writer.storage  # the rosbags McapWriter: chunking is steered from here
         self._store = _typestore()
         self._connections: dict[str, Any] = {}
@@ -207,7 +237,7 @@ class BagWriter:
         if self._closed:
             return
         self._closed = True
-        self._writer.close()
+        close_bag_writer(self._writer)
 
     def abort(self) -> None:
         """Stop without a summary or metadata: the file then looks like a crashed recording."""

@@ -54,6 +54,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import shutil
 import struct
 import zlib
@@ -637,7 +638,11 @@ def _published_counts(run_dir: Path | None) -> dict[str, int] | None:
 
 # -- Info ----------------------------------------------------------------------------------------------
 
-def parse_qos_text(text: str | None):
+def parse_qos_text(text):
+    """Offered QoS profiles as recorded: YAML text (an MCAP channel's, and metadata.yaml's before version 9)
+    or, from version 9 on in metadata.yaml, the list itself. None when absent or unreadable."""
+    if isinstance(text, list):
+        return text
     try:
         return yaml.safe_load(text) if text else None
     except yaml.YAMLError:
@@ -1267,9 +1272,7 @@ def recover(bag_or_mcap: str | Path, output: str | Path | None = None) -> dict:
     Raises:
         BagError: not an MCAP file, an existing output, nothing recoverable, an unknown message type.
     """
-    from rosbags.rosbag2 import StoragePlugin, Writer
-
-    from quad_bringup.bag import BAG_VERSION, _typestore
+    from quad_bringup.bag import _typestore, close_bag_writer, open_bag_writer
 
     src = Path(bag_or_mcap)
     mcap_path, bag_dir = _recover_input(src)
@@ -1285,8 +1288,7 @@ def recover(bag_or_mcap: str | Path, output: str | Path | None = None) -> dict:
     by_key: dict[tuple, Any] = {}
     counts: dict[str, int] = {}
     times: list[int] = [2**63 - 1, -1]
-    writer = Writer(target, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
-    writer.open()
+    writer = open_bag_writer(target)
     finished = False
     try:
         def on_channel(channel: McapChannel) -> None:
@@ -1313,8 +1315,9 @@ def recover(bag_or_mcap: str | Path, output: str | Path | None = None) -> dict:
         if total == 0:
             raise BagError(f"{mcap_path}: nothing to recover: no complete chunk with messages "
                            f"({scan.size} bytes; the writer died before its first flush?)")
-        writer.set_custom_data("recovered_from", str(mcap_path.resolve()))
-        writer.close()
+        # Relative to the new bag, so the pair can move together (no machine path in the metadata).
+        writer.set_custom_data("recovered_from", os.path.relpath(mcap_path.resolve(), target.resolve()))
+        close_bag_writer(writer)
         finished = True
     finally:
         if not finished:

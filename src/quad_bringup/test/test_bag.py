@@ -97,22 +97,46 @@ def test_rosbags_reads_counts_and_log_times(bag_dir):
 
 
 def test_metadata_yaml_is_rosbag2_jazzy_layout(bag_dir):
+    """Version 9, as Jazzy's rosbag2 writes it (rosbag2_storage yaml.hpp and qos.cpp, jazzy branch)."""
     info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    assert info["version"] == 8
+    assert info["version"] == 9
+    assert info["ros_distro"] == "jazzy"
     assert info["storage_identifier"] == "mcap"
     assert info["relative_file_paths"] == ["run.mcap"]
+    assert info["files"][0]["path"] == "run.mcap" and info["files"][0]["message_count"] == 2 * N
     assert info["message_count"] == 2 * N
     assert info["starting_time"]["nanoseconds_since_epoch"] == 0
     assert info["duration"]["nanoseconds"] == (N - 1) * DT_NS
+    assert "custom_data" in info
     topics = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
     assert topics["/quad/odom"]["topic_metadata"]["type"] == "nav_msgs/msg/Odometry"
     assert topics["/quad/odom"]["topic_metadata"]["serialization_format"] == "cdr"
     assert topics["/quad/odom"]["topic_metadata"]["type_description_hash"].startswith("RIHS01_")
     assert topics["/quad/odom"]["message_count"] == N
-    qos = yaml.safe_load(topics["/clock"]["topic_metadata"]["offered_qos_profiles"])
-    # Version-8 encoding: enums as integers (rmw values): keep_last=1, reliable=1, volatile=2.
-    assert qos[0]["history"] == 1 and qos[0]["depth"] == BY_NAME["/clock"].qos.depth  # the table's offer
-    assert qos[0]["reliability"] == 1 and qos[0]["durability"] == 2
+    # Version 9: the profiles a YAML list in metadata.yaml, the policies by name.
+    [qos] = topics["/clock"]["topic_metadata"]["offered_qos_profiles"]
+    assert qos["history"] == "keep_last" and qos["depth"] == BY_NAME["/clock"].qos.depth  # the table's offer
+    assert qos["reliability"] == "reliable" and qos["durability"] == "volatile" and qos["liveliness"] == "automatic"
+    assert qos["deadline"] == {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE
+    # The MCAP file's own rosbag2 record says the same (rosbag2 reads it when there is no metadata.yaml).
+    from quad_bringup.bag_tools import read_summary
+
+    embedded = read_summary(bag_dir / "run.mcap").rosbag2_metadata
+    assert embedded["version"] == 9 and embedded["ros_distro"] == "jazzy"
+
+
+def test_rosbags_reads_a_version_9_bag_back_with_its_qos(bag_dir):
+    from rosbags.rosbag2 import Reader
+
+    from quad_bringup.bag import qos_from_offered
+    from quad_bringup.bag_tools import parse_qos_text
+
+    with Reader(bag_dir) as reader:  # rosbags reads versions up to 9
+        conn = next(c for c in reader.connections if c.topic == "/clock")
+        assert conn.msgcount == N and conn.ext.offered_qos_profiles[0].depth == BY_NAME["/clock"].qos.depth
+    with open(bag_dir / "run.mcap", "rb") as f:
+        channel = next(c for c in make_reader(f).get_summary().channels.values() if c.topic == "/clock")
+    assert qos_from_offered(parse_qos_text(channel.metadata["offered_qos_profiles"])) == BY_NAME["/clock"].qos
 
 
 def test_mcap_reader_and_ros2_decoder(bag_dir):
@@ -128,7 +152,7 @@ def test_mcap_reader_and_ros2_decoder(bag_dir):
         assert all(c.message_encoding == "cdr" for c in channels.values())
         for channel in channels.values():
             qos = yaml.safe_load(channel.metadata["offered_qos_profiles"])
-            assert qos[0]["reliability"] == 1
+            assert qos[0]["reliability"] == "reliable"  # version 9: the policy by name
         assert summary.statistics.message_count == 2 * N
         assert len(summary.chunk_indexes) > 3  # 16 KiB chunks
         counts = {"/clock": 0, "/quad/odom": 0}
@@ -153,7 +177,7 @@ def test_add_topic_errors(tmp_path):
         writer.add_topic("/extra", "std_msgs/msg/Header", QosSpec(durability="transient_local", depth=1))
     info = yaml.safe_load((tmp_path / "b" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     extra = [t for t in info["topics_with_message_count"] if t["topic_metadata"]["name"] == "/extra"][0]
-    assert yaml.safe_load(extra["topic_metadata"]["offered_qos_profiles"])[0]["durability"] == 1
+    assert extra["topic_metadata"]["offered_qos_profiles"][0]["durability"] == "transient_local"
     with pytest.raises(Exception, match="exists"):
         BagWriter(tmp_path / "b")
 
