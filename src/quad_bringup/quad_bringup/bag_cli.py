@@ -69,9 +69,13 @@ def _default_plot_dir(paths: list[str]) -> Path:
 
     if len(paths) > 1:
         return Path("plots-overlay")
+    from quad_bringup.run_files import in_process_run
+
     path = Path(paths[0])
     if path.suffix == ".npz":
         return path.with_name(f"{path.stem}_plots")
+    if in_process_run(path) is not None:
+        return path / "plots"
     ref = resolve_bag(path)
     if ref.run_dir is not None and ref.bag_dir is not None and ref.bag_dir.parent == ref.run_dir:
         return ref.run_dir / "plots"

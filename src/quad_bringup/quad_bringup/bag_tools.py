@@ -66,7 +66,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from quad_bringup.run_files import read_json
+from quad_bringup.run_files import SIGNALS_FILE, in_process_run, read_json
 from quad_common.params import yaml_error_text
 from quad_common.topics import BY_NAME
 
@@ -649,6 +649,21 @@ def parse_qos_text(text):
         return None
 
 
+def in_process_info(run_dir: Path) -> dict:
+    """bag_info's answer for an in-process run: no bag, its signal log and the run."""
+    signals = run_dir / SIGNALS_FILE
+    run = _run_info(BagRef(run_dir, None, (), None, run_dir))
+    try:
+        with np.load(signals, allow_pickle=False) as data:
+            t = np.asarray(data["t"]) if "t" in data.files else np.zeros(0)
+    except (OSError, ValueError):
+        t = None
+    return {"path": str(run_dir), "bag": False, "signals": signals.name if signals.is_file() else None,
+            "ticks": None if t is None else int(t.size),
+            "duration_s": float(t[-1] - t[0]) if t is not None and t.size > 1 else None, "run": run,
+            "warnings": [] if t is not None else [f"{signals} is missing or unreadable"]}
+
+
 def bag_info(path: str | Path) -> dict:
     """What ``ros2 bag info`` reports, plus the run around the bag; see the module doc.
 
@@ -659,6 +674,9 @@ def bag_info(path: str | Path) -> dict:
     run_dir, scenario, scheme, exit_status, detail, ticks, end_time_s, messages_lost, real_time_factor,
     rmse, observer_rmse, control_rms).
     """
+    run_dir = in_process_run(path)
+    if run_dir is not None:
+        return in_process_info(run_dir)
     ref = resolve_bag(path)
     summaries = [read_summary(p) for p in ref.mcap_files]
     warnings: list[str] = []
@@ -791,6 +809,18 @@ def _fmt(value, spec=".4g") -> str:
 def format_info(info: Mapping) -> str:
     """``ros2 bag info``'s layout, times in simulation seconds (and nanoseconds), then the run."""
     label = 19
+    if info.get("bag") is False:  # an in-process run
+        lines = [f"{'In-process run:':<{label}}no bag; the signal log is {info.get('signals') or 'missing'}",
+                 f"{'Signal log:':<{label}}{info.get('ticks')} ticks, {_fmt(info.get('duration_s'), '.3f')} s"]
+    else:
+        lines = _bag_lines(info, label)
+    lines += _run_lines(info.get("run"), label)
+    for w in info.get("warnings") or []:
+        lines.append(f"{'Warning:':<{label}}{w}")
+    return "\n".join(lines)
+
+
+def _bag_lines(info: Mapping, label: int) -> list[str]:
     lines = [
         f"{'Files:':<{label}}" + ("\n" + " " * label).join(f["path"] for f in info["files"]),
         f"{'Bag size:':<{label}}{format_size(info['size_bytes'])}",
@@ -805,7 +835,11 @@ def format_info(info: Mapping) -> str:
               f"Serialization Format: {t['serialization_format']}" for t in info["topics"]]
     lines.append(f"{'Topic information:':<{label}}" + ("\n" + " " * label).join(topics))
     lines.append(f"{'Service:':<{label}}0")
-    run = info.get("run")
+    return lines
+
+
+def _run_lines(run: Mapping | None, label: int) -> list[str]:
+    lines = []
     if run:
         lines.append(f"{'Run:':<{label}}{run['run_dir']}")
         lines.append(f"{'Scenario:':<{label}}{run.get('scenario') or 'unknown'}")
@@ -813,8 +847,9 @@ def format_info(info: Mapping) -> str:
             lines.append(f"{'Scheme:':<{label}}{run['scheme']}")
         if run.get("exit_status"):
             status = run["exit_status"] + (f" ({run['detail']})" if run.get("detail") else "")
-            extra = [f"t_end {_fmt(run.get('end_time_s'), '.3f')} s", f"ticks {run.get('ticks')}",
-                     f"messages lost {run.get('messages_lost')}"]
+            extra = [f"t_end {_fmt(run.get('end_time_s'), '.3f')} s", f"ticks {run.get('ticks')}"]
+            if run.get("mode") != "in-process":
+                extra.append(f"messages lost {run.get('messages_lost')}")
             if run.get("real_time_factor"):
                 extra.append(f"real-time factor {run['real_time_factor']:.2f}")
             lines.append(f"{'Exit status:':<{label}}{status}; " + ", ".join(extra))
@@ -830,9 +865,7 @@ def format_info(info: Mapping) -> str:
                          + ", ".join(f"{u} {_fmt(v)}" for u, v in run["control_rms"].items()))
         if run.get("note"):
             lines.append(f"{'Note:':<{label}}{run['note']}")
-    for w in info.get("warnings") or []:
-        lines.append(f"{'Warning:':<{label}}{w}")
-    return "\n".join(lines)
+    return lines
 
 
 # -- Reading messages --------------------------------------------------------------------------------

@@ -27,11 +27,10 @@ from quad_bringup.faults import add_commands as add_fault_commands
 from quad_bringup.graph_config import SCHEMES, active_controllers, load_run_config
 from quad_bringup.metrics import compute_metrics, metrics_table
 from quad_bringup.param_tool import add_commands as add_param_commands
-from quad_bringup.run_files import make_run_dir, release_reserve, write_json
+from quad_bringup.run_files import SIGNALS_FILE, make_run_dir, release_reserve, write_json
 from quad_common.params import ParameterError
 
 DEFAULT_RUNS_DIR = Path("runs")  # relative to the working directory, as `ros2 bag record` does
-SIGNALS_FILE = "signals.npz"  # an in-process run's signal log (quad_bringup.metrics.SIGNALS)
 
 
 class Parser(argparse.ArgumentParser):

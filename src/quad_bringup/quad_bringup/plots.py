@@ -27,6 +27,7 @@ import numpy as np
 
 from quad_bringup.bag_tools import BagError, load_signals
 from quad_bringup.metrics import SIGNALS, tracking_error
+from quad_bringup.run_files import SIGNALS_FILE, in_process_run
 
 FIGURES = ("fig3_position", "fig4_position_errors", "fig5_attitude", "fig6_yaw_error", "fig7_control_inputs",
            "observer")
@@ -36,6 +37,10 @@ _DPI = 110
 def load_log(path: str | Path) -> tuple[dict, str]:
     """(signal log, label) of a run, bag, MCAP file or exported ``.npz``."""
     path = Path(path)
+    run_dir = in_process_run(path)
+    if run_dir is not None:  # an in-process run: no bag, its signal log
+        log, _ = load_log(run_dir / SIGNALS_FILE)
+        return log, run_dir.name
     if path.suffix == ".npz" and path.is_file():
         try:
             with np.load(path, allow_pickle=False) as data:

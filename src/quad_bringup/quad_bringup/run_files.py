@@ -17,6 +17,20 @@ from quad_bringup.errors import RunDirectoryError
 #: fit: a run on a full disk still writes metrics.json and run.json (a run's metrics.json is a few kB).
 RESERVE_BYTES = 1 << 20
 RESERVE_FILE = ".reserve"
+#: An in-process run's signal log (quad_bringup.metrics.SIGNALS, one array each): it has no bag.
+SIGNALS_FILE = "signals.npz"
+
+
+def in_process_run(path) -> Path | None:
+    """The run directory of an in-process run (its metrics.json says so, or it holds a signal log and no
+    bag), or None."""
+    path = Path(path)
+    if not path.is_dir() or (path / "bag").exists():
+        return None
+    metrics = read_json(path / "metrics.json") or {}
+    if metrics.get("mode") == "in-process" or (path / SIGNALS_FILE).is_file():
+        return path
+    return None
 
 
 def make_run_dir(runs_dir: Path, run_id: str | None, scenario: str | None) -> Path:

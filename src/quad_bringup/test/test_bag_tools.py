@@ -554,3 +554,18 @@ def test_plot_run_and_overlay_write_readable_pngs(run_dir, tmp_path):
         plot_overlay([run_dir, npz], tmp_path / "three", labels=["only"])
     assert _cli(["plot", str(run_dir)]) == 0
     assert sorted(p.stem for p in (run_dir / "plots").glob("*.png")) == sorted(FIGURES)
+
+
+def test_info_and_plot_take_an_in_process_run(tmp_path, capsys):
+    """Issue 15, item 12: `quad plot` and `quad bag info` refused in-process runs (no signals were written)."""
+    from quad_bringup import cli
+
+    assert cli.main(["run", "--in-process", "--duration", "0.3", "--runs-dir", str(tmp_path), "--run-id", "ip",
+                     "--quiet"]) == 0
+    run_dir = tmp_path / "ip"
+    capsys.readouterr()
+    assert _cli(["bag", "info", str(run_dir)]) == 0
+    out = capsys.readouterr().out
+    assert "In-process run:" in out and "150 ticks" in out and "Exit status:       completed" in out
+    assert _cli(["plot", str(run_dir)]) == 0
+    assert sorted(p.name for p in (run_dir / "plots").glob("*.png")) == sorted(f"{f}.png" for f in FIGURES)
