@@ -58,8 +58,9 @@ WATCH_PERIOD_S = 0.05  # the wall-clock watchdog: deadlines, stall reports, stan
 OWN_STALL_S = 0.15
 #: How long a stand-in for a rejected message waits for a plausible message of the same tick (lockstep).
 STAND_IN_WAIT_S = 0.05
-#: Watchdog runs between two looks at the writers of the node's input topics (quad_common.writers): 0.25 s.
-WRITER_CHECK_EVERY = 5
+#: Watchdog runs between two looks at the writers of one of the node's input topics, in turn
+#: (quad_common.writers): a graph query costs up to 0.6 ms, and a tick must not wait for many at once.
+WRITER_CHECK_EVERY = 2
 #: A lockstep gate drops a message stamped more than this many outer periods past its next tick.
 GATE_HORIZON_OUTER_PERIODS = 4
 
@@ -455,7 +456,7 @@ class QuadNode(Node):
 
         if self._writers is None:
             self._writers = WriterWatch(self, self._subscribed, self.graph_nodes)
-        for writer in self._writers.check():
+        for writer in self._writers.check(self._writers.next_topics(self._watch_runs // WRITER_CHECK_EVERY)):
             self.get_logger().error(f"foreign writer on {writer.topic}: node {writer.node!r} (gid {writer.gid}); "
                                     "the topic table names another publisher")
             self.report("error", "foreign_publisher", **writer.as_dict())

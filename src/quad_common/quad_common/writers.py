@@ -73,10 +73,13 @@ class WriterWatch:
         self._named: set[str] = set()  # gids seen under an allowed name: the graph's own writers
         self._unnamed_since: dict[str, float] = {}  # gid -> when it was first seen without a node name
 
-    def check(self) -> list[ForeignWriter]:
+    def check(self, topics=None) -> list[ForeignWriter]:
+        """The foreign writers not reported before, of ``topics`` (default: all). One graph query per topic
+        (0.6 ms each on this loaded machine): a node spreads them over its watchdog runs (next_topics)."""
         new = []
         now = time.monotonic()
-        for name, allowed in self.allowed.items():
+        for name in self.allowed if topics is None else topics:
+            allowed = self.allowed[name]
             infos = self.node.get_publishers_info_by_topic(name)
             nameless = [i for i in infos if i.node_name == UNKNOWN_NODE]
             subscription = self.subscriptions.get(name)
@@ -98,6 +101,11 @@ class WriterWatch:
                 self.seen[gid] = writer
                 new.append(writer)
         return new
+
+    def next_topics(self, run: int) -> list[str]:
+        """The topic to look at on the ``run``-th call, round robin (none when no topic has an owner)."""
+        names = list(self.allowed)
+        return [names[run % len(names)]] if names else []
 
     @property
     def found(self) -> list[dict]:
