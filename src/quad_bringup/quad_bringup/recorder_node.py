@@ -207,7 +207,7 @@ class _StopRequest:
 
 
 SPIN_SLICE_S = 0.1  # how often the spin looks for a signal and whether the bag flush is due
-WRITER_CHECK_S = 0.25  # how often the recorder lists the writers of its topics (once the graph ticks)
+WRITER_CHECK_S = 0.1  # how often the recorder lists the writers of one of its topics, in turn (once the graph ticks)
 #: A gap between two watch runs longer than this is the recorder itself not running (stopped, starved).
 STALL_RECORD_S = 0.3
 
@@ -230,6 +230,7 @@ class SpinUntilStopped:
         self.recorder = recorder
         self.stop = stop
         self._last_flush = self._last_watch = self._last_writer_check = time.monotonic()
+        self._writer_runs = 0
         for end in ends:
             end.add_done_callback(self._end)
         self.timer = recorder.create_timer(SPIN_SLICE_S, self._watch,
@@ -257,7 +258,9 @@ class SpinUntilStopped:
         # and a writer's node name is discovered after the writer itself (quad_common.writers).
         if self.recorder.bag.counts.get("/clock") and now - self._last_writer_check >= WRITER_CHECK_S:
             self._last_writer_check = now
-            for writer in self.recorder.writers.check():
+            self._writer_runs += 1
+            watch = self.recorder.writers
+            for writer in watch.check(watch.next_topics(self._writer_runs)):
                 self.recorder.get_logger().error(f"foreign writer on {writer.topic}: node {writer.node!r} (gid "
                                                  f"{writer.gid}); the topic table names another publisher")
 
