@@ -474,6 +474,8 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
         result["stalls"] = stalls
     plant = summaries.get("plant") or {}
     result["failsafe"] = plant.get("failsafe")
+    if plant.get("command_gap_max_s") is not None:  # real time: how close the commands came to the deadline
+        result["command_gap_max_s"] = plant["command_gap_max_s"]
     result["deaths"] = [dict(d, sim_time_s=_death_sim_time(d["process"], summaries, timing)) for d in deaths]
     end_time = plant.get("end_time_s", 0.0)
     result["end_time_s"] = end_time

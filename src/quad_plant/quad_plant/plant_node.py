@@ -75,6 +75,7 @@ class PlantNode(QuadNode):
         self._stand_in: tuple[int, int] | None = None  # (tick, arrival ns) of a rejected command's stand-in
         self._rejected_in_row = 0  # commands rejected in a row (lockstep: ticks flown on a stand-in)
         self._own_stall_ns = 0  # how long the plant itself did not run since its last tick
+        self.command_gap_max_s = 0.0  # real time: the longest wall time between two good commands
 
     # Start-up ----------------------------------------------------------------------------------------
 
@@ -165,8 +166,11 @@ class PlantNode(QuadNode):
         if self.failsafe is not None:
             return  # one-way: a late command does not resume the run
         if not self.lockstep:
+            now = time.monotonic_ns()
+            if self.has_command and self.started:
+                self.command_gap_max_s = max(self.command_gap_max_s, (now - self.last_command_ns) * 1e-9)
             self.latest_inputs, self.has_command = inputs, True
-            self.last_command_ns = time.monotonic_ns()
+            self.last_command_ns = now
             self._rejected_in_row = 0
             return
         k = self.tick_of(msg)
@@ -325,6 +329,7 @@ class PlantNode(QuadNode):
     def summary(self) -> dict:
         return {**super().summary(), "ticks": self.tick, "end_time_s": self.timing.tick_time(self.tick),
                 "failsafe": self.failsafe,
+                "command_gap_max_s": None if self.lockstep else round(self.command_gap_max_s, 4),
                 "run_wall_time_s": getattr(self, "final_wall_time_s", None) or self.run_wall_time_s()}
 
 
