@@ -1094,6 +1094,7 @@ def burst(run_dir: str | Path, calls: int, say=lambda text: None, wait=lambda: N
     the run, each sent when the previous one is answered; how many were answered within 10 s each."""
     import rclpy
     from rclpy.parameter_client import AsyncParameterClient
+    from rclpy.qos import qos_profile_parameters
 
     from quad_bringup.param_tool import join_run_domain
 
@@ -1102,7 +1103,7 @@ def burst(run_dir: str | Path, calls: int, say=lambda text: None, wait=lambda: N
     node = rclpy.create_node("quad_param_burst")
     answered = unanswered = 0
     try:
-        clients = [AsyncParameterClient(node, name) for name in
+        clients = [AsyncParameterClient(node, name, qos_profile=qos_profile_parameters) for name in
                    ("attitude_controller", "altitude_controller", "position_controller")]
         for client in clients:
             if not client.wait_for_services(timeout_sec=DISCOVERY_TIMEOUT_S):

@@ -86,12 +86,15 @@ def run(args) -> int:
     import rclpy
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
+    from rclpy.qos import qos_profile_parameters
 
     join_run_domain(args.run)
     rclpy.init(args=[])  # not sys.argv: rcl would read a value such as a:=b as a remap rule
     node = rclpy.create_node("quad_param_tool")
     try:
-        client = AsyncParameterClient(node, args.node)
+        # The parameter profile (depth 1000), not the services' default (10), for the answers too: a reply that
+        # arrives while ten others wait is otherwise dropped, and the request is never answered.
+        client = AsyncParameterClient(node, args.node, qos_profile=qos_profile_parameters)
         if not client.wait_for_services(timeout_sec=TIMEOUT_S):
             raise ToolError(f"node {args.node!r} does not answer (no parameter services within {TIMEOUT_S} s)")
 
