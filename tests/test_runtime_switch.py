@@ -66,6 +66,19 @@ def test_get_reads_the_running_value(running_graph):
     assert "adiftsmc.lambda_z: 50.0" in out.stdout and "controller: adiftsmc" in out.stdout
 
 
+def test_unknown_names_and_empty_lists_are_answered(running_graph):
+    """Issue 15, item 11: `get NODE unknown` and `get` of an empty list printed nothing and exited 0; `set`
+    of the empty list said the node had no such parameter; options after the action were refused."""
+    out = param(running_graph, "get", "altitude_controller", "nope", "controller")
+    assert out.returncode == 1 and out.stderr.strip() == (
+        "quad param: node 'altitude_controller' has no parameter 'nope' (quad param list altitude_controller shows "
+        "them all)")
+    out = quad("param", "get", "altitude_controller", "schedule", "--run", str(running_graph.path))
+    assert out.returncode == 0 and out.stdout.strip() == "schedule: []", out.stderr
+    out = param(running_graph, "set", "altitude_controller", "schedule", "['1.0:controller=pid']")
+    assert out.returncode == 1 and "'schedule' is read-only while running" in out.stderr
+
+
 @pytest.mark.parametrize("node,name,value,reason", [
     ("attitude_controller", "controller", "bogus", "must be one of"),
     ("attitude_controller", "nftsmc.exponent_q", "1.5", "q > r"),
@@ -94,5 +107,8 @@ def test_accepted_changes_switch_at_a_tick_boundary_and_are_recorded(running_gra
     assert ("altitude_controller", "['adiftsmc.lambda_z']") in [(n, v["changed"]) for n, v in switches]
     attitude = [v for n, v in switches if n == "attitude_controller"]
     assert any(v["to"] == "bsmc" and v["from"] == "nftsmc" for v in attitude)
+    # Every accepted change is in a record, those merged between two ticks too.
+    requested = " ".join(v["requests"] for v in attitude)
+    assert "'use_observer': False" in requested and "'controller': 'bsmc'" in requested
     metrics = json.loads((running_graph.path / "metrics.json").read_text())
     assert metrics["messages_lost"] == 0 and metrics["exit_status"] == "interrupted"

@@ -712,18 +712,23 @@ def cli_inject_into_finished_run(fault: Fault, runs_dir: Path) -> FaultResult:
 
 # -- The suite -------------------------------------------------------------------------------------------
 
+#: A node lost during the start's transient leaves the failsafe's zero torques a vehicle still turning: a
+#: kill at t = 1.0 s ended in tilt_limit during the hover (250/50 Hz), as one at 0.5 s did with hover_s = 1.
+AFTER_TRANSIENT_S = 1.5
+
+
 def _killed(process: str, realtime: bool = False, item: str = "") -> Fault:
     mode = " of a real-time run" if realtime else ""
     return Fault(f"kill_{process}{'_realtime' if realtime else ''}", f"SIGKILL the {process.replace('_', ' ')}{mode}",
                  "node_lost", item, findings=frozenset({"deaths"}), suspect=process, action=kill(process),
-                 realtime=realtime, duration_s=4.0 if realtime else 3.0,
+                 realtime=realtime, duration_s=4.0 if realtime else 3.0, at_s=AFTER_TRANSIENT_S,
                  check=_all_of(_death(process), _failsafe_ran_both_phases))
 
 
 def _stopped(process: str, seconds: float) -> Fault:
     return Fault(f"stop_{process}", f"SIGSTOP the {process.replace('_', ' ')} for {seconds:g} s (a hang), then "
                  "SIGCONT", "node_lost", "2", suspect=process, action=pause(process, seconds),
-                 check=_failsafe_ran_both_phases)
+                 at_s=AFTER_TRANSIENT_S, check=_failsafe_ran_both_phases)
 
 
 #: A fault through a tool (an injector, quad param), connected while the plant waits (plant_paused): the
@@ -791,8 +796,9 @@ FAULTS: tuple[Fault, ...] = (
     # Signals from outside.
     Fault("term_plant", "SIGTERM the plant", "plant_stopped", "8", action=kill("plant", signal.SIGTERM),
           check=_detail_names("SIGTERM")),
+    # A run long enough that the recorder's bounded drain (5 s while messages keep coming) ends before it.
     Fault("term_recorder", "SIGTERM the recorder (it must drain, close the bag and stop)", "recorder_stopped", "8",
-          may=frozenset({"messages_lost"}), action=kill("recorder", signal.SIGTERM), duration_s=6.0),
+          may=frozenset({"messages_lost"}), action=kill("recorder", signal.SIGTERM), duration_s=15.0),
     Fault("term_launcher", "SIGTERM to quad run (as `timeout` sends it)", "interrupted", "8",
           action=signal_launcher(signal.SIGTERM), check=_all_of(_detail_names("SIGTERM"), _bag_counts_match)),
     Fault("hup_launcher", "SIGHUP to quad run (its terminal closed)", "interrupted", "8",
@@ -1101,7 +1107,7 @@ def burst(run_dir: str | Path, calls: int, say=lambda text: None, wait=lambda: N
     join_run_domain(str(run_dir))
     rclpy.init(args=[])  # not our command line (rcl would read it as ROS arguments)
     node = rclpy.create_node("quad_param_burst")
-    answered = unanswered = 0
+    answered = unanswered = misses_in_row = 0
     try:
         clients = [AsyncParameterClient(node, name, qos_profile=qos_profile_parameters) for name in
                    ("attitude_controller", "altitude_controller", "position_controller")]
@@ -1112,6 +1118,8 @@ def burst(run_dir: str | Path, calls: int, say=lambda text: None, wait=lambda: N
         wait()  # until told to go (the fault suite resumes the plant first)
         names: dict[str, list[str]] = {}
         for i in range(calls):
+            if misses_in_row >= 3:
+                break  # nobody answers any more (the run ended): no point waiting 10 s for each of the rest
             client = clients[i % len(clients)]
             known = names.get(client.remote_node_name)
             kind = i // len(clients) % 3
@@ -1120,8 +1128,10 @@ def burst(run_dir: str | Path, calls: int, say=lambda text: None, wait=lambda: N
             rclpy.spin_until_future_complete(node, future, timeout_sec=10.0)
             if not future.done():
                 unanswered += 1
+                misses_in_row += 1
                 continue
             answered += 1
+            misses_in_row = 0
             if known is None:
                 names[client.remote_node_name] = list(future.result().result.names)
         return {"answered": answered, "unanswered": unanswered}

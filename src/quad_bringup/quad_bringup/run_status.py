@@ -44,7 +44,7 @@ STATUSES: tuple[Status, ...] = (
     Status("completed", "the plant ran all duration_s x inner_rate ticks", ok=True),
     Status("non_finite_state", "the plant's state became NaN or infinite"),
     Status("tilt_limit", "tilt beyond plant.limits.max_tilt_rad"),
-    Status("position_limit", "|x|, |y| or |z| beyond plant.limits.max_abs_position_m"),
+    Status("position_limit", "x, y or z beyond plant.limits.max_abs_position_m in magnitude"),
     Status("rate_limit", "an Euler rate beyond plant.limits.max_rate_rad_s"),
     Status("speed_limit", "speed beyond plant.limits.max_speed_m_s"),
     Status("non_finite_command", "in-process only: a law returned a non-finite command"),
@@ -131,7 +131,7 @@ def _metrics_error(result):
 
 
 FINDINGS: tuple[Finding, ...] = (
-    Finding("deaths", "processes that died while the graph ran (a signal, or an exit without a summary)",
+    Finding("deaths", "processes that died while the graph ran: a signal, or an exit code no node ends with",
             _deaths),
     Finding("messages_lost", "messages the nodes published that the bag does not hold", _lost),
     Finding("messages_surplus", "messages the bag holds beyond what the graph's nodes published (per topic)",
@@ -209,7 +209,7 @@ def markdown_tables() -> str:
     for s in STATUSES:
         name = f"`{s.name}<name>`" if s.name.endswith(":") else f"`{s.name}<code>`" if s.name.endswith("_") \
             else f"`{s.name}`"
-        rows.append(f"| {name} | {EXIT_OK if s.ok else EXIT_RUN_FAILED} | {s.meaning} |")
+        rows.append(f"| {name} | {EXIT_OK if s.ok else EXIT_RUN_FAILED} | {s.meaning.replace('|', '/')} |")
     rows += ["", "| finding (`metrics.json` key) | meaning |", "|---|---|"]
-    rows += [f"| `{f.key}` | {f.meaning} |" for f in FINDINGS]
+    rows += [f"| `{f.key}` | {f.meaning.replace('|', '/')} |" for f in FINDINGS]
     return "\n".join(rows)
