@@ -17,6 +17,7 @@ so ``quad run`` does not pay for them.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -125,19 +126,29 @@ def cmd_replay(args) -> int:
                           remap=args.remap, start_offset_s=args.start_offset, start_paused=args.start_paused,
                           clock_hz=args.clock, wait_for_subscribers=args.wait_for_subscribers,
                           keyboard=not args.disable_keyboard_controls)
-    from quad_bringup.dds import DomainUnavailable, applied_environment, graph_environment, lease_domain_id
+    from quad_bringup.dds import (
+        DomainUnavailable,
+        applied_environment,
+        graph_environment,
+        held_by_run,
+        lease_domain_id,
+    )
 
     try:
         player = Player(load_recording(args.path), options, log=lambda text: print(text, file=sys.stderr, flush=True))
         # The domain's lease, for the whole replay: a live run holds its domain's, so a replay into it is
         # refused (it would mix recorded commands into the run's graph), and no run starts into the replay's.
+        # A domain another tool holds (a test that leased it for the nodes it replays to) is played into.
         domain = args.domain_id if args.domain_id is not None else _environment_domain()
-        with lease_domain_id(domain, purpose="quad replay"):
+        with contextlib.ExitStack() as stack:
+            try:
+                stack.enter_context(lease_domain_id(domain, purpose="quad replay"))
+            except DomainUnavailable:
+                if held_by_run(domain):
+                    raise
             if args.domain_id is not None:
-                with applied_environment(graph_environment(args.domain_id)):
-                    report = player.run()
-            else:
-                report = player.run()
+                stack.enter_context(applied_environment(graph_environment(args.domain_id)))
+            report = player.run()
     except (BagError, ValueError, DomainUnavailable) as err:
         return _fail(err)
     print(format_report(report))

@@ -184,6 +184,16 @@ def _try_lock(path: Path, holder: str = "") -> int | None:
     return fd
 
 
+#: The purpose a graph run leases its domain with (the start of what its lock file says after the pid).
+RUN_PURPOSE = "quad run"
+
+
+def held_by_run(domain_id: int) -> bool:
+    """Whether a live ``quad run`` holds the lease of ``domain_id`` (not some other tool)."""
+    holder = lease_holder(domain_id)  # "pid N PURPOSE"
+    return holder.split(" ", 2)[-1].startswith(RUN_PURPOSE) if holder.startswith("pid ") else False
+
+
 def lease_holder(domain_id: int) -> str:
     """Who holds the lease of ``domain_id`` (the pid and purpose its holder wrote), '' if unknown."""
     try:

@@ -714,14 +714,18 @@ def cli_inject_into_finished_run(fault: Fault, runs_dir: Path) -> FaultResult:
 
 #: A node lost during the start's transient leaves the failsafe's zero torques a vehicle still turning: a
 #: kill at t = 1.0 s ended in tilt_limit during the hover (250/50 Hz), as one at 0.5 s did with hover_s = 1.
+#: In real time at 250/50 Hz the pitch swings at up to 6 rad/s until about t = 2.2 s (measured, with and
+#: without this branch's changes alike), so the real-time kills come later still.
 AFTER_TRANSIENT_S = 1.5
+AFTER_TRANSIENT_REALTIME_S = 2.5
 
 
 def _killed(process: str, realtime: bool = False, item: str = "") -> Fault:
     mode = " of a real-time run" if realtime else ""
     return Fault(f"kill_{process}{'_realtime' if realtime else ''}", f"SIGKILL the {process.replace('_', ' ')}{mode}",
                  "node_lost", item, findings=frozenset({"deaths"}), suspect=process, action=kill(process),
-                 realtime=realtime, duration_s=4.0 if realtime else 3.0, at_s=AFTER_TRANSIENT_S,
+                 realtime=realtime, duration_s=5.0 if realtime else 3.0,
+                 at_s=AFTER_TRANSIENT_REALTIME_S if realtime else AFTER_TRANSIENT_S,
                  check=_all_of(_death(process), _failsafe_ran_both_phases))
 
 

@@ -38,6 +38,7 @@ from quad_bringup.bag import topic_counts
 from quad_bringup.bag_signals import IncompleteBag, signal_log
 from quad_bringup.dds import (
     RUN_PROFILE_NAME,
+    RUN_PURPOSE,
     SHM_NEEDED_BYTES,
     allocate_domain_id,
     graph_environment,
@@ -125,7 +126,7 @@ def run_graph(args) -> int:
     with _StopSignals() as stop_signals:
         try:
             # The lease first: without a domain nothing is created (a failed start leaves no run directory).
-            with allocate_domain_id(purpose=f"quad run in {Path(args.runs_dir).absolute()}") as lease:
+            with allocate_domain_id(purpose=f"{RUN_PURPOSE} in {Path(args.runs_dir).absolute()}") as lease:
                 run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
                 try:
                     files = _write_start_files(config, run_dir, int(lease), network,

@@ -140,7 +140,8 @@ def _redeclare_empty(node: Node, name: str, descriptor: ParameterDescriptor) -> 
     node.undeclare_parameter(name)
     descriptor.read_only, descriptor.dynamic_typing = read_only, True
     descriptor.type = 0
-    node.declare_parameter(name, [], descriptor)
+    # ignore_override: the file's `name: []` is an override rcl could not type (NOT_SET), which would win.
+    node.declare_parameter(name, [], descriptor, ignore_override=True)
 
 
 class QuadNode(Node):

@@ -61,13 +61,23 @@ def test_a_refused_change_names_the_rule_and_changes_nothing():
     assert switcher.apply_pending(5, 1.0, (1.0,)) is None and switcher.active_name == "a"
 
 
+def test_changes_merged_between_two_ticks_are_all_in_the_record():
+    """Issue 15, item 11: switches merged between ticks left no record of their own."""
+    switcher = LawSwitcher(REGISTRY, SCHEMA, VALUES)
+    switcher.request({"controller": "b"})
+    switcher.request({"controller": "a"})
+    record = switcher.apply_pending(3)
+    assert record["from"] == record["to"] == "a"
+    assert record["requests"] == [{"controller": "b"}, {"controller": "a"}]
+
+
 def test_a_switch_waits_for_the_tick_boundary_and_is_bumpless():
     switcher = LawSwitcher(REGISTRY, SCHEMA, VALUES)
     last = switcher.active.update(0.5, 0.01)
     switcher.request({"controller": "b"})
     assert switcher.active_name == "a"  # nothing changes before the boundary
     record = switcher.apply_pending(7, last, (0.5,))
-    assert record == {"tick": 7, "from": "a", "to": "b", "changed": ["controller"]}
+    assert record == {"tick": 7, "from": "a", "to": "b", "changed": ["controller"], "requests": [{"controller": "b"}]}
     # The new law's first output, for the same input, equals the previous law's last output.
     assert switcher.active.update(0.5, 0.0) == pytest.approx(last)
 
