@@ -1,7 +1,8 @@
 """Every command of ``quad`` given bad input: the documented exit code and one line saying what is wrong,
-never a traceback (issue 15: "no traceback reaches a user from any CLI command"). Each case is the real
-command line in a process of its own (``python -m quad_bringup.cli``, as scripts/quad runs it), run a few
-at a time."""
+never a traceback (issue 15: "no traceback reaches a user from any CLI command"). Each case goes through
+``cli.main`` (an exception escaping it fails the test); a few run as the real command line in a process
+of their own (``python -m quad_bringup.cli``, as scripts/quad runs it: that once made ``cli`` a second
+module whose error class went uncaught)."""
 
 from __future__ import annotations
 
@@ -88,20 +89,32 @@ def run_quad(argv, env=None):
                           timeout=120, env=dict(os.environ, **(env or {})))
 
 
-def test_every_command_refuses_bad_input_with_one_line_and_its_exit_code(files):
-    todo = cases(files)
+def check(argv, code, pattern, returncode, stderr, stdout="") -> str | None:
+    lines = [ln for ln in stderr.splitlines() if ln.strip()]
+    if "Traceback" in stderr + stdout:
+        return f"quad {' '.join(argv)}: a traceback"
+    if returncode != code:
+        return f"quad {' '.join(argv)}: exit {returncode}, expected {code}: {lines[-1:]}"
+    if len(lines) != 1 or not re.search(pattern, lines[0]):
+        return f"quad {' '.join(argv)}: stderr {lines!r} is not one line matching {pattern!r}"
+    return None
+
+
+def test_every_command_refuses_bad_input_with_one_line_and_its_exit_code(files, capsys):
+    from quad_bringup import cli
+
+    problems = []
+    for argv, code, pattern in cases(files):
+        returncode = cli.main(argv)
+        out = capsys.readouterr()
+        problems.append(check(argv, code, pattern, returncode, out.err, out.out))
+    # And as processes of their own, the way scripts/quad runs them.
+    todo = [case for case in cases(files) if case[0][0] in ("run", "faults")][6::4]
     with ThreadPoolExecutor(max_workers=3) as pool:
         done = list(pool.map(lambda case: run_quad(case[0]), todo))
-    problems = []
-    for (argv, code, pattern), result in zip(todo, done):
-        lines = [ln for ln in result.stderr.splitlines() if ln.strip()]
-        if "Traceback" in result.stderr + result.stdout:
-            problems.append(f"quad {' '.join(argv)}: a traceback")
-        elif result.returncode != code:
-            problems.append(f"quad {' '.join(argv)}: exit {result.returncode}, expected {code}: {lines[-1:]}")
-        elif len(lines) != 1 or not re.search(pattern, lines[0]):
-            problems.append(f"quad {' '.join(argv)}: stderr {lines!r} is not one line matching {pattern!r}")
-    assert not problems, "\n".join(problems)
+    problems += [check(argv, code, pattern, r.returncode, r.stderr, r.stdout)
+                 for (argv, code, pattern), r in zip(todo, done)]
+    assert len(todo) >= 3 and not [p for p in problems if p], "\n".join(p for p in problems if p)
     # Nothing was created where a refused run pointed.
     assert sorted(p.name for p in files.iterdir()) == ["broken.yaml", "compare_out", "fake.mcap", "finished_run",
                                                         "not_a_bag", "orphan_run", "taken"]
