@@ -76,7 +76,7 @@ def test_unknown_names_and_empty_lists_are_answered(running_graph):
     out = quad("param", "get", "altitude_controller", "schedule", "--run", str(running_graph.path))
     assert out.returncode == 0 and out.stdout.strip() == "schedule: []", out.stderr
     out = param(running_graph, "set", "altitude_controller", "schedule", "['1.0:controller=pid']")
-    assert out.returncode == 1 and "'schedule' is read-only while running" in out.stderr
+    assert out.returncode == 1 and "read-only parameter: schedule" in out.stderr  # not "no such parameter"
 
 
 @pytest.mark.parametrize("node,name,value,reason", [
