@@ -3,6 +3,13 @@
 One table (``NODES``) says which node reads which files and which schema validates them. The in-process
 simulator and the multi-process bring-up both load a run through :func:`load_run_config`, so both see the
 same values, validated the same way, before anything starts.
+
+Besides each node's own rules, a run has rules across nodes (:func:`check_run`): the shared values agree,
+and the vehicle can fly the reference (quad_reference.feasibility: the attitude controller's tilt and
+Vz limits, the rotors, the plant's failure limits). A :class:`ParameterLayer` is a parameter file held in
+memory (a scenario distribution's member, quad_bringup.distribution): :func:`load_run_config` applies
+layers after the scenario, and :func:`with_layer` applies one to a loaded configuration (a study builds
+the base once and each member from it).
 """
 
 from __future__ import annotations
@@ -25,9 +32,10 @@ from quad_common.params import (
 )
 from quad_common.shared_params import SHARED_SCHEMA
 from quad_observer.params import FDO_SCHEMA
-from quad_plant.params import PLANT_SCHEMA
+from quad_plant.params import PLANT_SCHEMA, limits_from_params, true_params_from_params
 from quad_position_ctrl.params import POSITION_SCHEMA
-from quad_reference.params import REFERENCE_SCHEMA
+from quad_reference.feasibility import Envelope, first_violation, tick_times
+from quad_reference.params import REFERENCE_SCHEMA, reference_from_params
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 CONFIG_DIR = PACKAGE_DIR.parent / "config"
@@ -122,6 +130,15 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     return node, param, value
 
 
+@dataclass(frozen=True)
+class ParameterLayer:
+    """A parameter file held in memory: node -> flat parameters, applied like a scenario file (each node's
+    values validated as a whole). ``source`` names it in error messages."""
+
+    source: str
+    sections: Mapping[str, Mapping[str, Any]]
+
+
 @dataclass
 class RunConfig:
     """Validated parameters of every node, and the files they came from."""
@@ -138,11 +155,24 @@ class RunConfig:
 
 
 def load_run_config(scenario: str | None = "paper", overrides: list[str] = (),
-                    config_dir: Path = CONFIG_DIR, scheme: str | None = None) -> RunConfig:
-    """Load and validate every node's parameters: config files, then the scenario, then the scheme's
-    presets, then overrides."""
+                    config_dir: Path = CONFIG_DIR, scheme: str | None = None, *, member: int | None = None,
+                    layers: tuple[ParameterLayer, ...] = ()) -> RunConfig:
+    """Load and validate every node's parameters: config files, then the scenario, then ``layers``, then
+    the scheme's presets, then overrides. With ``member``, ``scenario`` is a scenario distribution
+    (quad_bringup.distribution): its base scenario, then member ``member`` as a layer."""
+    from quad_bringup import distribution  # it loads run configurations itself
+
     overrides = [*scheme_overrides(scheme), *overrides]
     scenario_path = resolve_scenario(scenario)
+    is_distribution = scenario_path is not None and distribution.is_distribution(scenario_path)
+    if is_distribution != (member is not None):
+        raise ParameterError("<scenario>", f"file {scenario_path} is a scenario distribution: choose a member "
+                             "(quad run --member N; quad distribution member FILE N writes one as a scenario)"
+                             if is_distribution else f"a member (--member {member}) needs a scenario distribution, "
+                             f"and {scenario!r} is not one")
+    if is_distribution:
+        dist = distribution.load_distribution(scenario_path)
+        return load_run_config(dist.scenario, overrides, config_dir, layers=(dist.member_layer(member), *layers))
     if scenario_path is not None:
         sections = read_parameter_file(scenario_path)  # validates the file's shape early
         unknown = set(sections) - set(NODE_BY_NAME) - {"/**"}
@@ -156,6 +186,8 @@ def load_run_config(scenario: str | None = "paper", overrides: list[str] = (),
             node_files.append(scenario_path)
         loaded = load_node_parameters(node_files, spec.name, spec.full_schema)
         values[spec.name], files[spec.name] = loaded, node_files
+    for layer in layers:
+        values = _apply_layer(values, layer)
     for text in overrides:
         node, param, value = parse_override(text)
         targets = list(NODE_BY_NAME) if node == "/**" else [node]
@@ -168,8 +200,57 @@ def load_run_config(scenario: str | None = "paper", overrides: list[str] = (),
             changed = dict(values[target])
             changed[param] = value
             values[target] = spec.full_schema.validate(changed, node=target, source="the command line (--set)")
-    _check_shared_agree(values)
+    check_run(values, layers[-1].source if layers else (str(scenario_path) if scenario_path else None))
     return RunConfig(values, files)
+
+
+def with_layer(config: RunConfig, layer: ParameterLayer) -> RunConfig:
+    """``config`` with ``layer`` applied on top, validated as :func:`load_run_config` validates layers."""
+    values = _apply_layer(config.values, layer)
+    check_run(values, layer.source)
+    return RunConfig(values, config.files)
+
+
+def _apply_layer(values: dict[str, dict[str, Any]], layer: ParameterLayer) -> dict[str, dict[str, Any]]:
+    out = dict(values)
+    for node, changes in layer.sections.items():
+        if node not in NODE_BY_NAME:
+            raise ParameterError("<layer>", f"unknown node section {node!r} (known: {', '.join(NODE_BY_NAME)})",
+                                 source=layer.source)
+        out[node] = NODE_BY_NAME[node].full_schema.validate({**values[node], **changes}, node=node,
+                                                            source=layer.source)
+    return out
+
+
+def check_run(values: dict[str, dict[str, Any]], source: str | None = None) -> None:
+    """The rules across nodes (``source``: the scenario or layer to name in an error); makes a trajectory
+    file's path absolute (the nodes may run in another directory)."""
+    _check_shared_agree(values)
+    reference = values["reference"]
+    if reference["trajectory.type"] == "csv":
+        reference["csv.file"] = str(Path(reference["csv.file"]).resolve())
+    try:
+        _check_trajectory(values)
+    except ParameterError as err:
+        raise ParameterError(err.param, err.rule, node=err.node, source=err.source or source) from None
+
+
+def _check_trajectory(values: dict[str, dict[str, Any]]) -> None:
+    """The vehicle must be able to fly the reference (quad_reference.feasibility), at every tick of the run."""
+    plant, attitude = values["plant"], values["attitude_controller"]
+    true = true_params_from_params(plant)
+    limits = limits_from_params(plant)
+    envelope = Envelope(
+        gravity=attitude["model.gravity"], max_tilt_rad=attitude["mapping.max_tilt"],
+        vz_min=attitude["mapping.vz_min"], vz_max=attitude["mapping.vz_max"], true_mass=true.mass,
+        max_thrust_n=4.0 * true.thrust_factor * plant["rotor_speed_max"] ** 2,
+        max_abs_position_m=limits.max_abs_position_m, max_speed_m_s=limits.max_speed_m_s,
+        max_rate_rad_s=limits.max_rate_rad_s)
+    times = tick_times(plant["duration_s"], plant["timing.inner_rate_hz"])
+    problem = first_violation(reference_from_params(values["reference"]), times, envelope)
+    if problem is not None:
+        kind = values["reference"]["trajectory.type"]
+        raise ParameterError("trajectory.type", f"({kind}) {problem}", node="reference")
 
 
 def _check_shared_agree(values: dict[str, dict[str, Any]]) -> None:

@@ -1,4 +1,6 @@
-"""The reference x_d, y_d, z_d, psi_d with exact first and second derivatives, as a pure function of time.
+"""The paper's reference: prefiltered steps plus a sinusoid per axis (``trajectory.type: steps_sine``).
+
+x_d, y_d, z_d, psi_d with exact first, second and third derivatives, as a pure function of time.
 
 Each axis a in (x, y, z, psi) is
 
@@ -14,9 +16,10 @@ s(tau) = 1 - (1 + w tau) e^{-w tau},  s'(tau) = w^2 tau e^{-w tau},  s''(tau) = 
 
     F(t) = initial + sum_{i: t >= t_i} (v_i - v_{i-1}) s(t - t_i),    v_{-1} = initial
 
-so position, velocity and acceleration are exact at any t with no integration state (the reference node
+so position, velocity, acceleration and jerk are exact at any t with no integration state (the reference node
 can evaluate psi_d at every inner tick, any node can evaluate it at any time, and a replay reproduces it).
-F and F' are continuous; F'' jumps by w^2 (v_i - v_{i-1}) at a step.
+F and F' are continuous; F'' jumps by w^2 (v_i - v_{i-1}) at a step, and the jerk
+s'''(tau) = -w^3 e^{-w tau} (2 - w tau) by -2 w^3 (v_i - v_{i-1}).
 
 Why a prefilter (not in the paper): fed raw, the paper's x and y steps demand Vx(0) of about 129 m/s^2
 (65 degrees of tilt) and the cascade diverges within 0.1 s (implementation notes, section 8). The notes
@@ -28,8 +31,9 @@ step time (t >= t_i), the paper's intervals at the instant after; the two differ
 t = 4 and t = 8 and not at all after the prefilter, which is continuous.
 
 The reference is the same for every member of a batch: evaluate it once per time and broadcast.
-``evaluate`` and ``raw`` take a float (the fast path, with the math module) or a NumPy array of times
-(vectorised, for plots and tests).
+``evaluate``, ``jerk`` and ``raw`` take a float (the fast path, with the math module) or a NumPy array of
+times (vectorised, for plots, the feasibility check and tests). The other trajectory types share this
+interface (quad_reference.axes).
 """
 
 from __future__ import annotations
@@ -41,8 +45,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from quad_common.frames import ReferenceSample  # shared with the message conversions
+from quad_reference.axes import AXIS_NAMES, Jerk, sine_terms
 
-AXIS_NAMES = ("x", "y", "z", "psi")
+__all__ = ["AXIS_NAMES", "AxisReference", "Jerk", "PAPER_AXES", "ReferenceSample", "ReferenceTrajectory"]
 
 
 @dataclass(frozen=True)
@@ -129,12 +134,26 @@ class ReferenceTrajectory:
             vel += d * w2 * tau * e
             acc += d * w2 * e * (1.0 - wt)
         if amp != 0.0:
-            arg = ws * t + ph
-            sn, cs = math.sin(arg), math.cos(arg)
-            pos += amp * sn
-            vel += amp * ws * cs
-            acc -= amp * ws * ws * sn
+            s, c1, s2, _ = sine_terms(amp, ws, ph, t)
+            pos += s
+            vel += c1
+            acc -= s2
         return pos, vel, acc
+
+    def _axis_jerk(self, plan, t):
+        _, jumps, amp, ws, ph = plan
+        w = self.natural_frequency_rad_s
+        w3 = w * self._w2
+        jerk = 0.0
+        for ti, d in jumps:
+            tau = t - ti
+            if tau < 0.0:
+                break
+            wt = w * tau
+            jerk -= d * w3 * math.exp(-wt) * (2.0 - wt)
+        if amp != 0.0:
+            jerk -= sine_terms(amp, ws, ph, t)[3]
+        return jerk
 
     def evaluate(self, t) -> ReferenceSample:
         """The filtered reference at time ``t`` (a float, or an array of times)."""
@@ -143,6 +162,13 @@ class ReferenceTrajectory:
         t = float(t)
         (x, xd, xdd), (y, yd, ydd), (z, zd, zdd), (p, pd, pdd) = (self._axis(plan, t) for plan in self._plan)
         return ReferenceSample(x, y, z, p, xd, yd, zd, pd, xdd, ydd, zdd, pdd)
+
+    def jerk(self, t) -> Jerk:
+        """The third derivatives of the filtered reference at ``t`` (a float, or an array of times)."""
+        if isinstance(t, np.ndarray):
+            return self._jerk_array(t)
+        t = float(t)
+        return Jerk(*(self._axis_jerk(plan, t) for plan in self._plan))
 
     def raw(self, t) -> ReferenceSample:
         """The unfiltered reference (the paper's printed signals, for plots): raw steps plus the sinusoid.
@@ -153,9 +179,8 @@ class ReferenceTrajectory:
         t = float(t)
         out = []
         for ax, (_, _, amp, ws, ph) in zip(self.axes, self._plan):
-            arg = ws * t + ph
-            sn, cs = math.sin(arg), math.cos(arg)
-            out.append((ax.raw_steps(t) + amp * sn, amp * ws * cs, -amp * ws * ws * sn))
+            sine, rate, curvature, _ = sine_terms(amp, ws, ph, t)
+            out.append((ax.raw_steps(t) + sine, rate, -curvature))
         return ReferenceSample(*(v[0] for v in out), *(v[1] for v in out), *(v[2] for v in out))
 
     # Vectorised path (arrays of times) ---------------------------------------------------------------
@@ -174,12 +199,25 @@ class ReferenceTrajectory:
                 pos += np.where(on, d * (1.0 - (1.0 + wt) * e), 0.0)
                 vel += np.where(on, d * w2 * tau * e, 0.0)
                 acc += np.where(on, d * w2 * e * (1.0 - wt), 0.0)
-            arg = ws * t + ph
-            pos += amp * np.sin(arg)
-            vel += amp * ws * np.cos(arg)
-            acc -= amp * ws * ws * np.sin(arg)
+            s, c1, s2, _ = sine_terms(amp, ws, ph, t)
+            pos += s
+            vel += c1
+            acc -= s2
             out.append((pos, vel, acc))
         return ReferenceSample(*(v[0] for v in out), *(v[1] for v in out), *(v[2] for v in out))
+
+    def _jerk_array(self, t: np.ndarray) -> Jerk:
+        t = np.asarray(t, dtype=float)
+        w = self.natural_frequency_rad_s
+        w3 = w * self._w2
+        out = []
+        for _, jumps, amp, ws, ph in self._plan:
+            jerk = -sine_terms(amp, ws, ph, t)[3]
+            for ti, d in jumps:
+                wt = w * np.maximum(t - ti, 0.0)
+                jerk = jerk - np.where(t >= ti, d * w3 * np.exp(-wt) * (2.0 - wt), 0.0)
+            out.append(jerk)
+        return Jerk(*out)
 
     def _raw_array(self, t: np.ndarray) -> ReferenceSample:
         t = np.asarray(t, dtype=float)
@@ -187,6 +225,6 @@ class ReferenceTrajectory:
         for ax, (_, _, amp, ws, ph) in zip(self.axes, self._plan):
             values = np.array((ax.initial,) + ax.step_values)
             steps = values[np.searchsorted(np.array(ax.step_times), t, side="right")]
-            arg = ws * t + ph
-            out.append((steps + amp * np.sin(arg), amp * ws * np.cos(arg), -amp * ws * ws * np.sin(arg)))
+            sine, rate, curvature, _ = sine_terms(amp, ws, ph, t)
+            out.append((steps + sine, rate, -curvature))
         return ReferenceSample(*(v[0] for v in out), *(v[1] for v in out), *(v[2] for v in out))
