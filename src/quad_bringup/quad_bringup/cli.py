@@ -6,6 +6,8 @@
     quad param list|get|set|describe NODE ... [--run RUN_DIR]
     quad compare [--schemes S ...] [--in-process] [--duration S] [--out DIR] [--update-docs]
     quad faults [--only FAULT ...]                  (the fault-injection suite, a table of outcomes)
+    quad distribution check|member DIST [N]         (scenario distributions; quad run --scenario DIST --member N)
+    quad study run DIST --scheme S --members N [--scheduler ADDR]   (a study on Dask)
 
 A run writes ``runs/<run-id>/`` with ``params.yaml`` (the effective parameters of every node) and
 ``metrics.json``; a graph run adds the bag (see quad_bringup.graph_run).
@@ -20,6 +22,7 @@ from pathlib import Path
 
 from quad_bringup.bag_cli import add_commands as add_bag_commands
 from quad_bringup.compare import add_commands as add_compare_commands
+from quad_bringup.distribution import add_commands as add_distribution_commands
 from quad_bringup.faults import add_commands as add_fault_commands
 from quad_bringup.graph_config import SCHEMES, active_controllers, load_run_config
 from quad_bringup.metrics import compute_metrics, metrics_table
@@ -56,7 +59,7 @@ def make_run_dir(runs_dir: Path, run_id: str | None, scenario: str) -> Path:
 def run_in_process(args) -> int:
     from quad_bringup.simulator import COMPLETED, simulate
 
-    config = load_run_config(args.scenario, args.set, scheme=args.scheme)
+    config = load_run_config(args.scenario, args.set, scheme=args.scheme, member=getattr(args, "member", None))
     run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
     (run_dir / "params.yaml").write_text(config.dump())
 
@@ -72,6 +75,7 @@ def run_in_process(args) -> int:
     summary = {
         "mode": "in-process",
         "scenario": args.scenario,
+        "member": getattr(args, "member", None),
         "scheme": args.scheme,
         "controllers": active_controllers(config),
         "exit_status": result.status,
@@ -98,6 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="fly a scenario and record it")
     run.add_argument("--in-process", action="store_true", help="run the in-process oracle, not the DDS graph")
     run.add_argument("--scenario", default="paper", help="shipped scenario name or a YAML file (default: paper)")
+    run.add_argument("--member", type=int, default=None, metavar="N",
+                     help="with a scenario distribution as --scenario: fly its member N (quad distribution)")
     run.add_argument("--scheme", default=None, choices=sorted(SCHEMES),
                      help="controller preset: which law runs in each loop (default: the parameter files', "
                           "i.e. proposed)")
@@ -117,6 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_bag_commands(sub)
     add_param_commands(sub)
     add_compare_commands(sub)
+    add_distribution_commands(sub)
     add_fault_commands(sub)
     return parser
 

@@ -147,8 +147,8 @@ class Distribution:
 
     def member_values(self, member: int, base: RunConfig | None = None) -> dict[str, dict[str, Any]]:
         """Member ``member``'s parameter values: node -> {parameter: value}, every value it changes."""
-        if isinstance(member, bool) or not isinstance(member, int) or member < 0:
-            raise ValueError(f"a member is an integer >= 0, got {member!r}")
+        if isinstance(member, bool) or not isinstance(member, int) or not 0 <= member < 2**63:
+            raise DistributionError("<member>", f"a member is an integer in [0, 2^63), got {member!r}", self.source)
         base = self.base_config() if base is None else base
         plant = base.node("plant")
         changes: dict[str, Any] = {}
@@ -412,3 +412,44 @@ def _parse_trajectories(entries, here: Path, fail) -> tuple[TrajectoryChoice, ..
             fixed["csv.file"] = str((here / fixed["csv.file"]).resolve())
         out.append(TrajectoryChoice(name, float(weight), fixed, ranges))
     return tuple(out)
+
+
+# --- quad distribution ---------------------------------------------------------------------------------
+
+
+def cmd_distribution(args) -> int:
+    import sys
+    from collections import Counter
+
+    try:
+        dist = load_distribution(args.file)
+        if args.action == "member":
+            sys.stdout.write(dist.member_scenario(args.index))
+            return 0
+        counts = Counter(dist.trajectory_of(m).name for m in range(args.members))
+        print(f"{dist.source}: valid; base scenario {dist.scenario}, seed {dist.seed}"
+              + (f": {dist.description}" if dist.description else ""))
+        for key, ranges in dist.draws.items():
+            row = ROW_BY_KEY[key]
+            shown = ", ".join(f"{a or row.param}: [{lo:g}, {hi:g}]" for a, (lo, hi) in ranges.items())
+            print(f"  {key} -> {row.node}.{row.param}{' (offset)' if row.offset else ''}: {shown}")
+        for choice in dist.trajectories:
+            print(f"  trajectory {choice.name}: weight {choice.weight:g}, {counts[choice.name]} of the first "
+                  f"{args.members} members" + (f"; drawn: {', '.join(choice.ranges)}" if choice.ranges else ""))
+    except ParameterError as err:
+        print(f"quad: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def add_commands(subparsers) -> None:
+    """Register ``distribution`` on ``quad``'s subparsers."""
+    p = subparsers.add_parser("distribution", help="scenario distributions: check one, or write a member as a scenario")
+    sub = p.add_subparsers(dest="action", required=True)
+    check = sub.add_parser("check", help="validate a distribution file and summarise it")
+    check.add_argument("file", help="the distribution YAML file")
+    check.add_argument("--members", type=int, default=100, help="count trajectories over this many members")
+    member = sub.add_parser("member", help="print member N as a scenario file (quad run --scenario FILE flies it)")
+    member.add_argument("file", help="the distribution YAML file")
+    member.add_argument("index", type=int, help="the member, an integer >= 0")
+    p.set_defaults(handler=cmd_distribution)

@@ -68,7 +68,7 @@ def write_node_parameters(config, run_dir: Path, mode: str) -> Path:
 
 
 def run_graph(args) -> int:
-    config = load_run_config(args.scenario, args.set, scheme=args.scheme)
+    config = load_run_config(args.scenario, args.set, scheme=args.scheme, member=getattr(args, "member", None))
     mode = "realtime" if getattr(args, "realtime", False) else "lockstep"
     compose = getattr(args, "compose", False)
     run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)

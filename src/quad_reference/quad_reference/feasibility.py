@@ -43,7 +43,8 @@ class Envelope:
 
 
 def first_violation(trajectory: Trajectory, times: np.ndarray, envelope: Envelope) -> str | None:
-    """The first limit the reference needs beyond, with the time and the demand, or None."""
+    """The first limit (in the order of the module docstring) the reference needs beyond, with the worst
+    demand and its time, or None."""
     times = np.asarray(times, dtype=float)
     s = trajectory.evaluate(times)
     e = envelope
@@ -53,29 +54,31 @@ def first_violation(trajectory: Trajectory, times: np.ndarray, envelope: Envelop
     thrust = e.true_mass * np.sqrt(horizontal * horizontal + vertical * vertical)
     speed = np.sqrt(s.x_dot * s.x_dot + s.y_dot * s.y_dot + s.z_dot * s.z_dot)
     position = np.maximum(np.maximum(np.abs(s.x), np.abs(s.y)), np.abs(s.z))
+    # (how far beyond the limit, at every time; > 0 is a violation), what it means at the worst time
     checks = (
-        (~np.isfinite(np.stack(s)).all(axis=0), lambda i: "is not finite"),
-        (s.z_ddot < e.vz_min, lambda i: f"needs z_d'' = {s.z_ddot[i]:.4g} m/s^2, below attitude_controller "
+        (np.where(np.isfinite(np.stack(s)).all(axis=0), -1.0, 1.0), lambda i: "is not finite"),
+        (e.vz_min - s.z_ddot, lambda i: f"needs z_d'' = {s.z_ddot[i]:.4g} m/s^2, below attitude_controller "
          f"mapping.vz_min = {e.vz_min:g}"),
-        (s.z_ddot > e.vz_max, lambda i: f"needs z_d'' = {s.z_ddot[i]:.4g} m/s^2, above attitude_controller "
+        (s.z_ddot - e.vz_max, lambda i: f"needs z_d'' = {s.z_ddot[i]:.4g} m/s^2, above attitude_controller "
          f"mapping.vz_max = {e.vz_max:g}"),
-        (tilt > e.max_tilt_rad, lambda i: f"needs {tilt[i]:.4g} rad of tilt (x_d'' = {s.x_ddot[i]:.4g}, "
+        (tilt - e.max_tilt_rad, lambda i: f"needs {tilt[i]:.4g} rad of tilt (x_d'' = {s.x_ddot[i]:.4g}, "
          f"y_d'' = {s.y_ddot[i]:.4g}, z_d'' = {s.z_ddot[i]:.4g} m/s^2), beyond attitude_controller "
          f"mapping.max_tilt = {e.max_tilt_rad:g} rad"),
-        (thrust > e.max_thrust_n, lambda i: f"needs {thrust[i]:.4g} N of thrust, beyond the rotors' "
+        (thrust - e.max_thrust_n, lambda i: f"needs {thrust[i]:.4g} N of thrust, beyond the rotors' "
          f"{e.max_thrust_n:.4g} N (4 K_p rotor_speed_max^2)"),
-        (position > e.max_abs_position_m, lambda i: f"reaches {position[i]:.4g} m from the origin on an axis, "
+        (position - e.max_abs_position_m, lambda i: f"reaches {position[i]:.4g} m from the origin on an axis, "
          f"beyond plant limits.max_abs_position_m = {e.max_abs_position_m:g}"),
-        (speed > e.max_speed_m_s, lambda i: f"needs a speed of {speed[i]:.4g} m/s, beyond plant "
+        (speed - e.max_speed_m_s, lambda i: f"needs a speed of {speed[i]:.4g} m/s, beyond plant "
          f"limits.max_speed_m_s = {e.max_speed_m_s:g}"),
-        (np.abs(s.psi_dot) > e.max_rate_rad_s, lambda i: f"needs |psi_d'| = {abs(s.psi_dot[i]):.4g} rad/s, "
+        (np.abs(s.psi_dot) - e.max_rate_rad_s, lambda i: f"needs |psi_d'| = {abs(s.psi_dot[i]):.4g} rad/s, "
          f"beyond plant limits.max_rate_rad_s = {e.max_rate_rad_s:g}"),
     )
-    for broken, describe in checks:
-        hits = np.flatnonzero(broken)
-        if hits.size:
-            i = int(hits[0])
-            return f"{describe(i)} at t = {times[i]:.4g} s: the vehicle cannot fly this trajectory"
+    for excess, describe in checks:
+        excess = np.where(np.isnan(excess), np.inf, excess)
+        if np.any(excess > 0.0):
+            i = int(np.argmax(excess))  # the worst time
+            return (f"{describe(i)} at t = {times[i]:.4g} s (the worst of {np.count_nonzero(excess > 0.0)} "
+                    "ticks beyond it): the vehicle cannot fly this trajectory")
     return None
 
 

@@ -1,0 +1,35 @@
+"""A new trajectory through the real graph over DDS: the lockstep graph equals the oracle bit for bit on the
+minimum-snap waypoint tour (its spline is built by SciPy in the reference node's process and in the
+oracle's alike)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from quad_bringup import cli
+from quad_bringup.bag_signals import signal_log
+from quad_bringup.graph_config import load_run_config
+from quad_bringup.simulator import simulate
+from quad_common.shared_params import timing_from_params
+
+pytestmark = pytest.mark.graph
+DURATION = 0.6
+
+
+def test_the_waypoint_tour_through_the_graph_reproduces_the_oracle_bit_for_bit(tmp_path):
+    code = cli.main(["run", "--scenario", "tour", "--duration", str(DURATION), "--runs-dir", str(tmp_path),
+                     "--run-id", "tour", "--quiet"])
+    run_dir = tmp_path / "tour"
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert code == 0 and metrics["exit_status"] == "completed" and metrics["messages_lost"] == 0, metrics
+    config = load_run_config("tour", [f"plant.duration_s={DURATION}"])
+    oracle = simulate(config).log
+    ticks = round(DURATION * 500)
+    recorded = signal_log(run_dir / "bag", timing_from_params(config.node("plant")), 0.25, ticks=ticks)
+    assert recorded["t"].size == oracle["t"].size == ticks
+    assert np.ptp(oracle["x_d"]) > 1e-3 and np.ptp(oracle["z_d"]) > 1e-3  # the tour has started moving
+    for name, values in oracle.items():
+        assert np.array_equal(recorded[name], values), (name, np.max(np.abs(recorded[name] - values)))
