@@ -28,6 +28,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
   <!-- mcap, mcap-ros2-support and rosbags have no rosdep keys: they come from requirements.txt. -->
 
   <test_depend>python3-pytest</test_depend>

@@ -25,6 +25,7 @@ from quad_bringup.compare import add_commands as add_compare_commands
 from quad_bringup.distribution import add_commands as add_distribution_commands
 from quad_bringup.faults import add_commands as add_fault_commands
 from quad_bringup.graph_config import SCHEMES, active_controllers, load_run_config
+from quad_bringup.member_study import add_commands as add_study_commands
 from quad_bringup.metrics import compute_metrics, metrics_table
 from quad_bringup.param_tool import add_commands as add_param_commands
 from quad_bringup.run_files import write_json
@@ -124,6 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_param_commands(sub)
     add_compare_commands(sub)
     add_distribution_commands(sub)
+    add_study_commands(sub)
     add_fault_commands(sub)
     return parser
 
