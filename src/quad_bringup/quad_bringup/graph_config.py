@@ -162,6 +162,7 @@ def load_run_config(scenario: str | None = "paper", overrides: list[str] = (),
     (quad_bringup.distribution): its base scenario, then member ``member`` as a layer."""
     from quad_bringup import distribution  # it loads run configurations itself
 
+    from_command_line = bool(overrides)
     overrides = [*scheme_overrides(scheme), *overrides]
     scenario_path = resolve_scenario(scenario)
     is_distribution = scenario_path is not None and distribution.is_distribution(scenario_path)
@@ -200,7 +201,10 @@ def load_run_config(scenario: str | None = "paper", overrides: list[str] = (),
             changed = dict(values[target])
             changed[param] = value
             values[target] = spec.full_schema.validate(changed, node=target, source="the command line (--set)")
-    check_run(values, layers[-1].source if layers else (str(scenario_path) if scenario_path else None))
+    source = layers[-1].source if layers else (str(scenario_path) if scenario_path else None)
+    if from_command_line:  # where the values that break a rule across nodes came from
+        source = "the command line (--set)" + (f" on top of {source}" if source else "")
+    check_run(values, source)
     return RunConfig(values, files)
 
 
