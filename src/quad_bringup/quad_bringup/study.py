@@ -23,8 +23,8 @@ On Dask (``DaskEngine``):
   tasks are cancelled and nothing is returned (so nothing partial can be reported as complete).
 * An unreachable scheduler is a :class:`StudyError` after ``connect_timeout_s``.
 
-Chunking: a task costs about 10-25 ms of scheduling and transfer here (docs/distributions.md, measured),
-one 15 s member about 0.5 s of work in-process, so :func:`default_chunk_size` puts up to 8 jobs in a
+Chunking: a task cost 6-25 ms of scheduling and transfer here, 0.4-1.3 % of one 15 s member's work
+(docs/distributions.md, scripts/bench_study.py, measured on a loaded machine), so :func:`default_chunk_size` puts up to 8 jobs in a
 task (overhead under 1 %) while keeping at least 16 tasks for the workers to share.
 
 Files a context refers to (a ``csv.file`` trajectory) must be readable at the same path on every worker.
