@@ -24,8 +24,9 @@ On Dask (``DaskEngine``):
 * An unreachable scheduler is a :class:`StudyError` after ``connect_timeout_s``.
 
 Chunking: a task cost 6-25 ms of scheduling and transfer here, 0.4-1.3 % of one 15 s member's work
-(docs/distributions.md, scripts/bench_study.py, measured on a loaded machine), so :func:`default_chunk_size` puts up to 8 jobs in a
-task (overhead under 1 %) while keeping at least 16 tasks for the workers to share.
+(docs/distributions.md, scripts/bench_study.py, measured on a loaded machine), so
+:func:`default_chunk_size` puts up to 8 jobs in a task (overhead under 0.2 %) while keeping at least 16
+tasks for the workers to share.
 
 Files a context refers to (a ``csv.file`` trajectory) must be readable at the same path on every worker.
 """
