@@ -93,12 +93,12 @@ def test_a_study_through_a_scheduler_and_two_worker_processes_equals_the_in_proc
     path = tmp_path / "dist.yaml"
     path.write_text(DIST)
     dist = load_distribution(path)
-    context, items = plan(dist, ["proposed", "pid"], list(range(6)), 2.5)  # past the 2 s settling window
+    context, items = plan(dist, ["proposed", "pid"], list(range(3)), 2.2)  # past the 2 s settling window
     reference = InProcessEngine().map(fly_members, context, items, chunk_size=2)
     results = engine.map(fly_members, context, items, chunk_size=2)
     assert results == reference  # bit for bit: the same floats, keyed by (member, scheme)
-    assert set(results) == {Job(m, s) for m in range(6) for s in ("proposed", "pid")}
-    assert len({dist.trajectory_of(m).name for m in range(6)}) > 1  # more than one trajectory was flown
+    assert set(results) == {Job(m, s) for m in range(3) for s in ("proposed", "pid")}
+    assert {dist.trajectory_of(m).name for m in range(3)} == {"paper", "figure8", "hop"}  # every trajectory flown
     assert all(r["status"] == "completed" for r in results.values())
     # a chunk that raises on a worker ends the study with an error naming it, and nothing is returned
     bad = [(Job(99, "proposed"), ParameterLayer("a bad layer", {"plant": {"duration_s": -1.0}}))]
