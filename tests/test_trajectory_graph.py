@@ -1,6 +1,6 @@
-"""A new trajectory through the real graph over DDS: the lockstep graph equals the oracle bit for bit on the
-minimum-snap waypoint tour (its spline is built by SciPy in the reference node's process and in the
-oracle's alike)."""
+"""A new trajectory through the real graph over DDS, as a member of a scenario distribution: the lockstep
+graph equals the oracle bit for bit on the minimum-snap waypoint tour (its spline is built by SciPy in
+the reference node's process and in the oracle's alike) with a drawn mass, disturbance and offset."""
 
 from __future__ import annotations
 
@@ -17,15 +17,27 @@ from quad_common.shared_params import timing_from_params
 
 pytestmark = pytest.mark.graph
 DURATION = 0.6
+DIST = """\
+distribution:
+  scenario: tour
+  seed: 7
+  mass_scale: [0.8, 1.2]
+  disturbance: {amplitude: [1.0, 3.0]}
+  initial_offset: {position_m: [-0.05, 0.05]}
+"""
 
 
-def test_the_waypoint_tour_through_the_graph_reproduces_the_oracle_bit_for_bit(tmp_path):
-    code = cli.main(["run", "--scenario", "tour", "--duration", str(DURATION), "--runs-dir", str(tmp_path),
-                     "--run-id", "tour", "--quiet"])
+def test_a_distribution_member_on_the_waypoint_tour_through_the_graph_reproduces_the_oracle(tmp_path):
+    dist = tmp_path / "dist.yaml"
+    dist.write_text(DIST)
+    code = cli.main(["run", "--scenario", str(dist), "--member", "3", "--duration", str(DURATION),
+                     "--runs-dir", str(tmp_path), "--run-id", "tour", "--quiet"])
     run_dir = tmp_path / "tour"
     metrics = json.loads((run_dir / "metrics.json").read_text())
     assert code == 0 and metrics["exit_status"] == "completed" and metrics["messages_lost"] == 0, metrics
-    config = load_run_config("tour", [f"plant.duration_s={DURATION}"])
+    config = load_run_config(str(dist), [f"plant.duration_s={DURATION}"], member=3)
+    assert config.node("reference")["trajectory.type"] == "waypoints"
+    assert config.node("plant")["uncertainty.mass_scale"] != 1.0  # the member's own draw
     oracle = simulate(config).log
     ticks = round(DURATION * 500)
     recorded = signal_log(run_dir / "bag", timing_from_params(config.node("plant")), 0.25, ticks=ticks)
