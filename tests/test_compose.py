@@ -10,6 +10,7 @@ import pytest
 
 from quad_bringup.bag_signals import signal_log
 from quad_bringup.cli import main
+from quad_bringup.container import COMPONENTS
 from quad_bringup.graph_config import load_run_config
 from quad_bringup.simulator import simulate
 from quad_common.shared_params import model_from_params, timing_from_params
@@ -36,9 +37,9 @@ def test_composed_run_matches_the_oracle_exactly(tmp_path):
     assert plant["status"] == "completed"
     assert plant["ticks"] == oracle.ticks == round(DURATION * timing_from_params(config.node("plant")).inner_rate_hz)
     # Every node wrote its exit summary; the recorder closed its bag.
-    assert {p.stem for p in (run_dir / "nodes").glob("*.json")} == {
+    assert {p.stem for p in (run_dir / "nodes").glob("*.json")} == set(COMPONENTS) == {
         "plant", "reference", "altitude_controller", "position_controller", "disturbance_observer",
-        "attitude_controller"}
+        "attitude_controller", "scene"}
 
     log = signal_log(run_dir / "bag", timing_from_params(config.node("plant")),
                      model_from_params(config.node("plant")).arm_length, ticks=plant["ticks"])

@@ -27,6 +27,7 @@ ENTRY_POINTS = {
     "quad_attitude_ctrl": ["attitude_node = quad_attitude_ctrl.attitude_node:main"],
     "quad_observer": ["observer_node = quad_observer.observer_node:main"],
     "quad_bringup": ["recorder_node = quad_bringup.recorder_node:main", "quad = quad_bringup.cli:main"],
+    "quad_viz": ["scene_node = quad_viz.scene_node:main", "live_bridge = quad_viz.bridge:main"],
 }
 PACKAGES = sorted(ENTRY_POINTS)
 

@@ -14,6 +14,7 @@
   <exec_depend>quad_position_ctrl</exec_depend>
   <exec_depend>quad_attitude_ctrl</exec_depend>
   <exec_depend>quad_observer</exec_depend>
+  <exec_depend>quad_viz</exec_depend>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>

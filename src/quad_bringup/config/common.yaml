@@ -28,7 +28,7 @@
     graph:
       mode: lockstep            # deterministic; "realtime" paces the plant by the wall clock
       nodes: [plant, reference, altitude_controller, position_controller, disturbance_observer,
-              attitude_controller, recorder]
+              attitude_controller, scene, recorder]
       startup_timeout_s: 30.0   # wall clock: the graph must connect within this
       input_timeout_s: 5.0      # wall clock: a running tick's inputs must arrive within this
       summary_dir: ""           # set by scripts/quad run to runs/<id>/nodes

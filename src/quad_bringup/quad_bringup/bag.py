@@ -24,6 +24,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from quad_common import schemas
 from quad_common.cdr import stamp_ns as stamp_ns_from_cdr  # noqa: F401  (the recorder's and tools' name)
 from quad_common.topics import BY_NAME, LOCKSTEP_QOS, QosSpec
 
@@ -94,31 +95,9 @@ def qos_from_offered(profiles, default: QosSpec = LOCKSTEP_QOS) -> QosSpec:
     )
 
 
-def _typestore():
-    """The rosbags type store of Jazzy (its RIHS01 hashes equal those of the installed interfaces)."""
-    from rosbags.typesys import Stores, get_typestore
-
-    return get_typestore(Stores.ROS2_JAZZY)
-
-
-def _register_installed_type(store, type_name: str) -> None:
-    """Add ``type_name`` from the installed ``share/<pkg>/msg/<Type>.msg`` if rosbags lacks it.
-
-    Its dependencies must already be known to the store (true for anything built on common_interfaces).
-    """
-    from rosbags.typesys import get_types_from_msg
-
-    pkg, _, name = type_name.split("/")
-    path = None
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        path = Path(get_package_share_directory(pkg)) / "msg" / f"{name}.msg"
-    except Exception:
-        pass
-    if path is None or not path.is_file():
-        raise KeyError(f"message type {type_name} is neither in the rosbags Jazzy store nor installed")
-    store.register(get_types_from_msg(path.read_text(), type_name))
+# One type store and one schema text for the recorder and the live bridge (quad_common.schemas).
+_typestore = schemas.typestore
+_register_installed_type = schemas.register_installed_type
 
 
 class BagWriter:
@@ -183,7 +162,7 @@ class BagWriter:
 
     def write_stamped(self, topic: str, data: bytes | memoryview) -> int:
         """:meth:`write_raw` with the message's own stamp as log time; returns that log time."""
-        log_time = stamp_ns_from_cdr(data)
+        log_time = stamp_ns_from_cdr(data, self._connections[topic].msgtype)
         self.write_raw(topic, log_time, data)
         return log_time
 

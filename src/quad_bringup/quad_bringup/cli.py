@@ -22,6 +22,7 @@ from quad_bringup.bag_cli import add_commands as add_bag_commands
 from quad_bringup.compare import add_commands as add_compare_commands
 from quad_bringup.faults import add_commands as add_fault_commands
 from quad_bringup.graph_config import SCHEMES, active_controllers, load_run_config
+from quad_bringup.live import add_live_options
 from quad_bringup.metrics import compute_metrics, metrics_table
 from quad_bringup.param_tool import add_commands as add_param_commands
 from quad_bringup.run_files import write_json
@@ -114,6 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--network", action="store_true",
                      help="let DDS discovery leave this machine (default: loopback only)")
     run.add_argument("--quiet", action="store_true", help="no progress line")
+    add_live_options(run)
     add_bag_commands(sub)
     add_param_commands(sub)
     add_compare_commands(sub)
@@ -131,6 +133,9 @@ def main(argv=None) -> int:
                 # An override like any other, so params.yaml states the duration the run used.
                 args.set = [*args.set, f"plant.duration_s={args.duration!r}"]
             if args.in_process:
+                if args.live:
+                    raise ParameterError("--live", "serves a graph run's topics; --in-process has none",
+                                         source="the command line")
                 return run_in_process(args)
             from quad_bringup.graph_run import run_graph
 

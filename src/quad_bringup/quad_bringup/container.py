@@ -50,6 +50,7 @@ COMPONENTS = {
     "position_controller": "quad_position_ctrl.position_node:PositionNode",
     "disturbance_observer": "quad_observer.observer_node:ObserverNode",
     "attitude_controller": "quad_attitude_ctrl.attitude_node:AttitudeNode",
+    "scene": "quad_viz.scene_node:SceneNode",
 }
 EXIT_CALLBACK_ERROR = 1
 
@@ -60,13 +61,16 @@ def component_class(name: str):
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=sys.argv if argv is None else argv, signal_handler_options=SignalHandlerOptions.NO)
+    argv = sys.argv if argv is None else argv
+    # --live (before --ros-args): the live bridge as one more component (quad_viz.bridge, quad_bringup.live).
+    live = "--live" in argv[:argv.index("--ros-args")] if "--ros-args" in argv else "--live" in argv
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = _StopRequest()
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
     from rclpy.experimental import EventsExecutor
 
-    recorder = None
+    recorder = bridge = None
     nodes: list = []
     code = EXIT_OK
     error = None
@@ -84,9 +88,19 @@ def main(argv: list[str] | None = None) -> int:
             except ParameterError as err:
                 print(f"container: {cls.__name__}: parameter error: {err}", file=sys.stderr, flush=True)
                 return EXIT_PARAMETERS
+        if live:
+            from quad_viz.bridge import LiveBridge
+
+            plant = nodes[0]
+            try:  # never on sim time: its clock's /clock subscription would count in the handshake
+                bridge = LiveBridge(graph_started=lambda: plant.started,
+                                    parameter_overrides=[Parameter("use_sim_time", value=False)])
+            except ParameterError as err:
+                print(f"container: live bridge: {err}", file=sys.stderr, flush=True)
+                return EXIT_PARAMETERS
         executor = EventsExecutor()
         executor.add_node(recorder)
-        for node in nodes:
+        for node in nodes + ([bridge] if bridge is not None else []):
             executor.add_node(node)
         recorder.write_ready_file()
         recorder.get_logger().info(f"composed {len(nodes) + 1} nodes: recorder, {', '.join(COMPONENTS)}")
@@ -105,6 +119,9 @@ def main(argv: list[str] | None = None) -> int:
         except Exception:
             error = (error + "\n" if error else "") + traceback.format_exc()
             recorder.get_logger().error(error)
+        if bridge is not None:
+            executor.remove_node(bridge)
+            bridge.write_summary()
         for node in nodes:
             if node.exit_code != EXIT_OK:
                 node.get_logger().error(f"{node.status}: {node.status_detail}")
@@ -118,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
                 code = code or EXIT_CALLBACK_ERROR
         if executor is not None:
             executor.shutdown()
-        for node in nodes:
+        for node in nodes + ([bridge] if bridge is not None else []):
             node.destroy_node()
         if recorder is not None:
             recorder.destroy_node()

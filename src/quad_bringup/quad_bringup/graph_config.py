@@ -28,6 +28,7 @@ from quad_observer.params import FDO_SCHEMA
 from quad_plant.params import PLANT_SCHEMA
 from quad_position_ctrl.params import POSITION_SCHEMA
 from quad_reference.params import REFERENCE_SCHEMA
+from quad_viz.params import SCENE_SCHEMA
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 CONFIG_DIR = PACKAGE_DIR.parent / "config"
@@ -41,6 +42,9 @@ class NodeSpec:
     executable: str  # console entry point
     config_file: str  # its own file in CONFIG_DIR (besides common.yaml)
     schema: ParamSchema  # its own parameters (the shared model/timing come on top)
+    # Another node whose own values this node also receives, copied after validation (the scene draws the
+    # reference node's trajectory ahead); they are set on that node, never on this one.
+    borrows: str | None = None
 
     @property
     def full_schema(self) -> ParamSchema:
@@ -54,6 +58,7 @@ NODES: tuple[NodeSpec, ...] = (
     NodeSpec("position_controller", "position_node", "position.yaml", POSITION_SCHEMA),
     NodeSpec("disturbance_observer", "observer_node", "observer.yaml", FDO_SCHEMA),
     NodeSpec("attitude_controller", "attitude_node", "attitude.yaml", ATTITUDE_SCHEMA),
+    NodeSpec("scene", "scene_node", "scene.yaml", SCENE_SCHEMA, borrows="reference"),
 )
 NODE_BY_NAME = {n.name: n for n in NODES}
 
@@ -169,6 +174,10 @@ def load_run_config(scenario: str | None = "paper", overrides: list[str] = (),
             changed[param] = value
             values[target] = spec.full_schema.validate(changed, node=target, source="the command line (--set)")
     _check_shared_agree(values)
+    for spec in NODES:
+        if spec.borrows:
+            lender = NODE_BY_NAME[spec.borrows]
+            values[spec.name] = {**values[spec.name], **{n: values[lender.name][n] for n in lender.schema.names}}
     return RunConfig(values, files)
 
 

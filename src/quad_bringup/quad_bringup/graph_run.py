@@ -37,6 +37,7 @@ from quad_bringup.cli import make_run_dir
 from quad_bringup.dds import allocate_domain_id, graph_environment
 from quad_bringup.graph_config import NODES, active_controllers, load_run_config
 from quad_bringup.launcher import ProcessGroup
+from quad_bringup.live import LiveRun
 from quad_bringup.metrics import compute_metrics, metrics_table
 from quad_bringup.recorder_node import read_summary, wait_until_ready
 from quad_bringup.run_files import read_json, write_json
@@ -51,6 +52,7 @@ MODULES = {
     "position_controller": "quad_position_ctrl.position_node",
     "disturbance_observer": "quad_observer.observer_node",
     "attitude_controller": "quad_attitude_ctrl.attitude_node",
+    "scene": "quad_viz.scene_node",
 }
 GRAPH_NODES = [spec.name for spec in NODES] + ["recorder"]
 CONTAINER = "container"  # the process name of a composed run (``quad run --compose``)
@@ -71,6 +73,7 @@ def run_graph(args) -> int:
     config = load_run_config(args.scenario, args.set, scheme=args.scheme)
     mode = "realtime" if getattr(args, "realtime", False) else "lockstep"
     compose = getattr(args, "compose", False)
+    live = LiveRun.from_args(args)  # --live: the port is checked before anything starts
     run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
     params_file = write_node_parameters(config, run_dir, mode)
     plant_values = config.node("plant")
@@ -87,10 +90,15 @@ def run_graph(args) -> int:
         write_json(run_dir / "run.json", run_info)
         if compose:
             # Every node and the recorder in one process (quad_bringup.container), same topics.
-            first = group.start(CONTAINER, [python, "-m", "quad_bringup.container", "--ros-args", "--params-file",
-                                            str(params_file), "-p", f"recorder:output_dir:={run_dir / 'bag'}"],
-                                env=env)
+            before, after = live.container_args() if live else ([], [])
+            first = group.start(CONTAINER, [python, "-m", "quad_bringup.container", *before, "--ros-args",
+                                            "--params-file", str(params_file), "-p",
+                                            f"recorder:output_dir:={run_dir / 'bag'}", *after], env=env)
+            if live:
+                live.attach(group.log_path(CONTAINER), lambda: first.poll() is None)
         else:
+            if live:
+                live.start(run_dir / "logs", env)
             first = group.start("recorder", [python, "-m", "quad_bringup.recorder_node", "--ros-args",
                                              "-p", f"output_dir:={run_dir / 'bag'}"], env=env)
         try:
@@ -100,6 +108,10 @@ def run_graph(args) -> int:
             print(f"quad: {'container' if compose else 'recorder'} did not start: {err}\n"
                   f"{group.describe_failures()}", file=sys.stderr)
             return 5
+        if live and not live.wait():
+            group.stop()
+            live.finish(run_dir)
+            return 2
         if not compose:
             for spec in NODES:
                 group.start(spec.name, [python, "-m", MODULES[spec.name], "--ros-args", "--params-file",
@@ -109,7 +121,8 @@ def run_graph(args) -> int:
         deaths: list[dict] = []
         try:
             status, detail, tick_start = _supervise(group, run_dir, duration, args.quiet, deaths,
-                                                    _failsafe_budget_s(plant_values))
+                                                    _failsafe_budget_s(plant_values),
+                                                    on_started=live.release if live else None)
         except KeyboardInterrupt:
             status, detail = "interrupted", "Ctrl-C"
             print("\nquad: interrupted; stopping the graph cleanly", file=sys.stderr)
@@ -119,6 +132,8 @@ def run_graph(args) -> int:
             # Plant and controllers first; the recorder last, so it drains what is still in flight.
             group.stop(names=[s.name for s in NODES])
             group.stop(names=["recorder"], grace_s=10.0)
+        if live:
+            live.finish(run_dir)
         exit_codes = {name: group.returncode(name) for name in group.names}
         write_json(run_dir / "run.json", {**run_info, "finished": True})
     wall_total = time.monotonic() - wall_start
@@ -144,9 +159,9 @@ def describe_exit(code: int) -> str:
 
 
 def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool, deaths: list[dict],
-               failsafe_budget_s: float = 0.0):
+               failsafe_budget_s: float = 0.0, on_started=None):
     """Wait for the plant to end the run; watch for processes that die (recorded into ``deaths``).
-    Returns (status, detail, t_start)."""
+    ``on_started()`` is called once the plant ticks. Returns (status, detail, t_start)."""
     nodes_dir = run_dir / "nodes"
     last_print = 0.0
     tick_start = None
@@ -183,6 +198,8 @@ def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool,
                     f"{run_dir / 'bag'}", tick_start)
         if not plant_ticking:
             plant_ticking = bool(_log_lines(plant_log, "started:"))
+            if plant_ticking and on_started is not None:
+                on_started()
         others = {n: c for n, c in exited.items() if n != "plant"}
         if others:
             name, code = next(iter(others.items()))

@@ -116,16 +116,17 @@ class Recorder(Node):
         for topic in self.topics:
             self.bag.add_topic(topic.name, topic.type_name, topic.qos)
             self.create_subscription(message_class(topic.type_name), topic.name,
-                                     self._callback_for(topic.name), subscription_qos(topic), raw=True)
+                                     self._callback_for(topic.name, topic.type_name), subscription_qos(topic),
+                                     raw=True)
         self.get_logger().info(f"recording {len(self.topics)} topics into {self.output_dir}")
 
-    def _callback_for(self, topic: str):
+    def _callback_for(self, topic: str, type_name: str):
         write_raw = self.bag.write_raw
         last = [-1]  # log time of the previous message on this topic
 
         def on_message(data: bytes) -> None:
             try:
-                log_time = stamp_ns_from_cdr(data)
+                log_time = stamp_ns_from_cdr(data, type_name)
             except ValueError as e:
                 # Not writable with a meaningful log time; counted, reported, never fatal.
                 if topic not in self.rejected:

@@ -89,17 +89,25 @@ class _Reader:
 
 
 _STAMP = {True: struct.Struct("<iI"), False: struct.Struct(">iI")}
+_COUNT = {True: struct.Struct("<I"), False: struct.Struct(">I")}
+#: Types of quad_common.topics whose first member is not a Header or a Time: their stamp is the first
+#: element's header stamp, after the sequence count (4 bytes, so the Time that follows needs no padding).
+STAMP_IN_FIRST_ELEMENT = frozenset({"visualization_msgs/msg/MarkerArray"})
 
 
-def stamp_ns(data) -> int:
-    """The header stamp of any message whose first member is a Header or a Time (every type of
-    ``quad_common.topics``), in nanoseconds. A negative stamp is refused: it cannot be a log time.
+def stamp_ns(data, type_name: str | None = None) -> int:
+    """The header stamp of a message of ``type_name`` (of every type of ``quad_common.topics``: a Header or a
+    Time first, or for :data:`STAMP_IN_FIRST_ELEMENT` its first element's), in nanoseconds. A negative
+    stamp is refused: it cannot be a log time; so is a MarkerArray without markers: it has none.
     (The recorder calls this for every message: hence a direct path, not a :class:`_Reader`.)"""
-    encapsulation = _ENCAPSULATIONS.get(data[1]) if len(data) >= 12 and data[0] == 0 else None
+    offset = 8 if type_name in STAMP_IN_FIRST_ELEMENT else 4
+    encapsulation = _ENCAPSULATIONS.get(data[1]) if len(data) >= offset + 8 and data[0] == 0 else None
     if encapsulation is None:
         _Reader(data, "stamped message")  # raises, naming the encapsulation
         raise CdrError(f"stamped message of {len(data)} bytes is too short for a stamp")
-    sec, nanosec = _STAMP[encapsulation[0]].unpack_from(data, 4)
+    if offset == 8 and _COUNT[encapsulation[0]].unpack_from(data, 4)[0] == 0:
+        raise CdrError(f"{type_name} without elements carries no stamp")
+    sec, nanosec = _STAMP[encapsulation[0]].unpack_from(data, offset)
     if sec < 0 or nanosec >= NS:
         raise CdrError(f"stamp {sec} s {nanosec} ns is not a valid log time")
     return sec * NS + nanosec

@@ -54,7 +54,7 @@ GRAPH_MODES = ("lockstep", "realtime")
 #: the default 5 s); the plant's failsafe deadline must be longer (quad_plant.params).
 STALL_REPORT_FRACTION = 0.2
 GRAPH_NODE_NAMES = ("plant", "reference", "altitude_controller", "position_controller", "disturbance_observer",
-                    "attitude_controller", "recorder")
+                    "attitude_controller", "scene", "recorder")
 
 GRAPH_SCHEMA = ParamSchema(
     (

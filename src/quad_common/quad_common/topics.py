@@ -32,7 +32,7 @@ class Topic:
     type_name: str  # ROS 2 interface name, e.g. "nav_msgs/msg/Odometry"
     publisher: str  # node name
     subscribers: tuple[str, ...]
-    rate: str  # "tick" (inner rate), "outer" (outer rate) or "event"
+    rate: str  # "tick" (inner rate), "outer" (outer rate), "scene" (scene.rate_hz of simulation time) or "event"
     content: str
     qos: QosSpec = QosSpec()
 
@@ -47,18 +47,18 @@ ODOM = Topic("/quad/odom", "nav_msgs/msg/Odometry", "plant",
              ("disturbance_observer", "attitude_controller", "recorder"), "tick",
              "pose in world (ENU), twist in base_link (FLU): body velocity and body rates")
 ODOM_OUTER = Topic("/quad/odom_outer", "nav_msgs/msg/Odometry", "plant",
-                   ("reference", "altitude_controller", "position_controller", "recorder"), "outer",
+                   ("reference", "altitude_controller", "position_controller", "scene", "recorder"), "outer",
                    "the same odometry, decimated to the outer-loop ticks so outer nodes sleep in between")
 IMU = Topic("/quad/imu", "sensor_msgs/msg/Imu", "plant", ("recorder",), "tick",
             "orientation, body rates and specific force (body frame)")
 REFERENCE = Topic("/quad/reference", "trajectory_msgs/msg/MultiDOFJointTrajectory", "reference",
-                  ("altitude_controller", "position_controller", "attitude_controller", "recorder"), "outer",
+                  ("altitude_controller", "position_controller", "attitude_controller", "scene", "recorder"), "outer",
                   "x_d, y_d, z_d, psi_d with first and second derivatives, one point per inner tick "
                   "of the coming outer period")
 ACCEL_Z = Topic("/quad/cmd/accel_z", "geometry_msgs/msg/AccelStamped", "altitude_controller",
-                ("attitude_controller", "recorder"), "outer", "Vz (linear.z) [m/s^2]")
+                ("attitude_controller", "scene", "recorder"), "outer", "Vz (linear.z) [m/s^2]")
 ACCEL_XY = Topic("/quad/cmd/accel_xy", "geometry_msgs/msg/AccelStamped", "position_controller",
-                 ("attitude_controller", "recorder"), "outer", "Vx, Vy (linear.x, linear.y) [m/s^2]")
+                 ("attitude_controller", "scene", "recorder"), "outer", "Vx, Vy (linear.x, linear.y) [m/s^2]")
 DISTURBANCE_ESTIMATE = Topic("/quad/disturbance_estimate", "geometry_msgs/msg/Vector3Stamped",
                              "disturbance_observer", ("attitude_controller", "recorder"), "tick",
                              "estimate mu1 of (D_phi, D_theta, D_psi) [rad/s^2]")
@@ -73,8 +73,18 @@ DISTURBANCE = Topic("/quad/disturbance", "geometry_msgs/msg/WrenchStamped", "pla
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "*", ("plant", "recorder"), "event",
                     "per node: ready (the plant starts once all are), faults, exit status")
 
+# The 3D scene (quad_viz): drawn from the outer-tick topics above at scene.rate_hz of simulation time, so that
+# a bag shows the same picture in Foxglove as a live run. tf2_msgs/TFMessage on /tf is not on PyPI, so the
+# frames go out as a TransformStamped, which Foxglove's 3D panel takes as a transform too.
+SCENE = Topic("/quad/scene", "visualization_msgs/msg/MarkerArray", "scene", ("recorder",), "scene",
+              "vehicle (body, rotor arms, rotors in base_link), trail, reference path behind and ahead, reference "
+              "point, commanded thrust m (Vx, Vy, Vz + g) as an arrow (world)")
+SCENE_TRANSFORM = Topic("/quad/transform", "geometry_msgs/msg/TransformStamped", "scene", ("recorder",), "scene",
+                        "world -> base_link: the vehicle's pose at the scene's stamp")
+
 ALL_TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, ODOM_OUTER, IMU, REFERENCE, ACCEL_Z, ACCEL_XY,
-                                 DISTURBANCE_ESTIMATE, ATTITUDE_SETPOINT, WRENCH, DISTURBANCE, DIAGNOSTICS)
+                                 DISTURBANCE_ESTIMATE, ATTITUDE_SETPOINT, WRENCH, DISTURBANCE, DIAGNOSTICS,
+                                 SCENE, SCENE_TRANSFORM)
 BY_NAME = {t.name: t for t in ALL_TOPICS}
 
 

@@ -1,0 +1,25 @@
+"""Packaging of quad_viz: an ament_python package, built by colcon or installed by pip."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'quad_viz'
+
+setup(
+    name=package_name,
+    version='0.1.0',  # keep equal to package.xml (tests/test_packaging.py checks)
+    packages=find_packages(exclude=['test', 'test.*']),
+    data_files=[
+        # The ament index marker and the manifest make the package findable by ament_index_python.
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        # The Foxglove layout, for users of an installed workspace.
+        ('share/' + package_name + '/layouts', sorted(glob('layouts/*.json'))),
+    ],
+    zip_safe=True,
+    entry_points={'console_scripts': [
+        'scene_node = quad_viz.scene_node:main',
+        'live_bridge = quad_viz.bridge:main',
+    ]},
+)
