@@ -106,7 +106,7 @@ def cmd_replay(args) -> int:
                     "--exclude-topics": args.exclude_topics, "--remap": args.remap,
                     "--start-offset": args.start_offset, "--start-paused": args.start_paused,
                     "--clock": args.clock is not None, "--wait-for-subscribers": args.wait_for_subscribers,
-                    "--domain-id": args.domain_id is not None}
+                    "--domain-id": args.domain_id is not None, "--live": args.live}
         given = [name for name, value in playback.items() if value]
         if given:
             return _fail(ValueError(f"{', '.join(given)}: playback options do not apply with --check (it feeds the "
@@ -117,19 +117,23 @@ def cmd_replay(args) -> int:
 
     if args.set:
         return _fail(ValueError("--set only applies with --check (a replay sends recorded messages unchanged)"))
+    from quad_bringup.live import serving, settings_from_args
+
     options = PlayOptions(rate=args.rate, loop=args.loop, topics=args.topics, exclude_topics=args.exclude_topics,
                           remap=args.remap, start_offset_s=args.start_offset, start_paused=args.start_paused,
                           clock_hz=args.clock, wait_for_subscribers=args.wait_for_subscribers,
                           keyboard=not args.disable_keyboard_controls)
     try:
+        live = settings_from_args(args, hold=False)  # --live: the port is checked before anything starts
         player = Player(load_recording(args.path), options, log=lambda text: print(text, file=sys.stderr, flush=True))
         if args.domain_id is not None:
             from quad_bringup.dds import applied_environment, graph_environment
 
-            with applied_environment(graph_environment(args.domain_id)):
+            with applied_environment(graph_environment(args.domain_id)), serving(live):
                 report = player.run()
         else:
-            report = player.run()
+            with serving(live):
+                report = player.run()
     except (BagError, ValueError) as err:
         return _fail(err)
     print(format_report(report))
@@ -138,6 +142,8 @@ def cmd_replay(args) -> int:
 
 def add_commands(subparsers) -> None:
     """Register ``bag`` (info, export, recover), ``plot`` and ``replay`` on ``quad``'s subparsers."""
+    from quad_bringup.live import add_live_options
+
     bag = subparsers.add_parser("bag", help="inspect, export and recover recorded bags",
                                 description="Inspect, export and recover recorded runs (rosbag2 layout, MCAP).")
     verbs = bag.add_subparsers(dest="bag_command", required=True, metavar="{info,export,recover}")
@@ -195,6 +201,7 @@ def add_commands(subparsers) -> None:
     replay.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
                         help="before the first message, wait (up to 30 s) until every topic has N subscribers")
     replay.add_argument("--disable-keyboard-controls", action="store_true", help="no space-to-pause on a terminal")
+    add_live_options(replay)
     replay.add_argument("--domain-id", type=int, default=None, metavar="ID",
                         help="DDS domain ID with the loopback-only profile (default: the environment's "
                              "ROS_DOMAIN_ID and DDS settings)")

@@ -108,7 +108,7 @@ def run_graph(args) -> int:
             print(f"quad: {'container' if compose else 'recorder'} did not start: {err}\n"
                   f"{group.describe_failures()}", file=sys.stderr)
             return 5
-        if live and not live.wait():
+        if live and not live.wait(run_dir):
             group.stop()
             live.finish(run_dir)
             return 2

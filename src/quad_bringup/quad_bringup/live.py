@@ -15,10 +15,13 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import signal
 import socket
 import sys
+import tempfile
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,6 +33,10 @@ LOCALHOST, ANY_ADDRESS = "127.0.0.1", "0.0.0.0"
 PROCESS = "live_bridge"
 _LISTENING = re.compile(r"live: listening on (ws://\S+)")
 _SUMMARY = re.compile(r"live: summary (\{.*\})\s*$")
+
+
+class LiveError(ValueError):
+    """The live bridge did not come up (its process exited: a port taken since the check, say)."""
 
 
 def add_live_options(parser) -> None:
@@ -142,18 +149,21 @@ class LiveBridgeProcess:
     def wait_listening(self, timeout_s: float = 30.0) -> str:
         return wait_listening(self.log, lambda: self.popen.poll() is None, timeout_s)
 
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
     def release(self) -> None:
         """Let it subscribe (the graph runs)."""
         if self.popen.poll() is None:
             os.kill(self.popen.pid, signal.SIGUSR1)
 
-    def stop(self) -> dict | None:
-        """Stop it (SIGINT, a short grace); its summary, or None if it wrote none."""
+    def stop(self) -> dict:
+        """Stop it (SIGINT, a short grace); its summary and return code (an ``error`` if it logged no summary:
+        it died)."""
         self.group.stop(grace_s=3.0)
-        summary = read_summary(self.log)
-        if summary is not None:
-            summary["returncode"] = self.popen.returncode
-        return summary
+        summary = read_summary(self.log) or {"error": f"the bridge logged no summary ({self.log})"}
+        return {**summary, "returncode": self.popen.returncode}
 
 
 class LiveRun:
@@ -164,6 +174,7 @@ class LiveRun:
         self.settings, self.compose = settings, compose
         self.process: LiveBridgeProcess | None = None
         self.log: Path | None = None
+        self.pid: int | None = None  # of its process (None: in the container)
         self._alive = None
 
     @classmethod
@@ -178,18 +189,23 @@ class LiveRun:
         """A process of its own (before the graph's, so that its start-up is not the graph's time)."""
         self.process = LiveBridgeProcess(self.settings, log_dir, env)
         self.log, self._alive = self.process.log, lambda: self.process.popen.poll() is None
+        self.pid = self.process.pid
 
     def attach(self, log: Path, alive) -> None:
         """The container's component: it logs into the container's log."""
         self.log, self._alive = log, alive
 
-    def wait(self) -> bool:
-        """Wait until it listens and print its URL; False (and why, on stderr) if it did not start."""
+    def wait(self, run_dir: Path) -> bool:
+        """Wait until it listens, print its URL and put it (and the pid) into ``live.json``; False (and
+        why, on stderr) if it did not start."""
+        from quad_bringup.run_files import write_json
+
         try:
             url = wait_listening(self.log, self._alive)
         except RuntimeError as err:
             print(f"quad: the live bridge did not start: {err}", file=sys.stderr)
             return False
+        write_json(run_dir / "live.json", {"url": url, "pid": self.pid})
         announce(url)
         return True
 
@@ -201,5 +217,29 @@ class LiveRun:
         """Stop it (after the graph) and write ``live.json``."""
         from quad_bringup.run_files import write_json
 
-        summary = self.process.stop() if self.process is not None else read_summary(self.log)
-        write_json(run_dir / "live.json", summary or {"error": f"the bridge logged no summary ({self.log})"})
+        if self.process is not None:
+            summary = self.process.stop()
+        else:
+            summary = read_summary(self.log) or {"error": f"the bridge logged no summary ({self.log})"}
+        write_json(run_dir / "live.json", summary)
+
+
+@contextmanager
+def serving(settings: LiveSettings | None):
+    """The bridge beside a replay (``quad replay --live``), in this process's DDS environment: yields its URL
+    (printed), stops it at the end. Nothing without settings. Raises LiveError if it does not come up."""
+    if settings is None:
+        yield None
+        return
+    log_dir = Path(tempfile.mkdtemp(prefix="quad-live-"))
+    process = LiveBridgeProcess(settings, log_dir)
+    try:
+        try:
+            url = process.wait_listening()
+        except RuntimeError as err:
+            raise LiveError(f"the live bridge did not start: {err}") from None
+        announce(url)
+        yield url
+    finally:
+        process.stop()
+    shutil.rmtree(log_dir, ignore_errors=True)  # kept when it failed: the error names the log
