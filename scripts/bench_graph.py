@@ -16,12 +16,17 @@ Prints figures; asserts nothing.
     set; the ratio graph ticks/s / chain ticks/s is how close the graph gets to it;
 (e) total resident memory of the graph's processes: the sum of VmRSS (/proc/<pid>/status) over the
     node processes (and Pss from smaps_rollup, which does not count shared pages once per process),
-    sampled in the middle of the tick phase, multi-process against composed.
+    sampled in the middle of the tick phase, multi-process against composed;
+(f) the live bridge: the same run without and with ``--live`` and one connected client (a process of its own,
+    subscribed to the topics of the shipped Foxglove layout), in alternating pairs (``--live-pairs``): the
+    real-time factor of each, and the live latency, the wall time from the plant's publish of an
+    /quad/odom_outer message (its DDS source timestamp, seen by a best-effort probe in the client's
+    process that subscribes once the plant ticks) to the client's receipt of it over the WebSocket.
 
 The CPU column is the CPU time the run's child processes used (getrusage RUSAGE_CHILDREN), per tick:
 on a shared, noisy machine wall times move with the load and CPU times much less.
 
-    .venv/bin/python scripts/bench_graph.py [--duration 15] [--skip-1khz]
+    .venv/bin/python scripts/bench_graph.py [--duration 15] [--skip-1khz] [--live-pairs 3] [--live-only]
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ import json
 import os
 import resource
 import shutil
+import subprocess
 import sys
 import tempfile
 import threading
@@ -347,48 +353,85 @@ def run_chain(work_dir: Path, ticks: int, outer_every: int = OUTER_EVERY_DEFAULT
 
 
 # --------------------------------------------------------------------------------------------------
+# (f) The live bridge: a client of its own (this script with --live-client) against a run with --live
+
+
+def live_client_main(url: str, run_dir: Path, out: Path) -> int:
+    """Subscribe over the WebSocket to the layout's topics at once; once the plant ticks, also subscribe over
+    DDS (best-effort, as the bridge does) to /quad/odom_outer for the source timestamps; write what was seen."""
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from quad_bringup.param_tool import join_run_domain
+    from quad_common import cdr
+    from quad_common.node_support import message_class
+    from quad_common.topics import BY_NAME, ODOM_OUTER
+    from quad_viz import layout
+    from quad_viz.client import BackgroundClient
+
+    topics = [t for t in layout.topic_types() if t in BY_NAME]
+    client = BackgroundClient(url, topics).start()
+    plant_log = run_dir / "logs" / "plant.log"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (plant_log.exists() and "started:" in plant_log.read_text()):
+        time.sleep(0.02)
+    join_run_domain(str(run_dir))
+    rclpy.init(args=["live_probe"])
+    node = rclpy.create_node("live_latency_probe")
+    published: dict[int, int] = {}  # stamp -> the plant's source timestamp (wall clock, ns)
+
+    def on_odom(data, info) -> None:
+        published[cdr.stamp_ns(data)] = info["source_timestamp"]
+
+    node.create_subscription(message_class(ODOM_OUTER.type_name), ODOM_OUTER.name, on_odom,
+                             QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, depth=10), raw=True)
+    while not client.session.closed_by_server and client.session.error is None and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    session = client.stop()
+    node.destroy_node()
+    rclpy.try_shutdown()
+    latencies = [(m.wall_ns - published[m.log_time_ns]) * 1e-6 for m in session.of(ODOM_OUTER.name)
+                 if m.log_time_ns in published]
+    out.write_text(json.dumps({"latency_ms": latencies, "messages": len(session.messages),
+                               "topics": topics, "error": session.error}))
+    return 0
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def run_live(label: str, runs_dir: Path, duration: float) -> dict:
+    """One run with --live and the client process; the run's figures plus the client's."""
+    port = free_port()
+    run_id = label.replace(" ", "-")
+    out = runs_dir / f"{run_id}-client.json"
+    client = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--live-client", f"ws://127.0.0.1:{port}",
+                               "--run-dir", str(runs_dir / run_id), "--client-out", str(out)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        result = run_graph(label, runs_dir, duration, ["--live", "--live-port", str(port)])
+        client.wait(timeout=60)
+    finally:
+        if client.poll() is None:
+            client.kill()
+            client.wait()
+    seen = json.loads(out.read_text()) if out.exists() else {"latency_ms": [], "messages": 0, "error": "no output"}
+    return result | {"client": seen}
+
+
+# --------------------------------------------------------------------------------------------------
 
 
 def _f(value, fmt: str) -> str:
     return "-" if value is None else format(value, fmt)
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--duration", type=float, default=15.0, help="simulated seconds per graph run (default 15)")
-    parser.add_argument("--skip-1khz", action="store_true", help="skip (b), the 1 kHz inner-rate run")
-    parser.add_argument("--keep", metavar="DIR", default=None,
-                        help="keep the run directories in DIR (default: a temporary directory, removed)")
-    parser.add_argument("--chain-node", help=argparse.SUPPRESS)
-    parser.add_argument("--ticks", type=int, help=argparse.SUPPRESS)
-    parser.add_argument("--outer-every", type=int, default=OUTER_EVERY_DEFAULT, help=argparse.SUPPRESS)
-    parser.add_argument("--sync-dir", help=argparse.SUPPRESS)
-    args = parser.parse_args(argv)
-    if args.chain_node:
-        return chain_node_main(args.chain_node, args.ticks, args.outer_every, Path(args.sync_dir))
-
-    work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench-graph-"))
-    work.mkdir(parents=True, exist_ok=True)
-    print(f"nproc {len(os.sched_getaffinity(0))}, load average {os.getloadavg()[0]:.2f} at start; "
-          f"paper scenario, {args.duration:g} s simulated per graph run; runs in {work}")
-    try:
-        runs = []
-        plan = [("(a) multi-process 500 Hz", []),
-                ("(b) multi-process 1 kHz", ["--set", "/**.timing.inner_rate_hz=1000"]),
-                ("(c) composed 500 Hz", ["--compose"])]
-        for label, extra in plan:
-            if args.skip_1khz and "1 kHz" in label:
-                continue
-            print(f"running {label} ...", file=sys.stderr, flush=True)
-            runs.append(run_graph(label.split(" ", 1)[1], work, args.duration, extra) | {"key": label[:3]})
-        ticks = int(round(args.duration * 500.0))
-        print("running (d) bare chain ...", file=sys.stderr, flush=True)
-        chain = run_chain(work, ticks)
-        load_end = os.getloadavg()[0]
-    finally:
-        if not args.keep:
-            shutil.rmtree(work, ignore_errors=True)
-
+def print_graph_table(runs: list[dict], chain: dict) -> None:
     chain_tps = chain["ticks"] / chain["tick_wall_s"] if chain["tick_wall_s"] else None
     print()
     print("| run | status | ticks | tick phase [s] | RTF | ticks/s | wall incl. start-up [s] | CPU/tick [ms] "
@@ -419,6 +462,98 @@ def main(argv=None) -> int:
     for r in runs:
         if r["lost_topics"]:
             print(f"  {r['key']} published != recorded: {r['lost_topics']} (recorder ran {r['recorder_wall_s']} s)")
+
+
+def print_live_table(pairs: list[dict]) -> None:
+    import statistics
+
+    print()
+    print("| pair | RTF without --live | RTF with --live and a client | with / without | status (with) "
+          "| client messages "
+          "| latency median [ms] | latency p99 [ms] |")
+    print("|---|---|---|---|---|---|---|---|")
+    ratios, latencies = [], []
+    for i, pair in enumerate(pairs, 1):
+        without, with_live = pair["without"], pair["with"]
+        ratio = with_live["rtf"] / without["rtf"] if with_live["rtf"] and without["rtf"] else None
+        if ratio is not None:
+            ratios.append(ratio)
+        lat = sorted(with_live["client"]["latency_ms"])
+        latencies += lat
+        status = with_live["status"] + ("" if with_live["lost"] == 0 else f", {with_live['lost']} lost")
+        print(f"| {i} | {_f(without['rtf'], '.3f')} | {_f(with_live['rtf'], '.3f')} | {_f(ratio, '.3f')} | {status} "
+              f"| {with_live['client']['messages']} | {_f(statistics.median(lat) if lat else None, '.2f')} "
+              f"| {_f(lat[min(len(lat) - 1, int(0.99 * len(lat)))] if lat else None, '.2f')} |")
+    latencies.sort()
+    if ratios:
+        print(f"RTF with / without --live: median {statistics.median(ratios):.3f}, lowest {min(ratios):.3f} over "
+              f"{len(ratios)} pairs (target >= 0.90)")
+    if latencies:
+        print(f"live latency (plant publish -> client receipt, /quad/odom_outer, {len(latencies)} messages): median "
+              f"{statistics.median(latencies):.2f} ms, p99 {latencies[int(0.99 * (len(latencies) - 1))]:.2f} ms, "
+              f"max {latencies[-1]:.2f} ms")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--duration", type=float, default=15.0, help="simulated seconds per graph run (default 15)")
+    parser.add_argument("--skip-1khz", action="store_true", help="skip (b), the 1 kHz inner-rate run")
+    parser.add_argument("--keep", metavar="DIR", default=None,
+                        help="keep the run directories in DIR (default: a temporary directory, removed)")
+    parser.add_argument("--live-pairs", type=int, default=3,
+                        help="(f): pairs of runs without and with --live and a client (default 3; 0 skips)")
+    parser.add_argument("--live-only", action="store_true", help="run only (f)")
+    parser.add_argument("--live-client", help=argparse.SUPPRESS)
+    parser.add_argument("--run-dir", help=argparse.SUPPRESS)
+    parser.add_argument("--client-out", help=argparse.SUPPRESS)
+    parser.add_argument("--chain-node", help=argparse.SUPPRESS)
+    parser.add_argument("--ticks", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--outer-every", type=int, default=OUTER_EVERY_DEFAULT, help=argparse.SUPPRESS)
+    parser.add_argument("--sync-dir", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.chain_node:
+        return chain_node_main(args.chain_node, args.ticks, args.outer_every, Path(args.sync_dir))
+    if args.live_client:
+        return live_client_main(args.live_client, Path(args.run_dir), Path(args.client_out))
+
+    work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench-graph-"))
+    work.mkdir(parents=True, exist_ok=True)
+    print(f"nproc {len(os.sched_getaffinity(0))}, load average {os.getloadavg()[0]:.2f} at start; "
+          f"paper scenario, {args.duration:g} s simulated per graph run; runs in {work}")
+    try:
+        runs, live_pairs = [], []
+        for i in range(max(args.live_pairs, 0)):
+            # Alternating, and the order flipped every other pair: neither variant always runs first.
+            order = ("without", "with") if i % 2 == 0 else ("with", "without")
+            pair = {}
+            for variant in order:
+                print(f"running (f) pair {i + 1}: {variant} --live ...", file=sys.stderr, flush=True)
+                label = f"live-{i + 1}-{variant}"
+                pair[variant] = (run_live(label, work, args.duration) if variant == "with"
+                                 else run_graph(label, work, args.duration, []))
+            live_pairs.append(pair)
+        plan = [] if args.live_only else [("(a) multi-process 500 Hz", []),
+                ("(b) multi-process 1 kHz", ["--set", "/**.timing.inner_rate_hz=1000"]),
+                ("(c) composed 500 Hz", ["--compose"])]
+        for label, extra in plan:
+            if args.skip_1khz and "1 kHz" in label:
+                continue
+            print(f"running {label} ...", file=sys.stderr, flush=True)
+            runs.append(run_graph(label.split(" ", 1)[1], work, args.duration, extra) | {"key": label[:3]})
+        ticks = int(round(args.duration * 500.0))
+        chain = None
+        if not args.live_only:
+            print("running (d) bare chain ...", file=sys.stderr, flush=True)
+            chain = run_chain(work, ticks)
+        load_end = os.getloadavg()[0]
+    finally:
+        if not args.keep:
+            shutil.rmtree(work, ignore_errors=True)
+
+    if chain is not None:
+        print_graph_table(runs, chain)
+    if live_pairs:
+        print_live_table(live_pairs)
     print(f"load average {load_end:.2f} at the end")
     return 0
 

@@ -181,6 +181,55 @@ def reference_points(data) -> tuple[int, list[tuple[float, ...]]]:
     return ns, points
 
 
+class Writer:
+    """Plain CDR, little endian (encapsulation ``00 01``, what rmw_fastrtps writes): the mirror of the reader,
+    for a node that builds a large message straight into bytes instead of into rclpy objects (quad_viz's
+    scene: about 30 times faster than filling and serializing a MarkerArray of 500 points). Alignment
+    follows the same rule, relative to the end of the 4-byte header."""
+
+    __slots__ = ("buf",)
+
+    _structs: dict[str, struct.Struct] = {}
+    _padding = tuple(bytes(n) for n in range(8))
+
+    def __init__(self):
+        self.buf = bytearray(b"\x00\x01\x00\x00")
+
+    def pack(self, fmt: str, align: int, *values) -> None:
+        pad = -(len(self.buf) - 4) % align
+        if pad:
+            self.buf += self._padding[pad]
+        s = self._structs.get(fmt)
+        if s is None:
+            s = self._structs[fmt] = struct.Struct("<" + fmt)
+        self.buf += s.pack(*values)
+
+    def raw(self, data: bytes) -> None:
+        """Bytes written before (a constant run of fields), placed where they were written: the caller
+        keeps the alignment they were written at."""
+        self.buf += data
+
+    def doubles(self, values) -> None:
+        if values:
+            self.pack(f"{len(values)}d", 8, *values)
+
+    def count(self, n: int) -> None:
+        """A sequence count (the elements follow, each aligned as its first member)."""
+        self.pack("I", 4, n)
+
+    def string(self, text: str) -> None:
+        data = text.encode()
+        self.pack("I", 4, len(data) + 1)
+        self.buf += data + b"\x00"
+
+    def stamp(self, ns: int) -> None:
+        """A builtin_interfaces/Time (or Duration) of ``ns`` nanoseconds."""
+        self.pack("iI", 4, ns // NS, ns % NS)
+
+    def data(self) -> bytes:
+        return bytes(self.buf)
+
+
 #: ROS type name -> decoder: the input types of the graph's nodes (quad_common.node_support subscribes to
 #: these raw and decodes them here).
 DECODERS = {

@@ -12,17 +12,22 @@
   (simulation time) as their log time, so a live plot and a plot of the bag agree. The server announces the
   ``time`` capability and broadcasts the stamps it forwards, as foxglove_bridge does with use_sim_time.
   It offers no client publishing, parameters or services: a client can watch, not command.
-* **A topic is subscribed only while a client is subscribed to it**, raw (bytes, no decoding), best-effort
-  and keep-last(10). A best-effort reader is never waited for: no reliable writer holds samples or blocks
-  for it, and QuadNode.wait_for_delivery does not wait on it. A bridge that stops reading, dies, or loses
-  its client therefore never stops or slows the run.
+* **A topic is subscribed only while a client is subscribed to it**, raw (bytes, no decoding) and
+  best-effort. A best-effort reader is never waited for: no reliable writer holds samples or blocks for it,
+  and QuadNode.wait_for_delivery does not wait on it. A bridge that stops reading, dies, or loses its client
+  therefore never stops or slows the run.
+* **Periodic topics are polled, not called back**: a keep-last(1) reader on a node no executor spins, from
+  which a wall-clock timer (twice ``rate_hz``) takes the newest sample. The bridge's Python then wakes a
+  fixed number of times a second whatever the topic's rate: called back, each of the 500 Hz samples cost
+  about 60 us of the bridge's CPU here (measured: 0.9 s of CPU over a 10 s flight for three 500 Hz
+  topics), on the two cores the lockstep graph runs on. Event topics (/diagnostics) are called back, whole.
 * **Not in the start-up handshake**: a publisher counts its matched subscribers (node_support), so a reader
   of the bridge matched early could stand in for a graph node not yet matched. With ``hold`` the bridge
   creates no subscription until released: ``SIGUSR1`` (the bring-up sends it once the plant has started) or,
   in the container, the plant's ``started`` flag. Clients may connect and subscribe before that; data
   flows from the release on.
 * **At most ``rate_hz`` messages per topic and second of simulation time** (quad_viz.scene.SimRatePacer
-  on the stamps: the same at any real-time factor); event topics (/diagnostics) are sent whole.
+  on the stamps of the polled samples); event topics (/diagnostics) are sent whole.
 * **Bad input**: the server (foxglove-sdk) answers a client's malformed message or a subscription to an
   unknown channel with a status message and keeps the connection; a message on the bus whose stamp does
   not read (quad_common.cdr) is counted and not forwarded.
@@ -53,9 +58,12 @@ from quad_viz.scene import SimRatePacer
 NODE_NAME = "live_bridge"
 LISTENING = "live: listening on "
 SUMMARY = "live: summary "
-#: What the bridge asks of every topic: nothing a writer has to wait for.
-READER_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE,
-                        history=HistoryPolicy.KEEP_LAST, depth=10)
+#: What the bridge asks of every topic: nothing a writer has to wait for. Periodic topics keep only their
+#: newest sample (polled); event topics a few (called back).
+POLLED_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE,
+                        history=HistoryPolicy.KEEP_LAST, depth=1)
+EVENT_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE,
+                       history=HistoryPolicy.KEEP_LAST, depth=10)
 
 
 class _Listener:
@@ -95,7 +103,9 @@ class LiveBridge(Node):
         self._release_requested = threading.Event()
         self._live_requests: deque = deque()
         self._live_clients: dict[str, set[int]] = {}
-        self._live_subscriptions: dict[str, object] = {}
+        self._live_subscriptions: dict[str, object] = {}  # topic -> event subscription, or (polled reader, sink)
+        # The polled readers' node: in this context, in no executor, so no sample ever wakes a callback.
+        self._readers = Node(f"{NODE_NAME}_readers", context=self.context)
         self._live_topics = {t.name: t for t in ALL_TOPICS}
         self._foxglove = foxglove.Context()  # not _context: rclpy.Node has one
         store = schemas.typestore()
@@ -115,7 +125,9 @@ class LiveBridge(Node):
         self.url = f"ws://{address}:{self.server.port}"
         if self.params["hold"] and threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGUSR1, lambda signum, frame: self._release_requested.set())
-        self._live_timer = self.create_timer(0.05, self._service, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._time_pacer = SimRatePacer(self.params["rate_hz"])  # the server's clock, as often as the data
+        period = min(0.05, 0.5 / self.params["rate_hz"])
+        self._live_timer = self.create_timer(period, self._service, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(LISTENING + self.url + (" (holding subscriptions until the graph runs)"
                                                        if not self._live_released else ""))
 
@@ -138,18 +150,35 @@ class LiveBridge(Node):
         for name, clients in self._live_clients.items():
             wanted = bool(clients) and self._live_released
             if wanted and name not in self._live_subscriptions:
-                topic = self._live_topics[name]
-                self._live_subscriptions[name] = self.create_subscription(
-                    message_class(topic.type_name), name, self._forwarder(topic), READER_QOS, raw=True)
+                self._live_subscriptions[name] = self._subscribe(self._live_topics[name])
             elif not wanted and name in self._live_subscriptions:
-                self.destroy_subscription(self._live_subscriptions.pop(name))
+                entry = self._live_subscriptions.pop(name)
+                if isinstance(entry, tuple):
+                    self._readers.destroy_subscription(entry[0])
+                else:
+                    self.destroy_subscription(entry)
+        for entry in self._live_subscriptions.values():
+            if isinstance(entry, tuple):
+                reader, sink = entry
+                taken = reader.handle.take_message(reader.msg_type, True)  # as rclpy.wait_for_message takes
+                if taken is not None:
+                    sink(taken[0])
+
+    def _subscribe(self, topic: Topic):
+        sink = self._forwarder(topic)
+        if topic.rate == "event":
+            return self.create_subscription(message_class(topic.type_name), topic.name, sink, EVENT_QOS, raw=True)
+        reader = self._readers.create_subscription(message_class(topic.type_name), topic.name, lambda _: None,
+                                                   POLLED_QOS, raw=True)
+        return reader, sink
 
     def _forwarder(self, topic: Topic):
+        """The sink of a topic's samples: read the stamp, pace (periodic topics), send."""
         channel = self._live_channels[topic.name]
         pacer = None if topic.rate == "event" else SimRatePacer(self.params["rate_hz"])
-        forwarded, server = self.forwarded, self.server
+        forwarded, server, time_pacer = self.forwarded, self.server, self._time_pacer
 
-        def on_message(data: bytes) -> None:
+        def forward(data: bytes) -> None:
             try:
                 stamp = cdr.stamp_ns(data, topic.type_name)
             except cdr.CdrError:
@@ -159,10 +188,10 @@ class LiveBridge(Node):
                 return
             channel.log(data, log_time=stamp)
             forwarded[topic.name] += 1
-            if pacer is not None:
+            if pacer is not None and time_pacer.due(stamp):
                 server.broadcast_time(stamp)
 
-        return on_message
+        return forward
 
     # What run_node asks of a node ------------------------------------------------------------------------
 
@@ -177,6 +206,10 @@ class LiveBridge(Node):
         """Stop serving and log the summary line."""
         self.server.stop()
         self.get_logger().info(SUMMARY + json.dumps(self.summary(), sort_keys=True))
+
+    def destroy_node(self) -> None:
+        self._readers.destroy_node()
+        super().destroy_node()
 
 
 main = main_for(LiveBridge)

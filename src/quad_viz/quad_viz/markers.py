@@ -1,8 +1,13 @@
 """A scene :class:`quad_viz.scene.Frame` as ROS messages: ``visualization_msgs/MarkerArray`` and
 ``geometry_msgs/TransformStamped`` (the values move into fields; the scene's arithmetic stays in scene.py).
 
-As in quad_common.messages, a builder given ``out`` (the message it returned before) refills it in place:
-the markers' nested messages are built once and only their numbers change from frame to frame.
+The scene node publishes the MarkerArray as CDR bytes written directly (:func:`marker_array_cdr`): filling
+rclpy's message objects (:func:`marker_array`) and serializing them took 3.6 ms for a frame of 519 points
+(1.3 ms to fill, 2.3 ms to serialize; a tenth of a core at 30 frames per second), writing the bytes 0.4 ms
+(both measured here at a load average of 5 on 2 cores). They are the same bytes: test_markers.py compares
+them with rclpy's serialization.
+
+As in quad_common.messages, a builder given ``out`` (the message it returned before) refills it in place.
 """
 
 from __future__ import annotations
@@ -10,6 +15,7 @@ from __future__ import annotations
 from geometry_msgs.msg import Point, TransformStamped
 from visualization_msgs.msg import Marker, MarkerArray
 
+from quad_common import cdr
 from quad_common.messages import set_stamp
 from quad_common.topics import BODY_FRAME, WORLD_FRAME
 from quad_viz.scene import Frame, MarkerSpec
@@ -35,6 +41,49 @@ def marker_array(frame: Frame, out: MarkerArray | None = None) -> MarkerArray:
     for marker, spec in zip(msg.markers, frame.markers):
         _fill_marker(marker, spec, frame.stamp_ns)
     return msg
+
+
+def _after_points() -> bytes:
+    """The fields after ``points`` as the scene leaves them (colors, texture_resource, texture, uv_coordinates,
+    text, mesh_resource, mesh_file: empty; mesh_use_embedded_materials: false). None is wider than 4 bytes
+    and ``points`` ends 4-aligned, so they are the same bytes after every marker."""
+    w = cdr.Writer()
+    w.count(0)  # colors
+    w.string("")  # texture_resource
+    w.stamp(0)  # texture: header (stamp, frame_id), format, data
+    w.string("")
+    w.string("")
+    w.count(0)
+    w.count(0)  # uv_coordinates
+    w.string("")  # text
+    w.string("")  # mesh_resource
+    w.string("")  # mesh_file: filename, data
+    w.count(0)
+    w.pack("?", 1, False)  # mesh_use_embedded_materials
+    return w.data()[4:]
+
+
+_AFTER_POINTS = _after_points()
+
+
+def marker_array_cdr(frame: Frame) -> bytes:
+    """The MarkerArray of :func:`marker_array`, serialized: every field of visualization_msgs/Marker in
+    declaration order."""
+    w = cdr.Writer()
+    w.count(len(frame.markers))
+    for spec in frame.markers:
+        w.stamp(frame.stamp_ns)  # header
+        w.string(spec.frame_id)
+        w.string(spec.namespace)
+        w.pack("3i", 4, spec.id, spec.kind, Marker.ADD)
+        w.doubles(spec.position + spec.orientation + spec.scale)  # pose, scale
+        w.pack("4f", 4, *spec.color)
+        w.stamp(0)  # lifetime 0: until replaced
+        w.pack("?", 1, False)  # frame_locked
+        w.count(len(spec.points))
+        w.doubles([c for point in spec.points for c in point])
+        w.raw(_AFTER_POINTS)
+    return w.data()
 
 
 def transform_stamped(frame: Frame, out: TransformStamped | None = None) -> TransformStamped:

@@ -39,7 +39,7 @@ class SceneNode(QuadNode):
         self.pacer = SimRatePacer(self.params["rate_hz"])
         self.markers_pub = self.publisher(SCENE)
         self.transform_pub = self.publisher(SCENE_TRANSFORM)
-        self._markers_msg = self._transform_msg = None  # refilled every frame
+        self._transform_msg = None  # refilled every frame
         self.gate = TickGate(lambda k: INPUTS, self.on_tick, realtime=not self.lockstep, trigger="odom",
                              step=self.timing.outer_every)
         self.gate_input("odom", ODOM_OUTER)
@@ -67,9 +67,8 @@ class SceneNode(QuadNode):
                                    commanded_thrust(self.model.mass, self.model.gravity, vx, vy, vz),
                                    self.ahead.points(self.timing.tick_time(k)))
         self._transform_msg = markers.transform_stamped(frame, out=self._transform_msg)
-        self._markers_msg = markers.marker_array(frame, out=self._markers_msg)
         self.publish(self.transform_pub, self._transform_msg)
-        self.publish(self.markers_pub, self._markers_msg)
+        self.publish(self.markers_pub, markers.marker_array_cdr(frame))  # bytes: see quad_viz.markers
 
 
 main = main_for(SceneNode)

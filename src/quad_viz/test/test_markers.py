@@ -48,6 +48,13 @@ def test_marker_array_holds_the_frame_and_survives_serialization():
     assert later is msg and later.markers[0].header.stamp.sec == 2
 
 
+def test_the_written_cdr_is_rclpys_serialization_byte_for_byte():
+    frame = _frame()
+    assert markers.marker_array_cdr(frame) == serialize_message(markers.marker_array(frame))
+    empty = scene.Frame(5, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), ())
+    assert markers.marker_array_cdr(empty) == serialize_message(markers.marker_array(empty))
+
+
 def test_transform_is_world_to_base_link_at_the_frame():
     frame = _frame()
     msg = markers.transform_stamped(frame)
