@@ -410,6 +410,7 @@ def run_live(label: str, runs_dir: Path, duration: float) -> dict:
     port = free_port()
     run_id = label.replace(" ", "-")
     out = runs_dir / f"{run_id}-client.json"
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     client = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--live-client", f"ws://127.0.0.1:{port}",
                                "--run-dir", str(runs_dir / run_id), "--client-out", str(out)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -420,8 +421,11 @@ def run_live(label: str, runs_dir: Path, duration: float) -> dict:
         if client.poll() is None:
             client.kill()
             client.wait()
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     seen = json.loads(out.read_text()) if out.exists() else {"latency_ms": [], "messages": 0, "error": "no output"}
-    return result | {"client": seen}
+    # CPU of the run's processes, the bridge's and the client's (all children of this one, reaped by now).
+    cpu_s = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    return result | {"client": seen, "cpu_s": cpu_s}
 
 
 # --------------------------------------------------------------------------------------------------
@@ -468,10 +472,9 @@ def print_live_table(pairs: list[dict]) -> None:
     import statistics
 
     print()
-    print("| pair | RTF without --live | RTF with --live and a client | with / without | status (with) "
-          "| client messages "
-          "| latency median [ms] | latency p99 [ms] |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| pair | RTF without --live | RTF with --live and a client | with / without | CPU/tick without [ms] "
+          "| CPU/tick with [ms] | status (with) | client messages | latency median [ms] | latency p99 [ms] |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     ratios, latencies = [], []
     for i, pair in enumerate(pairs, 1):
         without, with_live = pair["without"], pair["with"]
@@ -481,7 +484,9 @@ def print_live_table(pairs: list[dict]) -> None:
         lat = sorted(with_live["client"]["latency_ms"])
         latencies += lat
         status = with_live["status"] + ("" if with_live["lost"] == 0 else f", {with_live['lost']} lost")
-        print(f"| {i} | {_f(without['rtf'], '.3f')} | {_f(with_live['rtf'], '.3f')} | {_f(ratio, '.3f')} | {status} "
+        cpu = [1e3 * r["cpu_s"] / r["ticks"] if r["ticks"] else None for r in (without, with_live)]
+        print(f"| {i} | {_f(without['rtf'], '.3f')} | {_f(with_live['rtf'], '.3f')} | {_f(ratio, '.3f')} "
+              f"| {_f(cpu[0], '.3f')} | {_f(cpu[1], '.3f')} | {status} "
               f"| {with_live['client']['messages']} | {_f(statistics.median(lat) if lat else None, '.2f')} "
               f"| {_f(lat[min(len(lat) - 1, int(0.99 * len(lat)))] if lat else None, '.2f')} |")
     latencies.sort()

@@ -115,7 +115,7 @@ def test_a_killed_plant_ends_the_run_and_the_others_exit_cleanly(tmp_path):
     assert others and all(code == 0 for code in others.values()), others
     nodes = {p.stem for p in (tmp_path / "kill_plant" / "nodes").glob("*.json")}
     assert nodes == {"reference", "altitude_controller", "position_controller", "disturbance_observer",
-                     "attitude_controller"}
+                     "attitude_controller", "scene"}
     assert result.bag_valid
 
 

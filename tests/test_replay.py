@@ -43,8 +43,8 @@ SUBSCRIBER = textwrap.dedent("""
     node = rclpy.create_node("replay_test_subscriber")
     got, calls = [], []
     qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1)
-    subs = [node.create_subscription(message_class(type_name), name, lambda d, _n=name: got.append(
-                (_n, time.monotonic(), stamp_ns_from_cdr(d), hashlib.sha1(d).hexdigest())), qos, raw=True)
+    subs = [node.create_subscription(message_class(type_name), name, lambda d, _n=name, _t=type_name: got.append(
+                (_n, time.monotonic(), stamp_ns_from_cdr(d, _t), hashlib.sha1(d).hexdigest())), qos, raw=True)
             for name, type_name in topics.items()]
     (ctl / "up").touch()
     while not (ctl / "stop").exists():

@@ -105,7 +105,7 @@ class LiveBridge(Node):
         self._live_clients: dict[str, set[int]] = {}
         self._live_subscriptions: dict[str, object] = {}  # topic -> event subscription, or (polled reader, sink)
         # The polled readers' node: in this context, in no executor, so no sample ever wakes a callback.
-        self._readers = Node(f"{NODE_NAME}_readers", context=self.context)
+        self._readers = Node(f"{NODE_NAME}_readers", context=self.context, start_parameter_services=False)
         self._live_topics = {t.name: t for t in ALL_TOPICS}
         self._foxglove = foxglove.Context()  # not _context: rclpy.Node has one
         store = schemas.typestore()
