@@ -32,7 +32,7 @@ def test_bad_messages_are_rejected_counted_and_never_reach_an_output(tmp_path):
     result, metrics = run(tmp_path, "bad_messages")
     assert result.status == "completed" and result.ok, (result.detail, result.notes)
     assert metrics["messages_lost"] == 0 and metrics["ticks"] == 5000
-    assert result.rejected == faults.expected_rejections() == 27
+    assert result.rejected == faults.expected_rejections() == 25
     # Every subscriber of each corrupted topic rejected each injected message (quad_bringup.faults lists
     # 2 odom, 1 odom_outer, 2 reference, 1 accel_z, 1 accel_xy, 1 estimate, 2 wrench messages, and a
     # wrench whose bytes are cut short).
@@ -44,7 +44,7 @@ def test_bad_messages_are_rejected_counted_and_never_reach_an_output(tmp_path):
         "altitude_controller": {"/quad/odom_outer": 1, "/quad/reference": 2},
         "position_controller": {"/quad/odom_outer": 1, "/quad/reference": 2},
         "reference": {"/quad/odom_outer": 1},
-        "scene": {"/quad/odom_outer": 1, "/quad/reference": 2, "/quad/cmd/accel_z": 1, "/quad/cmd/accel_xy": 1},
+        "scene": {"/quad/odom_outer": 1, "/quad/cmd/accel_z": 1, "/quad/cmd/accel_xy": 1},
     }
     # Reported on /diagnostics as well: the bag holds one rejected_input warning per rejection.
     from rosbags.highlevel import AnyReader
@@ -55,7 +55,7 @@ def test_bad_messages_are_rejected_counted_and_never_reach_an_output(tmp_path):
             for status in reader.deserialize(raw, conn.msgtype).status:
                 if status.message == "rejected_input":
                     warnings.append({kv.key: kv.value for kv in status.values})
-    assert len(warnings) == 27
+    assert len(warnings) == 25
     assert {w["field"] for w in warnings} >= {"pose.pose.position.x", "accel.linear.z", "wrench.force.z", "points",
                                               "(message)"}
     assert any(w["reason"].startswith("malformed:") for w in warnings)

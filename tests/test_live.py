@@ -242,6 +242,40 @@ def test_the_bag_holds_the_scene_and_every_scene_message_decodes(live_run):
     assert counts == {SCENE.name: frames, SCENE_TRANSFORM.name: frames}
 
 
+def test_the_scene_draws_the_recorded_pose_and_reference(live_run):
+    """The transform is the odometry of its tick; the reference point, and every point of the path ahead,
+    is the reference the reference node published for that time (point 0, bit for bit: the same function
+    with the same values)."""
+    from quad_bringup.bag import read_messages
+
+    bag = live_run["run"] / "bag"
+    wanted = [SCENE.name, SCENE_TRANSFORM.name, ODOM_OUTER.name, "/quad/reference"]
+    by_topic: dict[str, dict[int, object]] = {t: {} for t in wanted}
+    for topic, log, msg in read_messages(bag, wanted):
+        by_topic[topic][log] = msg
+
+    def reference_at(ns):
+        t = by_topic["/quad/reference"][ns].points[0].transforms[0].translation
+        return (t.x, t.y, t.z)
+
+    checked_ahead = 0
+    for ns, scene in by_topic[SCENE.name].items():
+        transform, odom = by_topic[SCENE_TRANSFORM.name][ns].transform, by_topic[ODOM_OUTER.name][ns].pose.pose
+        assert (transform.translation.x, transform.translation.y, transform.translation.z) == (
+            odom.position.x, odom.position.y, odom.position.z)
+        assert transform.rotation.w == odom.orientation.w and transform.rotation.z == odom.orientation.z
+        markers = {(m.ns, m.id): m for m in scene.markers}
+        point = markers[("reference", 0)].pose.position
+        assert (point.x, point.y, point.z) == reference_at(ns)
+        for p in markers[("reference_ahead", 0)].points[1:]:
+            later = [t for t in by_topic["/quad/reference"] if t > ns]
+            match = [t for t in later if (p.x, p.y, p.z) == reference_at(t)]
+            if later and later[-1] >= ns + 3_000_000_000:  # the run still goes on that far ahead
+                assert match, (ns, p)
+            checked_ahead += bool(match)
+    assert checked_ahead > 100
+
+
 def test_the_layouts_plots_read_numbers_from_the_bag(live_run):
     """Each plotted path of the shipped layout evaluates to a number on a recorded message (topics that
     exist in this tree; the rotor speeds come with issue 10)."""

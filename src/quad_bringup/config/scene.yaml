@@ -7,5 +7,6 @@ scene:
     trail_s: 10.0          # the vehicle's trail [s]
     behind_s: 5.0          # reference path behind the reference point [s]
     ahead_s: 3.0           # reference path ahead of it [s]
-    ahead_step_s: 0.05     # its sample spacing [s]
+    ahead_step_s: 0.1      # its sample spacing [s]
+    history_step_s: 0.1    # spacing of the points kept for the trail and the path behind [s]
     thrust_arrow_m: 0.3    # commanded-thrust arrow length at hover thrust m g [m]

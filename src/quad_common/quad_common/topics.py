@@ -52,7 +52,7 @@ ODOM_OUTER = Topic("/quad/odom_outer", "nav_msgs/msg/Odometry", "plant",
 IMU = Topic("/quad/imu", "sensor_msgs/msg/Imu", "plant", ("recorder",), "tick",
             "orientation, body rates and specific force (body frame)")
 REFERENCE = Topic("/quad/reference", "trajectory_msgs/msg/MultiDOFJointTrajectory", "reference",
-                  ("altitude_controller", "position_controller", "attitude_controller", "scene", "recorder"), "outer",
+                  ("altitude_controller", "position_controller", "attitude_controller", "recorder"), "outer",
                   "x_d, y_d, z_d, psi_d with first and second derivatives, one point per inner tick "
                   "of the coming outer period")
 ACCEL_Z = Topic("/quad/cmd/accel_z", "geometry_msgs/msg/AccelStamped", "altitude_controller",

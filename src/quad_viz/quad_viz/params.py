@@ -13,6 +13,8 @@ SCENE_SCHEMA = ParamSchema(
         Param("behind_s", float, "length of the reference path drawn behind the reference point [s]", low=0.0),
         Param("ahead_s", float, "length of the reference path drawn ahead of the reference point [s]", low=0.0),
         Param("ahead_step_s", float, "sample spacing of the reference path ahead [s]", low=0.0, low_open=True),
+        Param("history_step_s", float, "spacing of the points kept for the trail and the reference path behind [s]",
+              low=0.0, low_open=True),
         Param("thrust_arrow_m", float, "length of the commanded-thrust arrow at hover thrust m g [m]", low=0.0,
               low_open=True),
     ),
@@ -33,4 +35,4 @@ def scene_config_from_params(values, model) -> SceneConfig:
     """The scene's geometry and lengths from validated SCENE_SCHEMA values and the nominal model."""
     return SceneConfig(arm_length=model.arm_length, mass=model.mass, gravity=model.gravity,
                        trail_s=values["trail_s"], behind_s=values["behind_s"], ahead_s=values["ahead_s"],
-                       thrust_arrow_m=values["thrust_arrow_m"])
+                       history_step_s=values["history_step_s"], thrust_arrow_m=values["thrust_arrow_m"])

@@ -80,6 +80,7 @@ class SceneConfig:
     trail_s: float = 10.0
     behind_s: float = 5.0
     ahead_s: float = 3.0
+    history_step_s: float = 0.1  # spacing of the points kept for the trail and the path behind [s]
     thrust_arrow_m: float = 0.3  # arrow length at hover thrust m g [m]
 
     @property
@@ -141,14 +142,17 @@ def vehicle_markers(config: SceneConfig) -> tuple[MarkerSpec, ...]:
 class PathAhead:
     """The reference path ahead of time t: positions at the multiples of ``step_s`` in (t, t + ahead_s],
     evaluated once each and kept while they are ahead (one or two evaluations per frame, not
-    ahead_s / step_s)."""
+    ahead_s / step_s). ``time_of(j)`` is the time of sample j (default ``j * step_s``; the scene node
+    passes tick times, so that a sample is the float the reference node evaluates at that tick)."""
 
-    def __init__(self, position_at: Callable[[float], Vec3], ahead_s: float, step_s: float = 0.05):
+    def __init__(self, position_at: Callable[[float], Vec3], ahead_s: float, step_s: float = 0.05,
+                 time_of: Callable[[int], float] | None = None):
         if not step_s > 0.0:
             raise ValueError(f"step_s must be positive, got {step_s!r}")
         self.position_at = position_at
         self.ahead_s = ahead_s
         self.step_s = step_s
+        self.time_of = time_of if time_of is not None else (lambda j: j * step_s)
         self._points: deque[tuple[int, Vec3]] = deque()  # (grid index, position)
 
     def points(self, t: float) -> tuple[Vec3, ...]:
@@ -158,7 +162,7 @@ class PathAhead:
             self._points.popleft()
         nxt = self._points[-1][0] + 1 if self._points else first
         for j in range(max(nxt, first), last + 1):
-            self._points.append((j, self.position_at(j * self.step_s)))
+            self._points.append((j, self.position_at(self.time_of(j))))
         return tuple(p for _, p in self._points)
 
 
@@ -171,13 +175,16 @@ class SceneBuilder:
         self._trail: deque[tuple[int, Vec3]] = deque()
         self._behind: deque[tuple[int, Vec3]] = deque()
 
-    @staticmethod
-    def _remember(history: deque, stamp_ns: int, point: Vec3, keep_s: float) -> tuple[Vec3, ...]:
-        history.append((stamp_ns, point))
+    def _remember(self, history: deque, stamp_ns: int, point: Vec3, keep_s: float) -> tuple[Vec3, ...]:
+        """The points of the last ``keep_s``, one kept every ``history_step_s`` (fewer points to send than
+        one per frame; the line looks the same), and the newest point at the end whether kept or not."""
+        if not history or stamp_ns - history[-1][0] >= round(self.config.history_step_s * 1e9) - 1:
+            history.append((stamp_ns, point))
         oldest = stamp_ns - round(keep_s * 1e9)
         while history and history[0][0] < oldest:
             history.popleft()
-        return tuple(p for _, p in history)
+        kept = tuple(p for _, p in history)
+        return kept if history and history[-1][0] == stamp_ns else (*kept, point)
 
     def frame(self, stamp_ns: int, position: Vec3, orientation: Quat, reference: Vec3, thrust: Vec3,
               ahead: tuple[Vec3, ...] = ()) -> Frame:

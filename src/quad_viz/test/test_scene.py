@@ -93,10 +93,12 @@ def test_frame_carries_pose_trail_reference_and_thrust():
     m = _by_name(last)
     trail = m[("trail", 0)]
     assert trail.kind == LINE_STRIP and trail.frame_id == "world"
-    # The trail keeps the positions of the last trail_s = 1 s: 31 frames at 30 Hz (both ends included).
-    assert len(trail.points) == 31 and trail.points[-1] == (5.9, 0.0, 1.0)
-    assert trail.points[0] == pytest.approx((0.1 * 29, 0.0, 1.0))
-    assert len(m[("reference_behind", 0)].points) == 16  # behind_s = 0.5 s
+    # The trail keeps a position every history_step_s = 0.1 s (every third frame at 30 Hz) of the last
+    # trail_s = 1 s, and ends at the newest: frames 30, 33, ..., 57 and 59.
+    assert trail.points == tuple((0.1 * k, 0.0, 1.0) for k in (*range(30, 58, 3), 59))
+    behind = m[("reference_behind", 0)].points  # behind_s = 0.5 s: frames 45, ..., 57 and 59
+    assert behind == tuple((0.1 * k, 0.5, 1.0) for k in (*range(45, 58, 3), 59))
+    assert _by_name(frames[0])[("trail", 0)].points == ((0.0, 0.0, 1.0),)  # the first frame: one point
     assert m[("reference_ahead", 0)].points == ((5.9, 0.5, 1.0), (9.0, 9.0, 9.0))  # from the reference on
     assert m[("reference", 0)].position == (5.9, 0.5, 1.0)
     thrust = m[("thrust", 0)]
