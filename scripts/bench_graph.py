@@ -377,16 +377,17 @@ def live_client_main(url: str, run_dir: Path, out: Path) -> int:
         time.sleep(0.02)
     join_run_domain(str(run_dir))
     rclpy.init(args=["live_probe"])
-    node = rclpy.create_node("live_latency_probe")
+    node = rclpy.create_node("live_latency_probe", start_parameter_services=False)
     published: dict[int, int] = {}  # stamp -> the plant's source timestamp (wall clock, ns)
-
-    def on_odom(data, info) -> None:
-        published[cdr.stamp_ns(data)] = info["source_timestamp"]
-
-    node.create_subscription(message_class(ODOM_OUTER.type_name), ODOM_OUTER.name, on_odom,
-                             QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, depth=10), raw=True)
+    # Polled, not spun: a reader that keeps the last 200 samples (2 s at 100 Hz), emptied every 0.1 s with
+    # take_message as rclpy.wait_for_message takes, so the probe costs the machine next to nothing.
+    reader = node.create_subscription(message_class(ODOM_OUTER.type_name), ODOM_OUTER.name, lambda _: None,
+                                      QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, depth=200), raw=True)
     while not client.session.closed_by_server and client.session.error is None and time.monotonic() < deadline:
-        rclpy.spin_once(node, timeout_sec=0.05)
+        while (taken := reader.handle.take_message(reader.msg_type, True)) is not None:
+            data, info = taken
+            published[cdr.stamp_ns(data)] = info["source_timestamp"]
+        time.sleep(0.1)
     session = client.stop()
     node.destroy_node()
     rclpy.try_shutdown()

@@ -47,6 +47,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
+from rclpy.type_support import check_for_type_support
 
 from quad_common import cdr, schemas
 from quad_common.node_support import EXIT_OK, declare_schema, main_for, message_class
@@ -107,6 +108,9 @@ class LiveBridge(Node):
         # The polled readers' node: in this context, in no executor, so no sample ever wakes a callback.
         self._readers = Node(f"{NODE_NAME}_readers", context=self.context, start_parameter_services=False)
         self._live_topics = {t.name: t for t in ALL_TOPICS}
+        # Type support loads on a type's first subscription, 0.1 s each: do it now, not when the graph runs.
+        for t in ALL_TOPICS:
+            check_for_type_support(message_class(t.type_name))
         self._foxglove = foxglove.Context()  # not _context: rclpy.Node has one
         store = schemas.typestore()
         self._live_channels = {

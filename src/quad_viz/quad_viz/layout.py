@@ -19,7 +19,6 @@ import json
 from pathlib import Path
 
 from quad_common.topics import (
-    ATTITUDE_SETPOINT,
     BODY_FRAME,
     BY_NAME,
     DIAGNOSTICS,
@@ -75,9 +74,11 @@ def layout() -> dict:
             _series(f"{_REF}.translation.{field}", f"{axis}_d", desired)])
         for axis, field in axes
     }
+    # psi_d from the reference's yaw quaternion, not /quad/attitude_setpoint.vector.z (the same value): a
+    # live client then needs no 500 Hz topic for it (each such topic costs the live bridge a reader).
     plots["Plot!psi"] = _plot("psi and psi_d [rad]", [
         _series(f"{ODOM_OUTER.name}.pose.pose.orientation.@rpy.yaw", "psi", measured),
-        _series(f"{ATTITUDE_SETPOINT.name}.vector.z", "psi_d", desired)])
+        _series(f"{_REF}.rotation.@rpy.yaw", "psi_d", desired)])
     plots["Plot!rotors"] = _plot("rotor speeds [rad/s]", [
         _series(f"{ROTOR_SPEEDS}.velocity[{i}]", f"rotor_{i + 1}") for i in range(4)])
     plots["Plot!observer"] = _plot("observer: estimate and true D [rad/s^2]", [
