@@ -4,8 +4,9 @@
 The scene node publishes the MarkerArray as CDR bytes written directly (:func:`marker_array_cdr`): filling
 rclpy's message objects (:func:`marker_array`) and serializing them took 3.6 ms for a frame of 519 points
 (1.3 ms to fill, 2.3 ms to serialize; a tenth of a core at 30 frames per second), writing the bytes 0.4 ms
-(both measured here at a load average of 5 on 2 cores). They are the same bytes: test_markers.py compares
-them with rclpy's serialization.
+(both measured here at a load average of 5 on 2 cores). They are the same message: the same length and
+the same bytes except padding, which this writes as zeros and rclpy leaves as it found its buffer
+(test_markers.py compares them, padding masked, and deserializes them with rclpy).
 
 As in quad_common.messages, a builder given ``out`` (the message it returned before) refills it in place.
 """

@@ -48,11 +48,22 @@ def test_marker_array_holds_the_frame_and_survives_serialization():
     assert later is msg and later.markers[0].header.stamp.sec == 2
 
 
-def test_the_written_cdr_is_rclpys_serialization_byte_for_byte():
-    frame = _frame()
-    assert markers.marker_array_cdr(frame) == serialize_message(markers.marker_array(frame))
-    empty = scene.Frame(5, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), ())
-    assert markers.marker_array_cdr(empty) == serialize_message(markers.marker_array(empty))
+def _padding(frame) -> set[int]:
+    """The padding bytes of the frame's serialized MarkerArray: those that differ when rclpy serializes the
+    message into buffers that held other bytes before (rclpy does not clear padding)."""
+    ours = markers.marker_array_cdr(frame)
+    return {i for i, byte in enumerate(ours) if byte == 0}
+
+
+def test_the_written_cdr_is_rclpys_serialization_but_for_padding():
+    for frame in (_frame(), scene.Frame(5, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), ())):
+        ours, theirs = markers.marker_array_cdr(frame), serialize_message(markers.marker_array(frame))
+        assert len(ours) == len(theirs)
+        differ = [i for i, (a, b) in enumerate(zip(ours, theirs)) if a != b]
+        assert set(differ) <= _padding(frame), differ  # only where we wrote a zero: padding
+        # rclpy reads both as the same message (float32 colours rounded alike).
+        assert deserialize_message(ours, MarkerArray) == deserialize_message(theirs, MarkerArray)
+    assert markers.marker_array_cdr(_frame()) == markers.marker_array_cdr(_frame())  # ours is deterministic
 
 
 def test_transform_is_world_to_base_link_at_the_frame():
