@@ -36,6 +36,7 @@ from quad_plant.params import PLANT_SCHEMA, limits_from_params, true_params_from
 from quad_position_ctrl.params import POSITION_SCHEMA
 from quad_reference.feasibility import Envelope, first_violation, tick_times
 from quad_reference.params import REFERENCE_SCHEMA, reference_from_params
+from quad_viz.params import SCENE_SCHEMA
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 CONFIG_DIR = PACKAGE_DIR.parent / "config"
@@ -49,6 +50,9 @@ class NodeSpec:
     executable: str  # console entry point
     config_file: str  # its own file in CONFIG_DIR (besides common.yaml)
     schema: ParamSchema  # its own parameters (the shared model/timing come on top)
+    # Another node whose own values this node also receives, copied after validation (the scene draws the
+    # reference node's trajectory ahead); they are set on that node, never on this one.
+    borrows: str | None = None
 
     @property
     def full_schema(self) -> ParamSchema:
@@ -62,6 +66,7 @@ NODES: tuple[NodeSpec, ...] = (
     NodeSpec("position_controller", "position_node", "position.yaml", POSITION_SCHEMA),
     NodeSpec("disturbance_observer", "observer_node", "observer.yaml", FDO_SCHEMA),
     NodeSpec("attitude_controller", "attitude_node", "attitude.yaml", ATTITUDE_SCHEMA),
+    NodeSpec("scene", "scene_node", "scene.yaml", SCENE_SCHEMA, borrows="reference"),
 )
 NODE_BY_NAME = {n.name: n for n in NODES}
 
@@ -228,7 +233,8 @@ def _apply_layer(values: dict[str, dict[str, Any]], layer: ParameterLayer) -> di
 
 def check_run(values: dict[str, dict[str, Any]], source: str | None = None) -> None:
     """The rules across nodes (``source``: the scenario or layer to name in an error); makes a trajectory
-    file's path absolute (the nodes may run in another directory)."""
+    file's path absolute (the nodes may run in another directory) and copies a lender's values into the
+    nodes that borrow them (NodeSpec.borrows)."""
     _check_shared_agree(values)
     reference = values["reference"]
     if reference["trajectory.type"] == "csv":
@@ -237,6 +243,10 @@ def check_run(values: dict[str, dict[str, Any]], source: str | None = None) -> N
         _check_trajectory(values)
     except ParameterError as err:
         raise ParameterError(err.param, err.rule, node=err.node, source=err.source or source) from None
+    for spec in NODES:  # last, so that a borrower gets the lender's final values (absolute paths included)
+        if spec.borrows:
+            lender = NODE_BY_NAME[spec.borrows]
+            values[spec.name] = {**values[spec.name], **{n: values[lender.name][n] for n in lender.schema.names}}
 
 
 def _check_trajectory(values: dict[str, dict[str, Any]]) -> None:

@@ -89,17 +89,25 @@ class _Reader:
 
 
 _STAMP = {True: struct.Struct("<iI"), False: struct.Struct(">iI")}
+_COUNT = {True: struct.Struct("<I"), False: struct.Struct(">I")}
+#: Types of quad_common.topics whose first member is not a Header or a Time: their stamp is the first
+#: element's header stamp, after the sequence count (4 bytes, so the Time that follows needs no padding).
+STAMP_IN_FIRST_ELEMENT = frozenset({"visualization_msgs/msg/MarkerArray"})
 
 
-def stamp_ns(data) -> int:
-    """The header stamp of any message whose first member is a Header or a Time (every type of
-    ``quad_common.topics``), in nanoseconds. A negative stamp is refused: it cannot be a log time.
+def stamp_ns(data, type_name: str | None = None) -> int:
+    """The header stamp of a message of ``type_name`` (of every type of ``quad_common.topics``: a Header or a
+    Time first, or for :data:`STAMP_IN_FIRST_ELEMENT` its first element's), in nanoseconds. A negative
+    stamp is refused: it cannot be a log time; so is a MarkerArray without markers: it has none.
     (The recorder calls this for every message: hence a direct path, not a :class:`_Reader`.)"""
-    encapsulation = _ENCAPSULATIONS.get(data[1]) if len(data) >= 12 and data[0] == 0 else None
+    offset = 8 if type_name in STAMP_IN_FIRST_ELEMENT else 4
+    encapsulation = _ENCAPSULATIONS.get(data[1]) if len(data) >= offset + 8 and data[0] == 0 else None
     if encapsulation is None:
         _Reader(data, "stamped message")  # raises, naming the encapsulation
         raise CdrError(f"stamped message of {len(data)} bytes is too short for a stamp")
-    sec, nanosec = _STAMP[encapsulation[0]].unpack_from(data, 4)
+    if offset == 8 and _COUNT[encapsulation[0]].unpack_from(data, 4)[0] == 0:
+        raise CdrError(f"{type_name} without elements carries no stamp")
+    sec, nanosec = _STAMP[encapsulation[0]].unpack_from(data, offset)
     if sec < 0 or nanosec >= NS:
         raise CdrError(f"stamp {sec} s {nanosec} ns is not a valid log time")
     return sec * NS + nanosec
@@ -171,6 +179,55 @@ def reference_points(data) -> tuple[int, list[tuple[float, ...]]]:
         r._unpack("iI", 8, 4)  # time_from_start: the point's tick comes from its index
         points.append(t + vel[0:3] + vel[5:6] + acc[0:3] + acc[5:6])
     return ns, points
+
+
+class Writer:
+    """Plain CDR, little endian (encapsulation ``00 01``, what rmw_fastrtps writes): the mirror of the reader,
+    for a node that builds a large message straight into bytes instead of into rclpy objects (quad_viz's
+    scene: about 30 times faster than filling and serializing a MarkerArray of 500 points). Alignment
+    follows the same rule, relative to the end of the 4-byte header."""
+
+    __slots__ = ("buf",)
+
+    _structs: dict[str, struct.Struct] = {}
+    _padding = tuple(bytes(n) for n in range(8))
+
+    def __init__(self):
+        self.buf = bytearray(b"\x00\x01\x00\x00")
+
+    def pack(self, fmt: str, align: int, *values) -> None:
+        pad = -(len(self.buf) - 4) % align
+        if pad:
+            self.buf += self._padding[pad]
+        s = self._structs.get(fmt)
+        if s is None:
+            s = self._structs[fmt] = struct.Struct("<" + fmt)
+        self.buf += s.pack(*values)
+
+    def raw(self, data: bytes) -> None:
+        """Bytes written before (a constant run of fields), placed where they were written: the caller
+        keeps the alignment they were written at."""
+        self.buf += data
+
+    def doubles(self, values) -> None:
+        if values:
+            self.pack(f"{len(values)}d", 8, *values)
+
+    def count(self, n: int) -> None:
+        """A sequence count (the elements follow, each aligned as its first member)."""
+        self.pack("I", 4, n)
+
+    def string(self, text: str) -> None:
+        data = text.encode()
+        self.pack("I", 4, len(data) + 1)
+        self.buf += data + b"\x00"
+
+    def stamp(self, ns: int) -> None:
+        """A builtin_interfaces/Time (or Duration) of ``ns`` nanoseconds."""
+        self.pack("iI", 4, ns // NS, ns % NS)
+
+    def data(self) -> bytes:
+        return bytes(self.buf)
 
 
 #: ROS type name -> decoder: the input types of the graph's nodes (quad_common.node_support subscribes to
