@@ -38,7 +38,10 @@ def test_run_completes_and_loses_no_message(graph_run):
     assert metrics["ticks"] == round(DURATION * 500)
     assert metrics["messages_lost"] == 0
     for topic, n in metrics["messages"].items():
-        assert n["published"] == n["recorded"] > 0, topic
+        if topic == "/quad/ground_truth":  # only with sensor noise
+            assert n["published"] == n["recorded"] == 0
+        else:
+            assert n["published"] == n["recorded"] > 0, topic
     # Every node wrote its exit summary; params.yaml holds every node's effective parameters.
     assert {p.stem for p in (run_dir / "nodes").glob("*.json")} >= {
         "plant", "reference", "altitude_controller", "position_controller", "disturbance_observer",

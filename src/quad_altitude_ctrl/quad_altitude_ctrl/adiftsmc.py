@@ -23,12 +23,20 @@ Bumpless switch (``align``, not in the paper): the output is Vz = base - K sat(S
 K = a0 + a1 |e| + a2 e'^2, and sigma enters only through S = e' + lambda sigma. ``align`` raises a0 (within
 its bound) if K is too small to reach the previous output, then sets sigma so that sat(S/phi) gives it
 exactly; with phi = 0 (pure sign) it sets a0 so that K equals the needed magnitude and S to its sign.
+
+Anti-windup (``anti_windup``, not in the paper; docs/paper-notes.md A8): when the inner loop could not
+deliver the Vz of the last outer period, the last step of sigma and of each a_i is taken back where it
+pushed Vz further in that direction (quad_common.axis_laws.taken_back). Vz falls as sigma grows (through
+S inside sat(S/phi); -lambda K/phi inside the layer, 0 outside, never positive) and moves by
+-w_i sat(S/phi) per unit of a_i: adaptation is frozen in the saturated direction, and the integral
+surface does not wind up.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from quad_common.axis_laws import taken_back
 from quad_common.mathops import SCALAR
 
 SURFACE_READINGS = ("corrected", "printed")
@@ -67,6 +75,7 @@ class AltitudeADIFTSMC:
         self.sigma = 0.0
         self.adaptive_gains = tuple(self.gains.initial_gains)
         self.surface = 0.0
+        self._step = None  # (sigma, gains, direction, regressors) of the last update: what anti_windup may take back
 
     def update(self, z, z_dot, z_d, z_d_dot, z_d_ddot, dt):
         g, ops = self.gains, self.ops
@@ -82,6 +91,7 @@ class AltitudeADIFTSMC:
         vz = z_d_ddot - g.lambda_z * sigma_rate - self.b3 * z_dot - switching * direction  # eqs (13)-(16)
 
         # Forward-Euler updates of the integral surface and the adaptive gains (eq 17), after use.
+        self._step = (self.sigma, self.adaptive_gains, direction, regressors)
         self.sigma = self.sigma + dt * sigma_rate
         abs_s = abs(surface)
         self.adaptive_gains = tuple(
@@ -90,6 +100,17 @@ class AltitudeADIFTSMC:
         )
         self.surface = surface
         return vz
+
+    def anti_windup(self, excess) -> None:
+        """``excess`` = Vz commanded - Vz delivered over the last outer period (see the module docstring)."""
+        if self._step is None:
+            return
+        sigma, gains, direction, regressors = self._step
+        ops = self.ops
+        self.sigma = taken_back(ops, sigma, self.sigma, -(self.sigma - sigma), excess)
+        self.adaptive_gains = tuple(taken_back(ops, old, new, -(new - old) * w * direction, excess)
+                                    for old, new, w in zip(gains, self.adaptive_gains, regressors))
+        self._step = None
 
     def align(self, previous_vz, z, z_dot, z_d, z_d_dot, z_d_ddot) -> None:
         """Seed sigma (and, if needed, a0) so that the next ``update`` with these arguments returns
@@ -115,3 +136,4 @@ class AltitudeADIFTSMC:
             surface = 1e-6 * ops.sign(needed)  # any S with the sign of the needed term
         self.adaptive_gains = (a0, a1, a2)
         self.sigma = (surface - e_dot) / g.lambda_z
+        self._step = None

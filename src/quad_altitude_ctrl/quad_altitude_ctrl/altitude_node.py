@@ -17,6 +17,9 @@ class AltitudeNode(OuterLoopNode):
     def law_inputs(self, state, ref):
         return state.z, state.vz, ref.z, ref.z_dot, ref.z_ddot
 
+    def unallocated(self, accel):
+        return accel[2]
+
     def output_msg(self, k, vz):
         return messages.accel_msg(self.timing.tick_time_ns(k), 0.0, 0.0, vz)
 

@@ -1,13 +1,17 @@
-"""The attitude controller node: every tick, eqs (9)-(11), the command filter and the NFTSMC law
-(the InnerLoop) turn the held Vx, Vy, Vz, psi_d at this tick and the observer's estimate into the
-wrench command stamped t_k."""
+"""The attitude controller node: every tick, eqs (9)-(11), the command filter, the NFTSMC law and the
+control allocation (the InnerLoop) turn the held Vx, Vy, Vz, psi_d at this tick and the observer's
+estimate into the wrench command stamped t_k: with ``allocation: prioritized`` the wrench the rotors can
+deliver. On the tick before each outer tick it also publishes the outer period's unallocated (Vx, Vy,
+Vz) for the outer loops' anti-windup. A command the allocator had to replace (non-finite) or raise
+(negative thrust) is counted (``infeasible_commands`` in the exit summary) and reported on /diagnostics
+(``infeasible_command``, level warn), never published as it was."""
 
 from __future__ import annotations
 
 from quad_attitude_ctrl.params import ATTITUDE_LAWS, ATTITUDE_SCHEMA, inner_loop_from_params
 from quad_common import messages
 from quad_common.frames import inputs_to_wrench, odometry_from_values, odometry_to_state, reference_from_values
-from quad_common.node_support import QuadNode, TickGate, any_unavailable, main_for
+from quad_common.node_support import REPORT_EVERY, REPORT_FIRST, QuadNode, TickGate, any_unavailable, main_for
 from quad_common.topics import (
     ACCEL_XY,
     ACCEL_Z,
@@ -15,6 +19,7 @@ from quad_common.topics import (
     DISTURBANCE_ESTIMATE,
     ODOM,
     REFERENCE,
+    UNALLOCATED_ACCEL,
     WORLD_FRAME,
     WRENCH,
 )
@@ -32,7 +37,9 @@ class AttitudeNode(QuadNode):
         self.arm_length = self.loop.model.arm_length
         self.pub_wrench = self.publisher(WRENCH)
         self.pub_setpoint = self.publisher(ATTITUDE_SETPOINT)
-        self._wrench_msg = self._setpoint_msg = None  # refilled every tick (quad_common.messages, ``out``)
+        self.pub_unallocated = self.publisher(UNALLOCATED_ACCEL)
+        # refilled every tick (quad_common.messages, ``out``)
+        self._wrench_msg = self._setpoint_msg = self._unallocated_msg = None
         self.acceleration = (0.0, 0.0, 0.0)
         self.reference = None  # the latest reference message and the tick of its first point
         self.reference_tick = 0
@@ -70,9 +77,15 @@ class AttitudeNode(QuadNode):
         state = odometry_to_state(odometry_from_values(inputs["odom"].values))
         est = inputs.get("estimate")
         estimate = est.values if est is not None else (0.0, 0.0, 0.0)
+        infeasible = self.loop.infeasible_commands
         self.command = self.loop.update((state.phi, state.theta, state.psi),
                                         (state.phi_dot, state.theta_dot, state.psi_dot), self.acceleration,
                                         (ref.psi, ref.psi_dot, ref.psi_ddot), estimate)
+        if self.loop.infeasible_commands != infeasible:
+            n = self.loop.infeasible_commands
+            if n <= REPORT_FIRST or n % REPORT_EVERY == 0:
+                self.report("warn", "infeasible_command", tick=k, count=n,
+                            delivered=", ".join(f"{u:.6g}" for u in self.command))
         self.publish_command(k)
 
     def publish_command(self, k: int) -> None:
@@ -83,7 +96,13 @@ class AttitudeNode(QuadNode):
         angles = self.loop.setpoint.angles if self.loop.setpoint is not None else (0.0, 0.0, 0.0)
         self._setpoint_msg = messages.vector3_msg(ns, WORLD_FRAME, *angles, out=self._setpoint_msg)
         self.publish(self.pub_setpoint, self._setpoint_msg)
+        if self.timing.is_outer_tick(k + 1):  # the outer loops' next tick waits for it
+            self._unallocated_msg = messages.accel_msg(ns, *self.loop.outer_feedback(), out=self._unallocated_msg)
+            self.publish(self.pub_unallocated, self._unallocated_msg)
         self.progress(k)
+
+    def summary(self) -> dict:
+        return {**super().summary(), "infeasible_commands": self.loop.infeasible_commands}
 
 
 main = main_for(AttitudeNode)

@@ -12,6 +12,11 @@ disturbance_estimate, rotor_relative_speed)`` is called with the arguments the f
 switch will get; it seeds the law's integrator or adaptive state so that this first output equals the
 previous one (or comes as close as the state allows). States advance after use.
 
+Anti-windup (not in [40] or [45]; docs/paper-notes.md T14): ``anti_windup((u2, u3, u4) commanded -
+delivered)`` is called after the tick's allocation and takes back the tick's state step where it pushed
+an input further into the saturation (quad_common.axis_laws.taken_back): ABFTSMC's khat, the PID's I
+terms; BSMC has no state.
+
 * :class:`AttitudeABFTSMC`, adaptive backstepping fast terminal SMC after [40] (Labbadi and Cherkaoui,
   Aerosp. Sci. Technol. 93 (2019) 105306)::
 
@@ -45,7 +50,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from quad_common.axis_laws import seeded_gain
+from quad_common.axis_laws import seeded_gain, taken_back
 from quad_common.mathops import SCALAR
 from quad_common.model import ModelCoefficients, rotational_drift
 
@@ -109,6 +114,7 @@ class AttitudeABFTSMC(_ModelBased):
     def reset(self) -> None:
         self.switching_gain = tuple(self.gains.initial_gain)  # khat per axis
         self.surface = (0.0, 0.0, 0.0)
+        self._step = None  # (khat, tanh(s)) of the last update: what anti_windup may take back
 
     def _terms(self, eta, omega, eta_d, eta_d_dot, eta_d_ddot, rotor_relative_speed):
         """Per axis (s, rest): u_i = a_i^-1 (rest_i - khat_i tanh(s_i))."""
@@ -130,15 +136,27 @@ class AttitudeABFTSMC(_ModelBased):
 
     def update(self, eta, omega, eta_d, eta_d_dot, eta_d_ddot, disturbance_estimate, rotor_relative_speed, dt):
         g, ops = self.gains, self.ops
-        outputs, gains, surfaces = [], [], []
+        outputs, gains, surfaces, slopes = [], [], [], []
         for i, (s, rest) in enumerate(self._terms(eta, omega, eta_d, eta_d_dot, eta_d_ddot, rotor_relative_speed)):
             k = self.switching_gain[i]
-            outputs.append(self.inv_input_gain[i] * (rest - k * ops.tanh(s)))
+            slope = ops.tanh(s)
+            outputs.append(self.inv_input_gain[i] * (rest - k * slope))
             gains.append(ops.minimum(k + dt * g.adaptation_rate[i] * abs(s), g.gain_limit[i]))
             surfaces.append(s)
+            slopes.append(slope)
+        self._step = (self.switching_gain, tuple(slopes))
         self.switching_gain = tuple(gains)
         self.surface = tuple(surfaces)
         return tuple(outputs)
+
+    def anti_windup(self, excess) -> None:
+        """Adaptation frozen in the saturated direction: du_i/dkhat_i = -tanh(s_i) / a_i."""
+        if self._step is None:
+            return
+        gains, slopes = self._step
+        self.switching_gain = tuple(taken_back(self.ops, old, new, -(new - old) * slope, e)
+                                    for old, new, slope, e in zip(gains, self.switching_gain, slopes, excess))
+        self._step = None
 
     def align(self, previous_output, eta, omega, eta_d, eta_d_dot, eta_d_ddot, disturbance_estimate,
               rotor_relative_speed) -> None:
@@ -149,6 +167,7 @@ class AttitudeABFTSMC(_ModelBased):
             gains.append(seeded_gain(ops, self.switching_gain[i], rest, self.input_gain[i] * previous_output[i],
                                      ops.tanh(s), g.initial_gain[i], g.gain_limit[i]))
         self.switching_gain = tuple(gains)
+        self._step = None
 
 
 # --- Backstepping SMC [45] -----------------------------------------------------------------------------
@@ -194,6 +213,9 @@ class AttitudeBSMC(_ModelBased):
     def align(self, previous_output, *args) -> None:
         """No integrator or adaptive state: nothing to seed."""
 
+    def anti_windup(self, excess) -> None:
+        """No integrator or adaptive state: nothing winds up."""
+
 
 # --- Cascaded PID (PX4 style) -------------------------------------------------------------------------
 
@@ -226,6 +248,7 @@ class AttitudePID(_ModelBased):
     def reset(self) -> None:
         self.integral = (0.0, 0.0, 0.0)  # the I terms [rad/s^2]
         self.previous_rate = None
+        self._step = None  # the I terms before the last update
 
     def _rate_errors(self, eta, omega, eta_d, eta_d_dot):
         out = []
@@ -243,9 +266,19 @@ class AttitudePID(_ModelBased):
             outputs.append(self.inv_input_gain[i] * accel)
             integral.append(ops.clip(self.integral[i] + dt * g.rate_integral_gain[i] * er, -g.integral_limit[i],
                                      g.integral_limit[i]))
+        self._step = self.integral
         self.integral = tuple(integral)
         self.previous_rate = tuple(omega)
         return tuple(outputs)
+
+    def anti_windup(self, excess) -> None:
+        """Conditional integration per axis, as PX4's rate controller does with the allocator's saturation
+        flags: du_i/dI_i = 1 / a_i > 0."""
+        if self._step is None:
+            return
+        self.integral = tuple(taken_back(self.ops, old, new, new - old, e)
+                              for old, new, e in zip(self._step, self.integral, excess))
+        self._step = None
 
     def align(self, previous_output, eta, omega, eta_d, eta_d_dot, eta_d_ddot, disturbance_estimate,
               rotor_relative_speed) -> None:
@@ -255,3 +288,4 @@ class AttitudePID(_ModelBased):
                      g.integral_limit[i])
             for i, er in enumerate(self._rate_errors(eta, omega, eta_d, eta_d_dot)))
         self.previous_rate = tuple(omega)
+        self._step = None

@@ -4,12 +4,20 @@ It runs every tick. Vx, Vy, Vz arrive from the outer loop and are held between o
 its derivatives are evaluated at every inner tick (holding psi_d at the outer rate was measured to raise
 the yaw error about 40 times). The attitude node and the in-process simulator both drive this class, so
 their behaviour cannot drift apart.
+
+With an allocator (``attitude_controller.allocation: prioritized``, quad_attitude_ctrl.allocation) the
+command it returns is what the rotors can deliver; the attitude law's anti-windup sees the torque it
+could not get in the same tick, and the outer loops' share, the part of (Vx, Vy, Vz) not realized
+(the Vz clip and tilt limit of eqs 9-11 and a thrust the allocation changed), is averaged over each
+outer period for :meth:`InnerLoop.outer_feedback`. Without one (``none``) the command is the law's and
+the feedback is zero, as the paper has it.
 """
 
 from __future__ import annotations
 
 from typing import NamedTuple
 
+from quad_attitude_ctrl.allocation import unallocated_acceleration
 from quad_attitude_ctrl.command_filter import CommandFilter, CommandFilterGains
 from quad_attitude_ctrl.mapping import MappingLimits, thrust_and_attitude
 from quad_common.mathops import SCALAR
@@ -26,11 +34,12 @@ class AttitudeSetpoint(NamedTuple):
 
 class InnerLoop:
     def __init__(self, model: QuadrotorParams, limits: MappingLimits, filter_gains: CommandFilterGains,
-                 law, dt: float, ops=SCALAR, use_observer: bool = True):
+                 law, dt: float, ops=SCALAR, use_observer: bool = True, allocator=None):
         self.model = model
         self.use_observer = use_observer
         self.limits = limits
         self.law = law
+        self.allocator = allocator  # a RotorAllocator, or None (allocation: none)
         self.ops = ops
         self.dt = dt
         self.filters = (CommandFilter(filter_gains, dt), CommandFilter(filter_gains, dt))
@@ -43,8 +52,12 @@ class InnerLoop:
         self.rotor_relative_speed = 0.0  # Omega_r of the previous command
         self.setpoint = None
         self.next_law = None  # a law switched to, taking over at the next update
-        self.last_output = None  # (u2, u3, u4) of the previous tick
+        self.last_output = None  # (u2, u3, u4) of the previous tick, as the law computed them
         self.applied_acceleration = (0.0, 0.0, 0.0)
+        self.allocation = None  # the last tick's quad_attitude_ctrl.allocation.Allocation (with an allocator)
+        self.infeasible_commands = 0  # ticks whose command the allocator had to replace or raise (scalar runs)
+        self._unallocated_sum = (0.0, 0.0, 0.0)  # (Vx, Vy, Vz) not realized, summed since outer_feedback
+        self._unallocated_ticks = 0
 
     def switch_law(self, law) -> None:
         """Run ``law`` from the next tick on, aligned to the current law's last output (bumpless)."""
@@ -74,5 +87,29 @@ class InnerLoop:
             self.law, self.next_law = self.next_law, None
         u2, u3, u4 = self.law.update(*law_inputs, self.dt)
         self.last_output = (u2, u3, u4)
-        self.rotor_relative_speed = commanded_rotor_relative_speed(m, u1, u2, u3, u4, self.ops)
-        return u1, u2, u3, u4
+        command = (u1, u2, u3, u4)
+        if self.allocator is not None:
+            command = self._allocate(command, acceleration_command)
+        self.rotor_relative_speed = commanded_rotor_relative_speed(m, *command, self.ops)
+        return command
+
+    def _allocate(self, command, acceleration_command):
+        ops = self.ops
+        allocation = self.allocation = self.allocator.allocate(*command)
+        if ops.name == "scalar" and allocation.infeasible:
+            self.infeasible_commands += 1
+        self.law.anti_windup(allocation.excess[1:])
+        unallocated = unallocated_acceleration(acceleration_command, self.applied_acceleration, command[0],
+                                               allocation.inputs[0], self.model.gravity)
+        self._unallocated_sum = tuple(total + ops.where(ops.isfinite(u), u, 0.0)
+                                      for total, u in zip(self._unallocated_sum, unallocated))
+        self._unallocated_ticks += 1
+        return allocation.inputs
+
+    def outer_feedback(self):
+        """The mean (Vx, Vy, Vz) commanded - realized since the last call (zeros without an allocator or
+        a tick): what the outer laws' ``anti_windup`` gets at the next outer tick."""
+        n = self._unallocated_ticks
+        mean = tuple(total / n for total in self._unallocated_sum) if n else (0.0, 0.0, 0.0)
+        self._unallocated_sum, self._unallocated_ticks = (0.0, 0.0, 0.0), 0
+        return mean

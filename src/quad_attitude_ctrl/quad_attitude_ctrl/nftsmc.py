@@ -63,6 +63,10 @@ class AttitudeNFTSMC:
         """Bumpless switch: no integrator or adaptive state, so nothing to seed (the interface of every
         attitude law: ``align(previous_output, *update_args_without_dt)``)."""
 
+    def anti_windup(self, excess) -> None:
+        """No integrator or adaptive state, so nothing winds up (the interface of every attitude law:
+        ``anti_windup((u2, u3, u4) commanded - delivered)``, called after the allocation of the tick)."""
+
     def update(self, eta, omega, eta_d, eta_d_dot, eta_d_ddot, disturbance_estimate, rotor_relative_speed, dt):
         """One inner tick: returns (u2, u3, u4). ``dt`` is the interval the command is held for (this law
         has no internal state to integrate; the argument keeps one interface for every attitude law)."""

@@ -1,7 +1,9 @@
 """Parameters of the attitude controller node: the NFTSMC law (prefix ``nftsmc.``), the baselines of
 quad_attitude_ctrl.baselines (``abftsmc.``, ``bsmc.``, ``pid.``), the thrust and desired-angle mapping
-(``mapping.``) and the command filter (``command_filter.``). Per-axis gains are (phi, theta, psi) triples."""
+(``mapping.``), the command filter (``command_filter.``) and the control allocation (``allocation``).
+Per-axis gains are (phi, theta, psi) triples."""
 
+from quad_attitude_ctrl.allocation import ALLOCATIONS, RotorAllocator
 from quad_attitude_ctrl.baselines import (
     ABFTSMCGains,
     AttitudeABFTSMC,
@@ -48,6 +50,9 @@ MAPPING_SCHEMA = ParamSchema(
               low_open=True),
         Param("command_filter.damping", float, "zeta of the desired-angle filter", low=0.0, low_open=True),
         Param("use_observer", bool, "compensate the observer's disturbance estimate"),
+        Param("allocation", str, "control allocation: prioritized (the command is kept within the rotor limits, "
+              "yaw given up first, then thrust; the laws' anti-windup sees what was not delivered) or none "
+              "(the paper's: the plant clips each rotor, no law knows)", choices=ALLOCATIONS),
     ),
     (
         lambda v: None if v["mapping.vz_min"] > -v["model.gravity"] else
@@ -147,5 +152,6 @@ def inner_loop_from_params(values, ops=SCALAR) -> InnerLoop:
     law = attitude_law_from_params(values, ops)
     limits = build(MappingLimits, values, "mapping")
     filter_gains = build(CommandFilterGains, values, "command_filter")
+    allocator = RotorAllocator(model, ops) if values["allocation"] == "prioritized" else None
     return InnerLoop(model, limits, filter_gains, law, timing_from_params(values).dt, ops,
-                     use_observer=values["use_observer"])
+                     use_observer=values["use_observer"], allocator=allocator)

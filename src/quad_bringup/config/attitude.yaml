@@ -19,6 +19,9 @@ attitude_controller:
       natural_frequency: 40.0       # [rad/s] (20 diverged in closed loop)
       damping: 0.9
     use_observer: true              # compensate the FDO estimate mu1
+    allocation: prioritized         # not in the paper: keep the command within the rotor limits (yaw given up
+                                    #   first, then thrust) and feed back what was not delivered (anti-windup);
+                                    #   "none" = the paper's: the plant clips each rotor and no law knows
     # Baselines (quad_attitude_ctrl/baselines.py; forms: implementation notes sec. 7), gains as
     # (phi, theta, psi). They ignore the observer estimate (their papers use none).
     # Values marked "tuned" come from scripts/tune_baselines.py (docs/tuning.md: method, budget, before/after);

@@ -19,6 +19,9 @@
       drag_roll: 5.5670e-4      # K_aphi [N m s^2]
       drag_pitch: 5.5670e-4     # K_atheta [N m s^2]
       drag_yaw: 6.3540e-4       # K_apsi [N m s^2]
+      rotor_speed_max: 1000.0   # w_max [rad/s], chosen: the paper states no rotor limit; hover is ~200 rad/s,
+                                #   so this allows ~25x hover thrust per rotor. The plant clips each w_i to
+                                #   [0, w_max]; the attitude controller's allocation keeps its command inside
       drag_form: signed         # w|w| (opposes motion); "printed" uses w^2 as eqs (4)-(6) print it
     timing:
       # Fig. 2 cascade: plant, observer and attitude every tick; reference, altitude, position every

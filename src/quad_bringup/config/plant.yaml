@@ -7,8 +7,9 @@ plant:
     duration_s: 15.0              # paper: Figs 3-7 run 0..15 s
     physics_substeps: 1           # chosen: one RK4 step per plant tick; notes sec. 9 found 1 step per 1 ms
                                   #   tick within ~1e-7 RMSE of a 1e-5 s step; to be confirmed by our study
-    rotor_speed_max: 1000.0       # chosen: the paper states no rotor limit; hover is ~200 rad/s, so this
-                                  #   allows ~25x hover thrust per rotor and binds only on runaway commands
+    rotor:                        # chosen: the paper's rotors are instantaneous (its speed limit is the shared
+                                  #   model.rotor_speed_max in common.yaml, which the allocation needs too)
+      time_constant_s: 0.0        # first-order rotor-speed lag tau [s]; 0 = the paper's instantaneous rotors
     # paper: "the initial condition of each of the quadrotor states is 0.001" (all 12 states)
     # order: x, y, z, vx, vy, vz, phi, theta, psi, phi_dot, theta_dot, psi_dot
     initial_state: [0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001]
@@ -39,3 +40,23 @@ plant:
                                   #   vehicle up; 0.5 s of hold ended a run in tilt_limit (docs/faults.md)
       hover_s: 0.5                # chosen: then 0.5 s of level hover thrust m g, zero torques (which leave the
                                   #   paper's 2 rad/s^2 disturbance unopposed: about 0.25 rad of tilt); then node_lost
+    noise:                        # chosen: sensor noise, not in the paper (its controllers see the exact state);
+                                  #   off. White noise std and constant bias per channel (quad_plant/sensor_noise.py),
+                                  #   added to what /quad/odom and /quad/imu carry; /quad/ground_truth then has the truth
+      seed: 0
+      odometry:
+        position_std_m: [0.0, 0.0, 0.0]        # world x, y, z
+        position_bias_m: [0.0, 0.0, 0.0]
+        attitude_std_rad: [0.0, 0.0, 0.0]      # rotation about world x, y, z
+        attitude_bias_rad: [0.0, 0.0, 0.0]
+        velocity_std_m_s: [0.0, 0.0, 0.0]      # body x, y, z
+        velocity_bias_m_s: [0.0, 0.0, 0.0]
+        rate_std_rad_s: [0.0, 0.0, 0.0]        # body rates p, q, r
+        rate_bias_rad_s: [0.0, 0.0, 0.0]
+      imu:
+        orientation_std_rad: [0.0, 0.0, 0.0]
+        orientation_bias_rad: [0.0, 0.0, 0.0]
+        angular_velocity_std_rad_s: [0.0, 0.0, 0.0]
+        angular_velocity_bias_rad_s: [0.0, 0.0, 0.0]
+        linear_acceleration_std_m_s2: [0.0, 0.0, 0.0]
+        linear_acceleration_bias_m_s2: [0.0, 0.0, 0.0]

@@ -1,7 +1,10 @@
 """A recorded run as a signal log: the same named arrays the in-process simulator produces.
 
 Each tick's values are rebuilt from the bag with the same conversions the nodes apply, so metrics of a
-graph run and of the oracle are computed by one function on identical data.
+graph run and of the oracle are computed by one function on identical data. The state is the true one:
+/quad/ground_truth when the bag has it (a run with sensor noise, whose /quad/odom is the measurement),
+else /quad/odom. The rotor speeds w1..w4 of tick k come from /quad/rotor_speeds stamped t_k+1 (the end
+of the tick's interval); a bag without rotor telemetry (recorded before it existed) gives NaN there.
 """
 
 from __future__ import annotations
@@ -11,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from quad_bringup.bag import read_messages
-from quad_bringup.metrics import SIGNALS
+from quad_bringup.metrics import ROTOR_SIGNALS, SIGNALS
 from quad_common import messages
 from quad_common.frames import odometry_to_state, wrench_to_inputs
 from quad_common.shared_params import Timing
@@ -21,12 +24,16 @@ from quad_common.topics import (
     ATTITUDE_SETPOINT,
     DISTURBANCE,
     DISTURBANCE_ESTIMATE,
+    GROUND_TRUTH,
     ODOM,
     REFERENCE,
+    ROTOR_SPEEDS,
     WRENCH,
 )
 
 NEEDED = (ODOM, REFERENCE, ACCEL_Z, ACCEL_XY, DISTURBANCE_ESTIMATE, ATTITUDE_SETPOINT, WRENCH, DISTURBANCE)
+OPTIONAL = (GROUND_TRUTH, ROTOR_SPEEDS)  # read when the bag has them
+_NO_ROTORS = (float("nan"),) * len(ROTOR_SIGNALS)
 
 
 class IncompleteBag(ValueError):
@@ -48,14 +55,15 @@ def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, tic
     ``undecodable`` when given; without ``bounds`` it raises bag.UndecodableMessage."""
     from quad_common.validation import TOPIC_FIELDS, MessageCheck
 
-    checks = {} if bounds is None else {t.name: MessageCheck(t.name, bounds).check for t in NEEDED
+    read = NEEDED + OPTIONAL
+    checks = {} if bounds is None else {t.name: MessageCheck(t.name, bounds).check for t in read
                                         if t.name in TOPIC_FIELDS}
-    by_topic: dict[str, dict[int, object]] = {t.name: {} for t in NEEDED}
+    by_topic: dict[str, dict[int, object]] = {t.name: {} for t in read}
     if bounds is None:
         undecodable = None
     elif undecodable is None:
         undecodable = {}
-    for topic, _, msg in read_messages(bag_dir, [t.name for t in NEEDED], undecodable):
+    for topic, _, msg in read_messages(bag_dir, [t.name for t in read], undecodable):
         tick = timing.tick_of_ns(messages.stamp_ns(msg.header.stamp))
         if topic in checks:
             if tick in by_topic[topic] or checks[topic](msg) is not None:
@@ -66,9 +74,11 @@ def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, tic
         ticks = max(odom, default=-1) + 1 if hold_missing else 0
         while not hold_missing and ticks in odom and ticks in wrench:
             ticks += 1
+    truth, rotors = by_topic[GROUND_TRUTH.name], by_topic[ROTOR_SPEEDS.name]
     held: dict[str, object] = {}
     reference_tick = 0
     rows = []
+    speeds = _NO_ROTORS
     for k in range(ticks):
         for topic in NEEDED:
             msg = by_topic[topic.name].get(k)
@@ -83,7 +93,17 @@ def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, tic
                 continue
             missing = sorted({t.name for t in NEEDED} - set(held))
             raise IncompleteBag(f"bag {bag_dir} has no {', '.join(missing)} message by tick {k}")
-        state = odometry_to_state(messages.odometry_fields(held[ODOM.name]))
+        if truth:  # a run with sensor noise: /quad/odom is the measurement
+            if k in truth:
+                held[GROUND_TRUTH.name] = truth[k]
+            elif not hold_missing:
+                raise IncompleteBag(f"bag {bag_dir} has no {GROUND_TRUTH.name} message for tick {k}")
+        state = odometry_to_state(messages.odometry_fields(held.get(GROUND_TRUTH.name, held[ODOM.name])))
+        rotor_msg = rotors.get(k + 1)
+        if rotor_msg is not None:
+            speeds = tuple(rotor_msg.velocity[:len(ROTOR_SIGNALS)])
+        elif not hold_missing:
+            speeds = _NO_ROTORS
         reference = held[REFERENCE.name]
         ref = messages.reference_point(reference, min(k - reference_tick, len(reference.points) - 1))
         setpoint = held[ATTITUDE_SETPOINT.name].vector
@@ -93,6 +113,6 @@ def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, tic
         vxy, vz = held[ACCEL_XY.name].accel.linear, held[ACCEL_Z.name].accel.linear
         rows.append((timing.tick_time(k), *state, *ref[:4], *ref[4:8], *ref[8:12], setpoint.x, setpoint.y,
                      vxy.x, vxy.y, vz.z, *command, estimate.x, estimate.y, estimate.z,
-                     dist.force.x, dist.force.y, dist.force.z, dist.torque.x, dist.torque.y, dist.torque.z))
+                     dist.force.x, dist.force.y, dist.force.z, dist.torque.x, dist.torque.y, dist.torque.z, *speeds))
     columns = np.array(rows, dtype=float).T if rows else np.zeros((len(SIGNALS), 0))
     return {name: columns[i] for i, name in enumerate(SIGNALS)}

@@ -6,7 +6,8 @@ Nothing of the cascade is re-implemented here; this module only
 
 1. draws the members' randomised values (:class:`BatchSpec` -> :class:`MemberDraws`),
 2. builds the batch plant from them (true parameters, disturbance, initial state),
-3. adds sensor noise to what the controllers measure (``Cascade(measurement_noise=...)``), and
+3. adds sensor noise to what the controllers measure (``Cascade(noise=...)``: the plant node's model,
+   quad_plant.sensor_noise), and
 4. steps the cascade, checks the limits every tick, and keeps running sums of the tracking errors so that
    memory stays O(B) whatever the duration (no per-tick log is kept).
 
@@ -19,9 +20,10 @@ the configured scenario exactly):
 * mass and inertia (Ix, Iy, Iz together): the plant's configured ``uncertainty.*_scale`` x a scale drawn
   per member; the controllers keep the nominal model, so this is parameter mismatch;
 * initial state: offsets added to the configured x, y, z (one draw per axis) and phi, theta, psi;
-* sensor noise: zero-mean Gaussian, standard deviations per channel group (position m, velocity m/s,
-  angle rad, rate rad/s), added to the measurement the controllers see at every tick; the plant state,
-  the limit checks and the tracking errors use the true state.
+* sensor noise: zero-mean Gaussian, standard deviations per channel group of the odometry (position m,
+  body velocity m/s, attitude rad, body rates rad/s), added to the odometry the controllers see at every
+  tick by the plant node's model (quad_plant.sensor_noise); the plant state, the limit checks and the
+  tracking errors use the true state. With no noise in the spec, the configured ``plant.noise.*`` applies.
 
 Tracking errors are those of :func:`quad_bringup.metrics.compute_metrics` (x, y, z against the
 reference the controllers were given, phi, theta against the filtered desired angles, psi wrapped),
@@ -41,8 +43,9 @@ them by design. The loop stops early once every member has failed.
 
 Reproducibility: ``simulate_batch(config, spec, size, seed)`` is a deterministic function of its
 arguments (same NumPy build and machine: identical results, bit for bit). Member m draws its values from
-``SeedSequence(seed, spawn_key=(m, 0))`` and its sensor noise from ``SeedSequence(seed, spawn_key=(m, 1))``,
-so a member's draws do not depend on the batch size or on the other members: ``simulate_batch(...,
+``SeedSequence(seed, spawn_key=(m, 0))``, and its sensor noise is the counter-based noise of (seed, m, tick,
+channel) (quad_plant.sensor_noise), so a member's draws do not depend on the batch size or on the other
+members: ``simulate_batch(...,
 size=1, first_member=m)`` re-runs member m of any batch of the same (config, spec, seed) alone (equal up
 to round-off: NumPy may evaluate a few transcendental functions through a different SIMD path for another
 array length). Each member always draws every randomised value (fixed layout), so changing one range
@@ -62,10 +65,10 @@ import numpy as np
 from quad_bringup.graph_config import RunConfig
 from quad_bringup.metrics import SIGNALS, TRACKED_AXES
 from quad_bringup.simulator import COMPLETED, Cascade
-from quad_common.frames import VehicleState
 from quad_common.mathops import ARRAY
-from quad_plant.dynamics import PHI, PSI, STATE_SIZE, THETA, QuadrotorPlant, X, Y, Z, status_name
-from quad_plant.params import disturbance_from_params, true_params_from_params
+from quad_plant.dynamics import PHI, PSI, THETA, QuadrotorPlant, X, Y, Z, status_name
+from quad_plant.params import disturbance_from_params, noise_from_params, true_params_from_params
+from quad_plant.sensor_noise import SensorNoise
 
 AXES = tuple(TRACKED_AXES)  # x, y, z, phi, theta, psi
 OBSERVER_AXES = ("phi", "theta", "psi")
@@ -124,10 +127,15 @@ class BatchSpec:
         return cls(**values)
 
     @property
-    def noise_std(self) -> tuple[float, ...]:
-        """The 12 per-channel standard deviations, in state order."""
-        return ((self.noise_position_m,) * 3 + (self.noise_velocity_m_s,) * 3 + (self.noise_angle_rad,) * 3
-                + (self.noise_rate_rad_s,) * 3)
+    def has_noise(self) -> bool:
+        return any(v > 0.0 for v in (self.noise_position_m, self.noise_velocity_m_s, self.noise_angle_rad,
+                                     self.noise_rate_rad_s))
+
+    def sensor_noise(self, seed: int) -> SensorNoise:
+        """The odometry noise of this spec (every channel of a group with the group's std), keyed by ``seed``."""
+        return SensorNoise.from_groups(int(seed), position_std=[self.noise_position_m] * 3,
+                                       velocity_std=[self.noise_velocity_m_s] * 3,
+                                       attitude_std=[self.noise_angle_rad] * 3, rate_std=[self.noise_rate_rad_s] * 3)
 
 
 @dataclass(frozen=True)
@@ -158,7 +166,7 @@ _U_INERTIA = 19
 _U_POSITION = slice(20, 23)
 _U_ATTITUDE = slice(23, 26)
 _U_COUNT = 26
-_DRAW_STREAM, _NOISE_STREAM = 0, 1
+_DRAW_STREAM = 0
 
 
 def _member_rng(seed: int, member: int, stream: int) -> np.random.Generator:
@@ -214,42 +222,11 @@ def batch_plant(config: RunConfig, draws: MemberDraws, first_member: int = 0) ->
         true_params_from_params(values),
         disturbance_from_params(values, batch_size=draws.size, gust_member=first_member),
         ops=ARRAY,
-        rotor_speed_max=values["rotor_speed_max"],
         substeps=values["physics_substeps"],
+        time_constant=values["rotor.time_constant_s"],
     )
     plant.reset(list(draws.initial_state))
     return plant
-
-
-class MeasurementNoise:
-    """Gaussian sensor noise for ``Cascade(measurement_noise=...)``: ``(tick, state) -> noisy state``.
-
-    Member m's noise comes from its own generator, drawn in blocks of ``block`` ticks x 12 channels, so
-    it does not depend on the batch size (memory: 12 x block x B values)."""
-
-    def __init__(self, std, seed: int, first_member: int, size: int, block: int = 32):
-        self.std = np.asarray(std, dtype=float)
-        if self.std.shape != (STATE_SIZE,):
-            raise ValueError(f"std must have {STATE_SIZE} entries")
-        self.channels = [i for i in range(STATE_SIZE) if self.std[i] > 0.0]
-        self.block = int(block)
-        self._generators = [_member_rng(seed, first_member + m, _NOISE_STREAM) for m in range(size)]
-        self._buffer = None
-        self._block_index = None
-
-    def __call__(self, tick: int, state: VehicleState) -> VehicleState:
-        index, row = divmod(tick, self.block)
-        if index != self._block_index:
-            if self._block_index is not None and index != self._block_index + 1:
-                raise ValueError("MeasurementNoise must be called with consecutive ticks from 0")
-            # (block, 12, B): every member draws its next block of 12-channel samples.
-            self._buffer = np.stack([g.standard_normal((self.block, STATE_SIZE)) for g in self._generators], -1)
-            self._block_index = index
-        noise = self._buffer[row]
-        values = list(state)
-        for i in self.channels:
-            values[i] = values[i] + self.std[i] * noise[i]
-        return VehicleState(*values)
 
 
 @dataclass
@@ -351,15 +328,15 @@ def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int =
 
     ``duration`` defaults to the plant's ``duration_s``; ``settle_s`` is the settling window of
     :func:`quad_bringup.metrics.compute_metrics`. ``draws`` replaces the drawn values (then ``size`` is
-    taken from it); the sensor noise still comes from (spec, seed)."""
+    taken from it); the sensor noise still comes from (spec, seed) (members first_member, ...)."""
     spec = BatchSpec() if spec is None else spec
     if draws is None:
         draws = draw_members(config, spec, size, seed, first_member)
     size = draws.size
     plant = batch_plant(config, draws, first_member)
-    noise = (MeasurementNoise(spec.noise_std, seed, first_member, size)
-             if any(v > 0.0 for v in spec.noise_std) else None)
-    cascade = Cascade(config, ops=ARRAY, plant=plant, message_roundtrip=False, measurement_noise=noise)
+    noise = spec.sensor_noise(seed) if spec.has_noise else noise_from_params(config.node("plant"))
+    cascade = Cascade(config, ops=ARRAY, plant=plant, message_roundtrip=False, noise=noise,
+                      noise_member=np.arange(first_member, first_member + size, dtype=np.uint64))
     timing = cascade.timing
     duration = config.node("plant")["duration_s"] if duration is None else duration
     ticks = int(round(duration * timing.inner_rate_hz))

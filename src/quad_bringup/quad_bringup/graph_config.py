@@ -169,7 +169,17 @@ def load_run_config(scenario: str | None = "paper", overrides: list[str] = (),
             changed[param] = value
             values[target] = spec.full_schema.validate(changed, node=target, source="the command line (--set)")
     _check_shared_agree(values)
+    _check_across_nodes(values)
     return RunConfig(values, files)
+
+
+def _check_across_nodes(values: dict[str, dict[str, Any]]) -> None:
+    """Rules that tie one node's parameters to another's (checked once every override is in)."""
+    lag = values["plant"]["rotor.time_constant_s"]
+    if lag > 0.0 and values["disturbance_observer"]["torque_source"] != "telemetry":
+        raise ParameterError("torque_source", f"must be 'telemetry' when the plant's rotors lag "
+                             f"(plant.rotor.time_constant_s = {lag!r}): the commanded torques are then not the "
+                             "ones the rotors apply", node="disturbance_observer")
 
 
 def _check_shared_agree(values: dict[str, dict[str, Any]]) -> None:

@@ -21,8 +21,11 @@ SETPOINT_SIGNALS = ("phi_d", "theta_d")
 COMMAND_SIGNALS = ("vx_cmd", "vy_cmd", "vz_cmd", "u1", "u2", "u3", "u4")
 ESTIMATE_SIGNALS = ("d_hat_phi", "d_hat_theta", "d_hat_psi")
 DISTURBANCE_SIGNALS = ("d_x", "d_y", "d_z", "d_phi", "d_theta", "d_psi")
+# The rotor speeds at the end of the tick's interval [t_k, t_k+1] (/quad/rotor_speeds stamped t_k+1; without
+# motor lag the speeds held over the interval) [rad/s].
+ROTOR_SIGNALS = ("w1", "w2", "w3", "w4")
 SIGNALS = ("t",) + STATE_SIGNALS + REFERENCE_SIGNALS + SETPOINT_SIGNALS + COMMAND_SIGNALS + ESTIMATE_SIGNALS \
-    + DISTURBANCE_SIGNALS
+    + DISTURBANCE_SIGNALS + ROTOR_SIGNALS
 
 # Tracked axis -> (actual signal, desired signal).
 TRACKED_AXES = {

@@ -8,9 +8,19 @@ and of the lockstep graph (docs/architecture.md, "Time"). At tick k (t_k = k / i
    Vz and (Vx, Vy), held until the next outer tick;
 3. the observer takes the rates at t_k and the command held over [t_{k-1}, t_k] (as received on the
    wrench topic) and returns its estimate;
-4. the inner loop maps (Vx, Vy, Vz, psi_d(t_k)) to u1 and desired angles, filters them and runs the
-   attitude law; the command goes through the wrench conversion;
+4. the inner loop maps (Vx, Vy, Vz, psi_d(t_k)) to u1 and desired angles, filters them, runs the
+   attitude law and the control allocation; the command goes through the wrench conversion;
 5. the plant integrates [t_k, t_{k+1}] with the command held.
+
+On outer ticks after the first, the altitude and position laws' ``anti_windup`` first gets the inner
+loop's unallocated (Vx, Vy, Vz) of the outer period that just ended (``InnerLoop.outer_feedback``), which
+the attitude node publishes on the tick before (``/quad/cmd/accel_unallocated``).
+
+With sensor noise (``plant.noise.*``, quad_plant.sensor_noise) the controllers see the noisy odometry the
+plant node publishes (the same draws: the generator is keyed by seed, tick and channel) and the signal
+log holds the true state (the plant's /quad/ground_truth). With ``disturbance_observer.torque_source:
+telemetry`` the observer takes the torques of the rotor speeds the plant had at t_k, as the node reads
+them from /quad/rotor_speeds.
 
 Values pass through exactly the conversions the messages apply, so a lockstep graph run reproduces this
 simulation to the last bit. With ``ops=ARRAY`` the same code steps a batch (every parameter and state
@@ -30,14 +40,22 @@ from quad_altitude_ctrl.params import ALTITUDE_LAWS
 from quad_attitude_ctrl.params import ATTITUDE_LAWS, inner_loop_from_params
 from quad_bringup.graph_config import NODE_BY_NAME, RunConfig
 from quad_bringup.metrics import SIGNALS
-from quad_common.frames import VehicleState, inputs_to_wrench, measured, reference_roundtrip, wrench_to_inputs
+from quad_common.frames import (
+    VehicleState,
+    inputs_to_wrench,
+    measured,
+    odometry_to_state,
+    reference_roundtrip,
+    state_to_odometry,
+    wrench_to_inputs,
+)
 from quad_common.laws import LawSwitcher
 from quad_common.mathops import SCALAR
-from quad_common.model import commanded_rotor_relative_speed
+from quad_common.model import commanded_rotor_relative_speed, rotor_inputs
 from quad_common.shared_params import model_from_params, timing_from_params
 from quad_observer.params import observer_from_params
 from quad_plant.dynamics import check_limits
-from quad_plant.params import limits_from_params, plant_from_params
+from quad_plant.params import limits_from_params, noise_from_params, plant_from_params
 from quad_position_ctrl.params import POSITION_LAWS
 from quad_reference.params import reference_from_params
 
@@ -49,7 +67,7 @@ class Cascade:
     """Fig. 2's loops composed in-process. ``step()`` advances one inner tick."""
 
     def __init__(self, config: RunConfig, ops=SCALAR, plant=None, message_roundtrip: bool | None = None,
-                 measurement_noise=None):
+                 noise=None, noise_member=0):
         self.config = config
         self.ops = ops
         plant_values = config.node("plant")
@@ -72,8 +90,11 @@ class Cascade:
         self.arm_length = self.controller_model.arm_length
         self.observer_model = model_from_params(config.node("disturbance_observer"))
         self.roundtrip = (ops is SCALAR) if message_roundtrip is None else message_roundtrip
-        # Optional sensor model: (tick, VehicleState) -> VehicleState, applied to what the controllers see.
-        self.measurement_noise = measurement_noise
+        # The sensor model (quad_plant.sensor_noise.SensorNoise; default the plant's plant.noise.*): what the
+        # controllers see. ``noise_member`` keys the draws (0 for one run, the member indices of a batch).
+        self.noise = noise_from_params(plant_values) if noise is None else noise
+        self.noise_member = noise_member
+        self.observer_telemetry = config.node("disturbance_observer")["torque_source"] == "telemetry"
         self.tick = 0
         self.acceleration_command = (0.0, 0.0, 0.0)
         self.held_command = None  # (u1, u2, u3, u4) as the plant and observer received it
@@ -89,16 +110,22 @@ class Cascade:
             self.switches.append({"node": node, "time": t, **record})
         return record
 
-    def measure(self) -> VehicleState:
+    def measure(self) -> tuple[VehicleState, VehicleState]:
+        """(what the controllers see, the true state as the log keeps it) at this tick."""
         state = VehicleState(*self.plant.state)
-        m = measured(state) if self.roundtrip else state
-        return m if self.measurement_noise is None else self.measurement_noise(self.tick, m)
+        if not self.noise.active:
+            m = measured(state) if self.roundtrip else state
+            return m, m
+        ops = self.ops
+        fields = state_to_odometry(state, ops)
+        noisy = self.noise.odometry(fields, self.noise.errors(self.tick, self.noise_member), ops)
+        return odometry_to_state(noisy, ops), (odometry_to_state(fields, ops) if self.roundtrip else state)
 
     def step(self) -> tuple:
         """One tick; returns the tick's signals in :data:`quad_bringup.metrics.SIGNALS` order."""
         k = self.tick
         t = self.timing.tick_time(k)
-        m = self.measure()
+        m, truth = self.measure()
         ref = self.reference.evaluate(t)
         if self.roundtrip:
             ref = reference_roundtrip(ref)
@@ -106,12 +133,19 @@ class Cascade:
             vx, vy, vz = self.acceleration_command
             altitude_inputs = (m.z, m.vz, ref.z, ref.z_dot, ref.z_ddot)
             position_inputs = (m.x, m.vx, m.y, m.vy, ref.x, ref.x_dot, ref.x_ddot, ref.y, ref.y_dot, ref.y_ddot)
+            if k > 0:  # the outer period that just ended, as /quad/cmd/accel_unallocated carries it
+                unallocated = self.inner.outer_feedback()
+                self.altitude.active.anti_windup(unallocated[2])
+                self.position.active.anti_windup(unallocated[:2])
             self._switch(self.altitude, "altitude_controller", k, t, None if k == 0 else vz, altitude_inputs)
             self._switch(self.position, "position_controller", k, t, None if k == 0 else (vx, vy), position_inputs)
             vz = self.altitude.active.update(*altitude_inputs, self.outer_dt)
             vx, vy = self.position.active.update(*position_inputs, self.outer_dt)
             self.acceleration_command = (vx, vy, vz)
-        if self.held_command is None:
+        if self.observer_telemetry:  # the rotor speeds at t_k, as /quad/rotor_speeds stamped t_k carries them
+            applied, omega_r = rotor_inputs(self.observer_model, self.ops, *self.plant.rotor_speeds)
+            held = applied[1:]
+        elif self.held_command is None:
             held, omega_r = (0.0, 0.0, 0.0), 0.0
         else:
             held = self.held_command[1:]
@@ -133,9 +167,10 @@ class Cascade:
         self.tick = k + 1
         sp = self.inner.setpoint
         # The plant evaluated D(t_k) at the start of its step: log that value instead of a second evaluation.
-        return (t, *m, ref.x, ref.y, ref.z, ref.psi, ref.x_dot, ref.y_dot, ref.z_dot, ref.psi_dot,
+        return (t, *truth, ref.x, ref.y, ref.z, ref.psi, ref.x_dot, ref.y_dot, ref.z_dot, ref.psi_dot,
                 ref.x_ddot, ref.y_ddot, ref.z_ddot, ref.psi_ddot, sp.angles[0], sp.angles[1],
-                *self.acceleration_command, *command, *estimate, *self.plant.disturbance_value)
+                *self.acceleration_command, *command, *estimate, *self.plant.disturbance_value,
+                *self.plant.rotor_speeds)
 
     def check(self):
         """The plant's limit status after the last step (None / codes array), or a command fault."""

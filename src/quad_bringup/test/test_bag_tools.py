@@ -191,8 +191,10 @@ def test_export_npz_holds_the_signal_log_and_raw_topics(run_dir, expected_log, t
         assert data["raw/quad/cmd/wrench/wrench.force.z"][:TICKS].tolist() == expected_log["u1"].tolist()
         assert data["raw/quad/odom/header.stamp.nanosec"].dtype == np.int64
         counts = {t["name"]: t["count"] for t in bag_info(run_dir)["topics"]}
+        assert counts["/quad/ground_truth"] == 0  # published only with sensor noise: nothing to export
         for topic, n in counts.items():
-            assert data[f"raw{topic}/log_time_ns"].size == n, topic
+            if n:
+                assert data[f"raw{topic}/log_time_ns"].size == n, topic
 
 
 @pytest.mark.graph
@@ -213,7 +215,7 @@ def test_export_csv_round_trips(run_dir, expected_log, tmp_path):
     assert [float(r["wrench.force.z"]) for r in wrench[:TICKS]] == expected_log["u1"].tolist()
     assert wrench[1]["log_time_ns"] == "2000000"
     assert json.loads((out / "export.json").read_text())["ticks"] == TICKS
-    assert len(report["files"]) == 2 + len(bag_info(run_dir)["topics"])
+    assert len(report["files"]) == 2 + sum(1 for t in bag_info(run_dir)["topics"] if t["count"])
     with pytest.raises(BagError, match="exists already"):
         export(run_dir, out, "csv")
 

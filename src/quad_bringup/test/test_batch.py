@@ -16,7 +16,6 @@ from quad_bringup.batch import (
     AXES,
     OBSERVER_AXES,
     BatchSpec,
-    MeasurementNoise,
     batch_plant,
     draw_members,
     simulate_batch,
@@ -184,27 +183,30 @@ def test_sensor_noise_changes_the_flight_independently_per_member(config, paper_
 
 
 def test_measurement_noise_is_added_to_the_measurement_not_the_plant(config):
-    std = [0.01, 0.0, 0.0, 0.0, 0.02, 0.0, 0.0, 0.0, 0.003, 0.0, 0.0, 0.05]
-    noise = MeasurementNoise(std, seed=9, first_member=0, size=400, block=32)
-    plant = batch_plant(config, draw_members(config, BatchSpec(), size=400, seed=0))
-    cascade = Cascade(config, ops=ARRAY, plant=plant, message_roundtrip=False, measurement_noise=noise)
+    """The batch uses the plant node's noise model (quad_plant.sensor_noise) on the odometry it would send:
+    world position, body velocity, attitude, body rates; each member its own counter-based draws."""
+    spec = BatchSpec(noise_position_m=0.01, noise_velocity_m_s=0.02, noise_angle_rad=0.003, noise_rate_rad_s=0.05)
+    size = 400
+    plant = batch_plant(config, draw_members(config, BatchSpec(), size=size, seed=0))
+    cascade = Cascade(config, ops=ARRAY, plant=plant, message_roundtrip=False, noise=spec.sensor_noise(9),
+                      noise_member=np.arange(size, dtype=np.uint64))
     true = [v.copy() for v in plant.state]
-    deviations = []
-    for tick in range(64):  # two noise blocks
+    position, speed = [], []
+    for tick in range(40):
         cascade.tick = tick
-        deviations.append(np.stack(cascade.measure()) - np.stack(true))
+        measured, truth = cascade.measure()
+        for a, b in zip(truth, true):
+            np.testing.assert_array_equal(a, b)  # the log's state is the truth
+        position.append(np.stack(measured[:3]) - np.stack(true[:3]))
+        speed.append(np.linalg.norm(np.stack(measured[3:6]) - np.stack(true[3:6]), axis=0))
     for v, t in zip(plant.state, true):
         np.testing.assert_array_equal(v, t)  # the plant state is untouched
-    dev = np.stack(deviations)  # (ticks, 12, B)
-    for i, s in enumerate(std):
-        if s == 0.0:
-            np.testing.assert_array_equal(dev[:, i], 0.0)
-        else:
-            assert np.std(dev[:, i]) == pytest.approx(s, rel=0.03)
-            assert abs(np.mean(dev[:, i])) < 0.03 * s
-    assert np.all(dev[0, 0] != dev[1, 0])  # fresh noise every tick
-    with pytest.raises(ValueError):
-        noise(200, cascade.measure())  # ticks must be consecutive
+    position = np.stack(position)  # (ticks, 3, B)
+    assert np.std(position) == pytest.approx(0.01, rel=0.03) and abs(np.mean(position)) < 3e-4
+    # A body-frame velocity error of std s per axis has the world-frame norm of a chi with 3 dof: mean ~1.596 s.
+    assert np.mean(speed) == pytest.approx(1.596 * 0.02, rel=0.03)
+    assert np.all(position[0, 0] != position[1, 0])  # fresh noise every tick
+    assert np.all(position[0, 0, :-1] != position[0, 0, 1:])  # and for every member
 
 
 @pytest.mark.parametrize("changes", [

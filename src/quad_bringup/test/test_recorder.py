@@ -20,6 +20,7 @@ from quad_bringup.bag import read_messages
 from quad_bringup.dds import allocate_domain_id, graph_environment
 from quad_bringup.launcher import ProcessGroup
 from quad_bringup.recorder_node import read_summary, wait_until_ready
+from quad_common.topics import ALL_TOPICS
 
 pytestmark = pytest.mark.graph
 
@@ -107,7 +108,7 @@ def test_records_every_message_in_order(tmp_path):
         _start_recorder(group, "recorder", bag, env)
         ready = wait_until_ready(bag, timeout=15, alive=lambda: group.returncode("recorder") is None)
         assert ready["pid"] == group.pid("recorder")
-        assert len(ready["topics"]) == 12  # all of quad_common.topics by default
+        assert len(ready["topics"]) == len(ALL_TOPICS)  # all of quad_common.topics by default
 
         group.start("publisher", [sys.executable, "-c", PUBLISHER, str(n), "world"], env=env)
         assert group.wait("publisher", timeout=20) == 0, group.tail("publisher")

@@ -17,7 +17,7 @@ from quad_bringup.bag_tools import BagError
 from quad_bringup.replay import Pacer, Player, PlayOptions, ReplayError, load_recording, parse_remaps, select_topics
 from quad_bringup.replay_check import CheckError, compare_outputs, node_topics, resolve_node
 from quad_common import messages
-from quad_common.topics import ACCEL_Z, CLOCK, ODOM, ODOM_OUTER, REFERENCE, WRENCH, QosSpec
+from quad_common.topics import ACCEL_Z, CLOCK, ODOM, ODOM_OUTER, REFERENCE, UNALLOCATED_ACCEL, WRENCH, QosSpec
 
 TICKS = 400  # 2 ms apart: 0.8 s of odometry, enough for several 256 KiB chunks at a small chunk size
 
@@ -197,7 +197,7 @@ def test_the_cli_reports_bad_replay_input_with_exit_2(bag, tmp_path, capsys):
 
 def test_node_inputs_and_outputs_follow_the_topic_table():
     inputs, outputs = node_topics("altitude_controller")
-    assert {t.name for t in inputs} == {CLOCK.name, ODOM_OUTER.name, REFERENCE.name}
+    assert {t.name for t in inputs} == {CLOCK.name, ODOM_OUTER.name, REFERENCE.name, UNALLOCATED_ACCEL.name}
     assert [t.name for t in outputs] == [ACCEL_Z.name]
     inputs, outputs = node_topics("disturbance_observer")
     assert {t.name for t in inputs} == {CLOCK.name, ODOM.name, WRENCH.name}

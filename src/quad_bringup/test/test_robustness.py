@@ -94,7 +94,8 @@ def test_bad_sweeps_are_refused(config, factor, levels, message):
 
 
 def test_noise_spec_scales_all_four_channel_groups():
-    assert noise_spec(0.0).noise_std == (0.0,) * 12
+    assert not noise_spec(0.0).has_noise and not noise_spec(0.0).sensor_noise(0).active
     doubled = noise_spec(2.0)
-    assert doubled.noise_std == tuple(2.0 * v for v in MONTE_CARLO.noise_std)
+    assert doubled.sensor_noise(0).std == tuple(2.0 * v for v in MONTE_CARLO.sensor_noise(0).std)
+    assert doubled.sensor_noise(0).std[:12] == (0.004,) * 3 + (0.002,) * 3 + (0.01,) * 3 + (0.004,) * 3
     assert doubled.mass_scale == (1.0, 1.0) and doubled.disturbance_frequency_rad_s is None

@@ -11,7 +11,10 @@ and, for a bumpless runtime switch, ``align(previous, chi, chi_dot, chi_d, chi_d
 called with the arguments the first ``update`` after the switch will get, it seeds the law's integrator
 or adaptive state so that this first output equals ``previous`` (or comes as close as the state allows).
 States advance after use (forward Euler), so ``align`` followed by ``update`` returns the seeded output.
-Every value may be a scalar or, with ``ops=ARRAY``, an array over batch members.
+``anti_windup(excess)`` takes back the last state step where it pushed the output further into a
+saturation (:func:`taken_back`; ``excess`` = V commanded - V delivered over the period the output was
+held, from the inner loop's allocation). Every value may be a scalar or, with ``ops=ARRAY``, an array
+over batch members.
 
 * :class:`ABAxis`: adaptive backstepping after [40] (Labbadi and Cherkaoui, Aerosp. Sci. Technol. 93
   (2019) 105306), as the notes give it::
@@ -50,6 +53,15 @@ from quad_common.mathops import SCALAR
 ALIGN_TINY = 1e-9
 
 
+def taken_back(ops, previous, current, effect, excess):
+    """Anti-windup by conditional integration (every law's ``anti_windup``): ``current``, or ``previous``
+    where the state step previous -> current moved the law's output (by ``effect``: the step times the
+    sign of d output / d state) further in the direction the actuators could not deliver (``excess`` =
+    command - delivered > 0: they delivered less than asked). A step that eases the saturation, or any
+    step while nothing saturated (excess 0), is kept, so a run without saturation is unchanged."""
+    return ops.where(effect * excess > 0.0, previous, current)
+
+
 def seeded_gain(ops, current, base, previous_output, regressor, low, high):
     """The adaptive gain k in ``output = base - k * regressor`` that reproduces ``previous_output``,
     clipped to [low, high] (the output is linear in k, so the clipped value is the closest achievable);
@@ -77,6 +89,7 @@ class ABAxis:
 
     def reset(self) -> None:
         self.c2_hat = self.c2_initial
+        self._step = None  # (c2hat before the last update, e2 then): what anti_windup may take back
 
     def _terms(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot):
         c1 = self.c1
@@ -88,12 +101,21 @@ class ABAxis:
     def update(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot, dt):
         e2, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
         v = rest - self.c2_hat * e2
+        self._step = (self.c2_hat, e2)
         self.c2_hat = self.ops.minimum(self.c2_hat + dt * self.adaptation_rate * e2 * e2, self.c2_max)
         return v
+
+    def anti_windup(self, excess) -> None:
+        """Adaptation frozen in the saturated direction: dV/dc2hat = -e2."""
+        if self._step is not None:
+            previous, e2 = self._step
+            self.c2_hat = taken_back(self.ops, previous, self.c2_hat, -(self.c2_hat - previous) * e2, excess)
+            self._step = None
 
     def align(self, previous, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot) -> None:
         e2, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
         self.c2_hat = seeded_gain(self.ops, self.c2_hat, rest, previous, e2, self.c2_initial, self.c2_max)
+        self._step = None
 
 
 class ISMCAxis:
@@ -107,6 +129,7 @@ class ISMCAxis:
     def reset(self) -> None:
         self.integral = 0.0
         self.surface = 0.0
+        self._step = None  # int(e) before the last update
 
     def _terms(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot):
         e, e_dot = chi - chi_d, chi_dot - chi_d_dot
@@ -117,14 +140,22 @@ class ISMCAxis:
         e, e_dot, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
         s = e_dot + self.k1 * e + self.k2 * self.integral
         v = rest - self.k3 * s - self.k4 * self.ops.sat(s / self.boundary_layer)
+        self._step = self.integral
         self.integral = self.integral + dt * e
         self.surface = s
         return v
+
+    def anti_windup(self, excess) -> None:
+        """Conditional integration: dV/d int(e) = -k2 (k3 + k4 sat'(s/phi)) < 0."""
+        if self._step is not None:
+            self.integral = taken_back(self.ops, self._step, self.integral, -(self.integral - self._step), excess)
+            self._step = None
 
     def align(self, previous, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot) -> None:
         e, e_dot, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
         s = sliding_value_for(self.ops, rest - previous, self.k3, self.k4, self.boundary_layer)
         self.integral = (s - e_dot - self.k1 * e) / self.k2
+        self._step = None
 
 
 class PIDAxis:
@@ -140,6 +171,7 @@ class PIDAxis:
     def reset(self) -> None:
         self.integral = 0.0  # in acceleration units (the I term itself)
         self.previous_velocity = None
+        self._step = None  # the I term before the last update
 
     def _velocity_error(self, chi, chi_dot, chi_d, chi_d_dot):
         velocity_setpoint = chi_d_dot - self.position_gain * (chi - chi_d)
@@ -149,13 +181,21 @@ class PIDAxis:
         ev = self._velocity_error(chi, chi_dot, chi_d, chi_d_dot)
         derivative = 0.0 if self.previous_velocity is None else (chi_dot - self.previous_velocity) / dt
         v = chi_d_ddot + self.velocity_gain * ev + self.integral - self.velocity_derivative_gain * derivative
+        self._step = self.integral
         self.integral = self.ops.clip(self.integral + dt * self.velocity_integral_gain * ev, -self.integral_limit,
                                       self.integral_limit)
         self.previous_velocity = chi_dot
         return v
+
+    def anti_windup(self, excess) -> None:
+        """Conditional integration (PX4's rate-controller rule): dV/dI = 1."""
+        if self._step is not None:
+            self.integral = taken_back(self.ops, self._step, self.integral, self.integral - self._step, excess)
+            self._step = None
 
     def align(self, previous, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot) -> None:
         ev = self._velocity_error(chi, chi_dot, chi_d, chi_d_dot)
         self.integral = self.ops.clip(previous - chi_d_ddot - self.velocity_gain * ev, -self.integral_limit,
                                       self.integral_limit)
         self.previous_velocity = chi_dot
+        self._step = None

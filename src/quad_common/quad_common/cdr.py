@@ -66,6 +66,8 @@ class _Reader:
         return values
 
     def doubles(self, n: int) -> tuple[float, ...]:
+        if n == 0:
+            return ()  # an empty sequence has no elements to align
         return self._unpack(f"{n}d", 8 * n, 8)
 
     def count(self) -> int:
@@ -173,6 +175,25 @@ def reference_points(data) -> tuple[int, list[tuple[float, ...]]]:
     return ns, points
 
 
+def joint_state(data) -> tuple[int, tuple[float, ...]]:
+    """sensor_msgs/JointState as the plant's rotor telemetry: the velocities of exactly four joints
+    (quad_common.validation.ROTOR_COUNT); names, positions and efforts are skipped."""
+    from quad_common.validation import ROTOR_COUNT
+
+    r = _Reader(data, "sensor_msgs/msg/JointState")
+    ns = r.stamp()
+    r.skip_string()  # header.frame_id
+    for _ in range(r.count()):  # name
+        r.skip_string()
+    r.doubles(r.count())  # position
+    n = r.count()
+    if n != ROTOR_COUNT:
+        raise CdrError(f"rotor telemetry has {n} velocities, expected {ROTOR_COUNT}")
+    velocities = r.doubles(n)
+    r.doubles(r.count())  # effort (read, so a message cut short is refused)
+    return ns, velocities
+
+
 #: ROS type name -> decoder: the input types of the graph's nodes (quad_common.node_support subscribes to
 #: these raw and decodes them here).
 DECODERS = {
@@ -181,4 +202,5 @@ DECODERS = {
     "geometry_msgs/msg/AccelStamped": accel_stamped,
     "geometry_msgs/msg/WrenchStamped": wrench_stamped,
     "trajectory_msgs/msg/MultiDOFJointTrajectory": reference_points,
+    "sensor_msgs/msg/JointState": joint_state,
 }

@@ -4,12 +4,18 @@ The paper's states are ZYX Euler angles (roll phi, pitch theta, yaw psi) and the
 the world frame. nav_msgs/Odometry carries a quaternion, body-frame (FLU) velocity and body rates
 (REP-103). Every conversion between the two lives here, and the in-process oracle applies the same
 round trip as the graph so that a lockstep run reproduces it exactly (see quad_bringup.simulator).
+
+The state <-> odometry conversions take a math backend (quad_common.mathops, default ``SCALAR``: the
+``math`` functions, so the nodes' and the oracle's results are unchanged); the Monte Carlo batch runs
+them on arrays (``ARRAY``) to apply the sensor noise model in the odometry's own quantities.
 """
 
 from __future__ import annotations
 
 import math
 from typing import NamedTuple
+
+from quad_common.mathops import SCALAR
 
 
 class VehicleState(NamedTuple):
@@ -55,11 +61,12 @@ class OdometryFields(NamedTuple):
     angular_body: tuple[float, float, float]  # (p, q, r)
 
 
-def euler_to_quaternion(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+def euler_to_quaternion(phi: float, theta: float, psi: float, ops=SCALAR) -> tuple[float, float, float, float]:
     """ZYX Euler angles to a unit quaternion (x, y, z, w): R = Rz(psi) Ry(theta) Rx(phi)."""
-    cr, sr = math.cos(0.5 * phi), math.sin(0.5 * phi)
-    cp, sp = math.cos(0.5 * theta), math.sin(0.5 * theta)
-    cy, sy = math.cos(0.5 * psi), math.sin(0.5 * psi)
+    cos, sin = ops.cos, ops.sin
+    cr, sr = cos(0.5 * phi), sin(0.5 * phi)
+    cp, sp = cos(0.5 * theta), sin(0.5 * theta)
+    cy, sy = cos(0.5 * psi), sin(0.5 * psi)
     return (
         sr * cp * cy - cr * sp * sy,
         cr * sp * cy + sr * cp * sy,
@@ -68,39 +75,38 @@ def euler_to_quaternion(phi: float, theta: float, psi: float) -> tuple[float, fl
     )
 
 
-def quaternion_to_euler(qx: float, qy: float, qz: float, qw: float) -> tuple[float, float, float]:
+def quaternion_to_euler(qx: float, qy: float, qz: float, qw: float, ops=SCALAR) -> tuple[float, float, float]:
     """Unit quaternion (x, y, z, w) to ZYX Euler angles; yaw in (-pi, pi], pitch in [-pi/2, pi/2]."""
-    phi = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-    s = 2.0 * (qw * qy - qz * qx)
-    theta = math.asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
-    psi = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    phi = ops.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    theta = ops.asin(ops.clip(2.0 * (qw * qy - qz * qx), -1.0, 1.0))
+    psi = ops.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
     return phi, theta, psi
 
 
-def euler_rates_to_body_rates(phi, theta, phi_dot, theta_dot, psi_dot):
+def euler_rates_to_body_rates(phi, theta, phi_dot, theta_dot, psi_dot, ops=SCALAR):
     """Body rates (p, q, r) from Euler-angle rates: omega_body = W(phi, theta) eta_dot."""
-    sphi, cphi = math.sin(phi), math.cos(phi)
-    stheta, ctheta = math.sin(theta), math.cos(theta)
+    sphi, cphi = ops.sin(phi), ops.cos(phi)
+    stheta, ctheta = ops.sin(theta), ops.cos(theta)
     p = phi_dot - psi_dot * stheta
     q = theta_dot * cphi + psi_dot * sphi * ctheta
     r = -theta_dot * sphi + psi_dot * cphi * ctheta
     return p, q, r
 
 
-def body_rates_to_euler_rates(phi, theta, p, q, r):
+def body_rates_to_euler_rates(phi, theta, p, q, r, ops=SCALAR):
     """Euler-angle rates from body rates: the inverse of W, singular at theta = +-pi/2."""
-    sphi, cphi = math.sin(phi), math.cos(phi)
-    ctheta = math.cos(theta)
-    ttheta = math.tan(theta)
+    sphi, cphi = ops.sin(phi), ops.cos(phi)
+    ctheta = ops.cos(theta)
+    ttheta = ops.tan(theta)
     qs_rc = q * sphi + r * cphi
     return p + qs_rc * ttheta, q * cphi - r * sphi, qs_rc / ctheta
 
 
-def rotation_matrix(phi, theta, psi):
+def rotation_matrix(phi, theta, psi, ops=SCALAR):
     """Body-to-world rotation R = Rz(psi) Ry(theta) Rx(phi), as three rows."""
-    sphi, cphi = math.sin(phi), math.cos(phi)
-    stheta, ctheta = math.sin(theta), math.cos(theta)
-    spsi, cpsi = math.sin(psi), math.cos(psi)
+    sphi, cphi = ops.sin(phi), ops.cos(phi)
+    stheta, ctheta = ops.sin(theta), ops.cos(theta)
+    spsi, cpsi = ops.sin(psi), ops.cos(psi)
     return (
         (cpsi * ctheta, cpsi * stheta * sphi - spsi * cphi, cpsi * stheta * cphi + spsi * sphi),
         (spsi * ctheta, spsi * stheta * sphi + cpsi * cphi, spsi * stheta * cphi - cpsi * sphi),
@@ -126,22 +132,32 @@ def body_to_world(rot, bx, by, bz):
     )
 
 
-def state_to_odometry(s: VehicleState) -> OdometryFields:
-    rot = rotation_matrix(s.phi, s.theta, s.psi)
+def state_to_odometry(s: VehicleState, ops=SCALAR) -> OdometryFields:
+    rot = rotation_matrix(s.phi, s.theta, s.psi, ops)
     return OdometryFields(
         (s.x, s.y, s.z),
-        euler_to_quaternion(s.phi, s.theta, s.psi),
+        euler_to_quaternion(s.phi, s.theta, s.psi, ops),
         world_to_body(rot, s.vx, s.vy, s.vz),
-        euler_rates_to_body_rates(s.phi, s.theta, s.phi_dot, s.theta_dot, s.psi_dot),
+        euler_rates_to_body_rates(s.phi, s.theta, s.phi_dot, s.theta_dot, s.psi_dot, ops),
     )
 
 
-def odometry_to_state(o: OdometryFields) -> VehicleState:
-    phi, theta, psi = quaternion_to_euler(*o.orientation)
-    rot = rotation_matrix(phi, theta, psi)
+def odometry_to_state(o: OdometryFields, ops=SCALAR) -> VehicleState:
+    phi, theta, psi = quaternion_to_euler(*o.orientation, ops=ops)
+    rot = rotation_matrix(phi, theta, psi, ops)
     vx, vy, vz = body_to_world(rot, *o.linear_body)
-    phi_dot, theta_dot, psi_dot = body_rates_to_euler_rates(phi, theta, *o.angular_body)
+    phi_dot, theta_dot, psi_dot = body_rates_to_euler_rates(phi, theta, *o.angular_body, ops=ops)
     return VehicleState(*o.position, vx, vy, vz, phi, theta, psi, phi_dot, theta_dot, psi_dot)
+
+
+def quaternion_multiply(a, b):
+    """The Hamilton product a b of quaternions (x, y, z, w): rotation b, then a (in the fixed frame)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz)
 
 
 def measured(s: VehicleState) -> VehicleState:

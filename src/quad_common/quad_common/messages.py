@@ -18,7 +18,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import AccelStamped, Transform, Twist, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu
+from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from quad_common.frames import (
@@ -35,6 +35,7 @@ from quad_common.validation import odometry_values, reference_point_values, wren
 
 NS = 1_000_000_000
 REFERENCE_JOINT = BODY_FRAME  # MultiDOFJointTrajectory names the body whose pose is commanded
+ROTOR_JOINTS = ("rotor_1", "rotor_2", "rotor_3", "rotor_4")  # the mixer's rotors (paper-notes M4)
 
 
 def stamp(ns: int) -> Time:
@@ -72,6 +73,16 @@ def odometry_msg(fields: OdometryFields, ns: int, out: Odometry | None = None) -
     return msg
 
 
+def set_covariances(msg, *covariances) -> None:
+    """Fill an Odometry's (pose, twist) or an Imu's (orientation, angular velocity, linear acceleration)
+    covariance fields (row-major lists, quad_plant.sensor_noise): set once, they stay when the message
+    is refilled."""
+    if isinstance(msg, Odometry):
+        msg.pose.covariance, msg.twist.covariance = covariances
+    else:
+        msg.orientation_covariance, msg.angular_velocity_covariance, msg.linear_acceleration_covariance = covariances
+
+
 def odometry_fields(msg: Odometry) -> OdometryFields:
     return odometry_from_values(odometry_values(msg))
 
@@ -86,6 +97,15 @@ def imu_msg(fields: OdometryFields, specific_force_body, ns: int, out: Imu | Non
     w.x, w.y, w.z = fields.angular_body
     a = msg.linear_acceleration
     a.x, a.y, a.z = specific_force_body
+    return msg
+
+
+def rotor_speeds_msg(ns: int, speeds, out: JointState | None = None) -> JointState:
+    """Rotor telemetry: joints rotor_1..rotor_4 with their speeds [rad/s] as velocity."""
+    msg = JointState(name=list(ROTOR_JOINTS)) if out is None else out
+    set_stamp(msg.header.stamp, ns)
+    msg.header.frame_id = BODY_FRAME
+    msg.velocity = [float(w) for w in speeds]
     return msg
 
 

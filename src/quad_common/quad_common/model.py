@@ -39,6 +39,7 @@ class QuadrotorParams:
     drag_roll: float = 5.5670e-4  # K_aphi [N m s^2]
     drag_pitch: float = 5.5670e-4  # K_atheta [N m s^2]
     drag_yaw: float = 6.3540e-4  # K_apsi [N m s^2]
+    rotor_speed_max: float = 1000.0  # w_max [rad/s]: each rotor's speed is limited to [0, w_max]
     drag_form: str = "signed"
 
     def scaled(self, mass_scale=1.0, inertia_scale=1.0, drag_scale=1.0) -> QuadrotorParams:
@@ -125,8 +126,9 @@ def rotor_speeds_squared(p: QuadrotorParams, u1, u2, u3, u4):
     """Invert the corrected mixer (eq 7): the squared rotor speeds that produce (u1, u2, u3, u4).
 
     u1 = Kp (w1^2 + w2^2 + w3^2 + w4^2), u2 = Kp (w3^2 - w1^2), u3 = Kp (w4^2 - w2^2),
-    u4 = Cd (w1^2 - w2^2 + w3^2 - w4^2). Values may be negative when the command is infeasible; the
-    plant decides how to saturate them."""
+    u4 = Cd (w1^2 - w2^2 + w3^2 - w4^2). Values may be negative (or beyond rotor_speed_max^2) when the
+    command is infeasible: the plant clips them, and quad_attitude_ctrl.allocation keeps a command within
+    the rotors' limits before it is sent."""
     total = u1 / p.thrust_factor  # sum of w_i^2
     yaw = u4 / p.drag_torque_factor  # (w1^2 + w3^2) - (w2^2 + w4^2)
     odd = 0.5 * (total + yaw)  # w1^2 + w3^2
@@ -168,3 +170,12 @@ def commanded_rotor_relative_speed(p: QuadrotorParams, u1, u2, u3, u4, ops):
     """Omega_r that a command (u1..u4) asks of the rotors, through the nominal mixer inverse: how the
     controllers and the observer estimate the gyroscopic terms without measuring rotor speeds."""
     return rotor_relative_speed(ops, *rotor_speeds_squared(p, u1, u2, u3, u4))
+
+
+def rotor_inputs(p: QuadrotorParams, ops, w1, w2, w3, w4):
+    """What rotors spinning at w1..w4 [rad/s] apply: ((u1, u2, u3, u4) by the mixer, eq 7, and Omega_r).
+    The plant applies its rotor speeds through this; the observer reads the applied torques from the
+    plant's rotor telemetry through it (with its own nominal model)."""
+    w_sq = (w1 * w1, w2 * w2, w3 * w3, w4 * w4)
+    return mix(p, *w_sq), rotor_relative_speed(ops, *w_sq)
+

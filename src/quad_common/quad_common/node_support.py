@@ -132,6 +132,8 @@ class QuadNode(Node):
         self.bounds = Bounds.from_params(self.params)
         self.last_good: dict[str, object] = {}  # gate input name -> its last plausible message
         self.input_topics: dict[str, Topic] = {}  # gate input name -> topic (for waiting reports)
+        self.optional_subscriptions: list[str] = []  # topics this node subscribes to as an optional subscriber
+        self.optional_subscribers: dict[str, set[str]] = {}  # topic -> nodes that announced subscribing
         self._stall_reported_tick = -2
         self.done = Future()
         self.status: str | None = None
@@ -230,7 +232,19 @@ class QuadNode(Node):
         if "*" in topic.subscribers:  # /clock: every node's time source (and the recorder)
             uses_sim_time = self.get_parameter("use_sim_time").value
             return len(self.graph_nodes) - (0 if uses_sim_time else 1)
-        return sum(1 for n in topic.subscribers if n in self.graph_nodes)
+        announced = self.optional_subscribers.get(topic.name, ())
+        return sum(1 for n in topic.subscribers + tuple(announced) if n in self.graph_nodes)
+
+    def note_optional_subscriptions(self, status) -> None:
+        """From another node's ``ready`` report (DiagnosticStatus): the optional subscriptions it has,
+        which this node's publishers then wait for too (Topic.optional_subscribers)."""
+        from quad_common.topics import BY_NAME
+
+        for kv in status.values:
+            if kv.key == "subscribes":
+                for name in filter(None, kv.value.split(",")):
+                    if name in BY_NAME and status.name in BY_NAME[name].optional_subscribers:
+                        self.optional_subscribers.setdefault(name, set()).add(status.name)
 
     def unconnected(self) -> list[str]:
         """Publishers still short of their expected subscribers, as 'topic (matched/expected)'."""
@@ -291,7 +305,8 @@ class QuadNode(Node):
             unconnected = self.unconnected()
             if not unconnected:
                 self._ready_sent = True
-                self.report("ok", "ready")
+                extra = {"subscribes": ",".join(self.optional_subscriptions)} if self.optional_subscriptions else {}
+                self.report("ok", "ready", **extra)
                 self.on_ready()
             elif (self._steady.now().nanoseconds - self._created_ns) * 1e-9 > self.params["graph.startup_timeout_s"]:
                 self.finish("startup_timeout", f"publishers without their subscribers: {', '.join(unconnected)}",
@@ -590,12 +605,18 @@ class OuterLoopNode(QuadNode):
     """An outer-loop controller (altitude, position): at each outer tick, the state and the reference
     stamped with that tick go through the active law of the node's registry; ``law_inputs`` and
     ``output_msg`` adapt messages to the loop's law interface. ``safe_output`` is what it publishes for
-    a tick whose input was rejected before any plausible one arrived (zero virtual acceleration)."""
+    a tick whose input was rejected before any plausible one arrived (zero virtual acceleration).
+
+    From the second outer tick on, the tick also waits for the attitude node's unallocated acceleration
+    stamped the tick before (the mean over the outer period the last output was held): the law's
+    ``anti_windup`` gets this loop's part of it (``unallocated``) before it updates. It cannot deadlock:
+    the attitude node publishes it on a tick that needs nothing of this one."""
 
     safe_output = None
+    _OUTER_INPUTS = ("odom", "reference")
 
     def __init__(self, name: str, registry, output: Topic):
-        from quad_common.topics import ODOM_OUTER, REFERENCE
+        from quad_common.topics import ODOM_OUTER, REFERENCE, UNALLOCATED_ACCEL
 
         self._schema = registry.schema
         super().__init__(name, self._schema, registry)
@@ -603,10 +624,11 @@ class OuterLoopNode(QuadNode):
         self.last_output = None
         self.pub = self.publisher(output)
         self.outer_dt = self.timing.dt * self.timing.outer_every
-        self.gate = TickGate(lambda k: ("odom", "reference"), self._on_tick, realtime=not self.lockstep,
-                             trigger="odom", step=self.timing.outer_every)
+        self.gate = TickGate(lambda k: self._OUTER_INPUTS + (("unallocated",) if k > 0 else ()), self._on_tick,
+                             realtime=not self.lockstep, trigger="odom", step=self.timing.outer_every)
         self.gate_input("odom", ODOM_OUTER)
         self.gate_input("reference", REFERENCE)
+        self.gate_input("unallocated", UNALLOCATED_ACCEL, tick_offset=1)
 
     def registry_schema(self) -> ParamSchema:
         return self._schema
@@ -623,6 +645,8 @@ class OuterLoopNode(QuadNode):
             return
         state = odometry_to_state(odometry_from_values(inputs["odom"].values))
         law_inputs = self.law_inputs(state, self.reference_point(inputs["reference"], k))
+        if "unallocated" in inputs:  # about the law that produced the held output: before any switch
+            self.switcher.active.anti_windup(self.unallocated(inputs["unallocated"].values))
         self.apply_switch(k, self.last_output, law_inputs)
         self.last_output = self.switcher.active.update(*law_inputs, self.outer_dt)
         self.publish(self.pub, self.output_msg(k, self.last_output))
@@ -634,6 +658,10 @@ class OuterLoopNode(QuadNode):
         return reference_from_values(msg.values[min(max(j, 0), len(msg.values) - 1)])
 
     def law_inputs(self, state, reference) -> tuple:
+        raise NotImplementedError
+
+    def unallocated(self, accel) -> object:
+        """This loop's part of the unallocated (Vx, Vy, Vz), as its law's ``anti_windup`` takes it."""
         raise NotImplementedError
 
     def output_msg(self, k: int, output):

@@ -27,6 +27,8 @@ _MODEL_DOC = {
     "drag_roll": "rotational drag K_aphi [N m s^2]",
     "drag_pitch": "rotational drag K_atheta [N m s^2]",
     "drag_yaw": "rotational drag K_apsi [N m s^2]",
+    "rotor_speed_max": "rotor speed limit w_max [rad/s]: each w_i is limited to [0, w_max] (the plant clips; "
+                       "the attitude controller's allocation keeps its command within it)",
 }
 _NONNEGATIVE = {"drag_x", "drag_y", "drag_z", "drag_roll", "drag_pitch", "drag_yaw", "rotor_inertia"}
 

@@ -35,6 +35,10 @@ class Topic:
     rate: str  # "tick" (inner rate), "outer" (outer rate) or "event"
     content: str
     qos: QosSpec = QosSpec()
+    # Nodes that subscribe only in some configurations. Such a node names the topic in its ``ready``
+    # report (key ``subscribes``), and the publisher then waits for it too (only the plant reads those
+    # reports, so only the plant's topics can have optional subscribers).
+    optional_subscribers: tuple[str, ...] = ()
 
 
 # Lockstep needs every message: reliable, and a history deep enough that a slow subscriber never loses
@@ -46,11 +50,18 @@ CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "plant", ("*",), "outer",
 ODOM = Topic("/quad/odom", "nav_msgs/msg/Odometry", "plant",
              ("disturbance_observer", "attitude_controller", "recorder"), "tick",
              "pose in world (ENU), twist in base_link (FLU): body velocity and body rates")
+GROUND_TRUTH = Topic("/quad/ground_truth", "nav_msgs/msg/Odometry", "plant", ("recorder",), "tick",
+                     "the true state, laid out as /quad/odom; published only when plant.noise.* configures sensor "
+                     "noise or bias (then /quad/odom and /quad/imu carry the measurement)")
 ODOM_OUTER = Topic("/quad/odom_outer", "nav_msgs/msg/Odometry", "plant",
                    ("reference", "altitude_controller", "position_controller", "recorder"), "outer",
                    "the same odometry, decimated to the outer-loop ticks so outer nodes sleep in between")
 IMU = Topic("/quad/imu", "sensor_msgs/msg/Imu", "plant", ("recorder",), "tick",
             "orientation, body rates and specific force (body frame)")
+ROTOR_SPEEDS = Topic("/quad/rotor_speeds", "sensor_msgs/msg/JointState", "plant", ("recorder",), "tick",
+                     "joints rotor_1..rotor_4: velocity = rotor speed w_i [rad/s] at the stamp t_k (without "
+                     "motor lag: the speeds held over [t_k-1, t_k]); position and effort empty",
+                     optional_subscribers=("disturbance_observer",))
 REFERENCE = Topic("/quad/reference", "trajectory_msgs/msg/MultiDOFJointTrajectory", "reference",
                   ("altitude_controller", "position_controller", "attitude_controller", "recorder"), "outer",
                   "x_d, y_d, z_d, psi_d with first and second derivatives, one point per inner tick "
@@ -62,6 +73,11 @@ ACCEL_XY = Topic("/quad/cmd/accel_xy", "geometry_msgs/msg/AccelStamped", "positi
 DISTURBANCE_ESTIMATE = Topic("/quad/disturbance_estimate", "geometry_msgs/msg/Vector3Stamped",
                              "disturbance_observer", ("attitude_controller", "recorder"), "tick",
                              "estimate mu1 of (D_phi, D_theta, D_psi) [rad/s^2]")
+UNALLOCATED_ACCEL = Topic("/quad/cmd/accel_unallocated", "geometry_msgs/msg/AccelStamped", "attitude_controller",
+                          ("altitude_controller", "position_controller", "recorder"), "outer",
+                          "(Vx, Vy, Vz) commanded minus realized (Vz clip, tilt limit, thrust the allocation "
+                          "changed), mean over the outer period ending at the stamp, on the tick before each outer "
+                          "tick; zero with allocation none [m/s^2]")
 ATTITUDE_SETPOINT = Topic("/quad/attitude_setpoint", "geometry_msgs/msg/Vector3Stamped",
                           "attitude_controller", ("recorder",), "tick",
                           "filtered desired angles (phi_d, theta_d, psi_d) [rad]")
@@ -73,8 +89,9 @@ DISTURBANCE = Topic("/quad/disturbance", "geometry_msgs/msg/WrenchStamped", "pla
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "*", ("plant", "recorder"), "event",
                     "per node: ready (the plant starts once all are), faults, exit status")
 
-ALL_TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, ODOM_OUTER, IMU, REFERENCE, ACCEL_Z, ACCEL_XY,
-                                 DISTURBANCE_ESTIMATE, ATTITUDE_SETPOINT, WRENCH, DISTURBANCE, DIAGNOSTICS)
+ALL_TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, ODOM_OUTER, GROUND_TRUTH, IMU, ROTOR_SPEEDS, REFERENCE, ACCEL_Z,
+                                 ACCEL_XY, DISTURBANCE_ESTIMATE, ATTITUDE_SETPOINT, WRENCH, UNALLOCATED_ACCEL,
+                                 DISTURBANCE, DIAGNOSTICS)
 BY_NAME = {t.name: t for t in ALL_TOPICS}
 
 
@@ -92,11 +109,11 @@ def to_rclpy_qos(spec: QosSpec):
 
 
 def markdown_table() -> str:
-    """The topic table for docs/architecture.md."""
+    """The topic table for docs/architecture.md (optional subscribers in parentheses)."""
     rows = ["| topic | type | from -> to | rate | QoS | content |", "|---|---|---|---|---|---|"]
     for t in ALL_TOPICS:
         q = t.qos
         qos = f"{q.reliability}, {q.durability}, {q.history}({q.depth})"
-        rows.append(f"| `{t.name}` | {t.type_name} | {t.publisher} -> {', '.join(t.subscribers)} | {t.rate} | "
-                    f"{qos} | {t.content} |")
+        to = ", ".join(t.subscribers + tuple(f"({n})" for n in t.optional_subscribers))
+        rows.append(f"| `{t.name}` | {t.type_name} | {t.publisher} -> {to} | {t.rate} | {qos} | {t.content} |")
     return "\n".join(rows)

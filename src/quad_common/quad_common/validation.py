@@ -14,7 +14,9 @@ bit-identical to the oracle. They are derived from the nominal model where the m
   plant refuses limits beyond these bounds (quad_plant.params), so the plant always ends a run before
   its state becomes implausible to the controllers;
 * quaternions: every component within ``1 + QUATERNION_NORM_TOL`` and the norm within
-  ``QUATERNION_NORM_TOL`` of 1 (the plant and the reference send unit quaternions, exact to round-off).
+  ``QUATERNION_NORM_TOL`` of 1 (the plant and the reference send unit quaternions, exact to round-off);
+* rotor speeds: ``ABSURD_FACTOR`` times the rotor speed limit ``model.rotor_speed_max`` (the plant never
+  exceeds the limit itself).
 
 Cost (measured, docs/faults.md): an Odometry or wrench check about 2 us, a 5-point reference (outer rate
 only) about 14 us.
@@ -32,7 +34,7 @@ MAX_RATE_RAD_S = 1.0e3
 QUATERNION_NORM_TOL = 1.0e-6
 
 KINDS = ("position", "velocity", "angular_rate", "quaternion", "acceleration", "angular_acceleration",
-         "force", "torque")
+         "force", "torque", "rotor_speed")
 
 
 @dataclass(frozen=True)
@@ -59,6 +61,7 @@ class Bounds:
     angular_acceleration: float
     force: float
     torque: float
+    rotor_speed: float
 
     @classmethod
     def from_params(cls, values) -> Bounds:
@@ -69,7 +72,8 @@ class Bounds:
         inertia = min(values["model.inertia_x"], values["model.inertia_y"], values["model.inertia_z"])
         return cls(position=MAX_POSITION_M, velocity=MAX_SPEED_M_S, angular_rate=MAX_RATE_RAD_S,
                    quaternion=1.0 + QUATERNION_NORM_TOL, acceleration=ABSURD_FACTOR * values["model.gravity"],
-                   angular_acceleration=torque / inertia, force=force, torque=torque)
+                   angular_acceleration=torque / inertia, force=force, torque=torque,
+                   rotor_speed=ABSURD_FACTOR * values["model.rotor_speed_max"])
 
 
 # Field tables: per message layout, the (dotted path, kind) of every float field a node reads.
@@ -90,6 +94,8 @@ IMU_FIELDS = (_group("orientation", _QUAT, "quaternion") + _group("angular_veloc
 ACCEL_FIELDS = _group("accel.linear", _XYZ, "acceleration")
 ESTIMATE_FIELDS = _group("vector", _XYZ, "angular_acceleration")
 WRENCH_FIELDS = _group("wrench.force", _XYZ, "force") + _group("wrench.torque", _XYZ, "torque")
+ROTOR_COUNT = 4
+ROTOR_FIELDS = tuple((f"velocity[{i}]", "rotor_speed") for i in range(ROTOR_COUNT))
 REFERENCE_POINT_FIELDS = (_group("transforms[0].translation", _XYZ, "position")
                           + _group("transforms[0].rotation", _QUAT, "quaternion")
                           + _group("velocities[0].linear", _XYZ, "velocity")
@@ -104,6 +110,9 @@ TOPIC_FIELDS = {
     "/quad/imu": IMU_FIELDS,
     "/quad/cmd/accel_z": ACCEL_FIELDS,
     "/quad/cmd/accel_xy": ACCEL_FIELDS,
+    "/quad/cmd/accel_unallocated": ACCEL_FIELDS,
+    "/quad/rotor_speeds": ROTOR_FIELDS,
+    "/quad/ground_truth": ODOMETRY_FIELDS,
     "/quad/disturbance_estimate": ESTIMATE_FIELDS,
     "/quad/cmd/wrench": WRENCH_FIELDS,
     "/quad/reference": REFERENCE_POINT_FIELDS,  # per point (MultiDOFJointTrajectory)
@@ -139,12 +148,20 @@ def wrench_values(m) -> tuple:
     return (*_vec(m.wrench.force), *_vec(m.wrench.torque))
 
 
+def rotor_speed_values(m) -> tuple:
+    """The four rotor speeds of a JointState (a message with another number of them is cut or padded
+    with NaN, so the check rejects it)."""
+    v = tuple(m.velocity[:ROTOR_COUNT])
+    return v + (math.nan,) * (ROTOR_COUNT - len(v))
+
+
 _READERS = {
     ODOMETRY_FIELDS: odometry_values,
     IMU_FIELDS: _imu_values,
     ACCEL_FIELDS: lambda m: _vec(m.accel.linear),
     ESTIMATE_FIELDS: lambda m: _vec(m.vector),
     WRENCH_FIELDS: wrench_values,
+    ROTOR_FIELDS: rotor_speed_values,
     REFERENCE_POINT_FIELDS: reference_point_values,
 }
 

@@ -26,12 +26,14 @@ def reference_msg(n=5):
 
 def good_message(topic):
     """A plausible message of each table topic, and a setter that puts a value into field ``i``."""
-    if topic in ("/quad/odom", "/quad/odom_outer"):
+    if topic in ("/quad/odom", "/quad/odom_outer", "/quad/ground_truth"):
         return messages.odometry_msg(LEVEL, 0)
     if topic == "/quad/imu":
         return messages.imu_msg(LEVEL, (0.0, 0.0, 9.81), 0)
-    if topic in ("/quad/cmd/accel_z", "/quad/cmd/accel_xy"):
+    if topic in ("/quad/cmd/accel_z", "/quad/cmd/accel_xy", "/quad/cmd/accel_unallocated"):
         return messages.accel_msg(0, 0.1, 0.2, 0.3)
+    if topic == "/quad/rotor_speeds":
+        return messages.rotor_speeds_msg(0, (190.0, 200.0, 210.0, 220.0))
     if topic == "/quad/disturbance_estimate":
         return messages.vector3_msg(0, "base_link", 1.0, 2.0, 3.0)
     if topic == "/quad/cmd/wrench":
@@ -47,7 +49,13 @@ def set_field(obj, path, value):
             obj = getattr(obj, name)[int(index)]
         else:
             obj = getattr(obj, part)
-    setattr(obj, leaf, value)
+    if leaf.endswith("]"):  # an element of an array field (JointState.velocity[i])
+        name, index = leaf[:-1].split("[")
+        values = list(getattr(obj, name))
+        values[int(index)] = value
+        setattr(obj, name, values)
+    else:
+        setattr(obj, leaf, value)
 
 
 def test_bounds_come_from_the_model():

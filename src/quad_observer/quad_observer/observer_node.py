@@ -1,15 +1,18 @@
-"""The finite-time disturbance observer node (eq 39): every tick, the rates stamped t_k and the
-command held over [t_{k-1}, t_k] give the estimate of (D_phi, D_theta, D_psi) stamped t_k."""
+"""The finite-time disturbance observer node (eq 39): every tick, the rates stamped t_k and the torques
+over [t_{k-1}, t_k] give the estimate of (D_phi, D_theta, D_psi) stamped t_k. The torques are the
+command held over the interval (``torque_source: command``, the wrench stamped t_{k-1}) or what the
+rotors applied (``telemetry``: the plant's rotor speeds stamped t_k, the interval's end, through the
+nominal mixer; with motor lag the command is not what the rotors deliver)."""
 
 from __future__ import annotations
 
 from quad_common import messages
 from quad_common.frames import odometry_from_values, odometry_to_state, wrench_from_values, wrench_to_inputs
 from quad_common.mathops import SCALAR
-from quad_common.model import commanded_rotor_relative_speed
+from quad_common.model import commanded_rotor_relative_speed, rotor_inputs
 from quad_common.node_support import QuadNode, TickGate, any_unavailable, main_for
 from quad_common.shared_params import model_from_params
-from quad_common.topics import BODY_FRAME, DISTURBANCE_ESTIMATE, ODOM, WRENCH
+from quad_common.topics import BODY_FRAME, DISTURBANCE_ESTIMATE, ODOM, ROTOR_SPEEDS, WRENCH
 from quad_observer.params import FDO_SCHEMA, observer_from_params
 
 
@@ -20,11 +23,19 @@ class ObserverNode(QuadNode):
         self.model = model_from_params(self.params)
         self.pub = self.publisher(DISTURBANCE_ESTIMATE)
         self._msg = None  # refilled every tick (quad_common.messages, ``out``)
-        # Tick 0 has no previous command; later ticks need the wrench stamped k - 1.
-        self.gate = TickGate(lambda k: ("odom", "wrench") if k > 0 else ("odom",), self.on_tick,
-                             realtime=not self.lockstep, trigger="odom")
+        self.telemetry = self.params["torque_source"] == "telemetry"
+        if self.telemetry:  # the rotor speeds stamped k end the interval [k-1, k]
+            self.gate = TickGate(lambda k: ("odom", "rotors"), self.on_tick, realtime=not self.lockstep,
+                                 trigger="odom")
+            self.gate_input("rotors", ROTOR_SPEEDS)
+            self.optional_subscriptions.append(ROTOR_SPEEDS.name)
+            # The topic table has this node read the wrench: it does, unused (raw, not even decoded).
+            self.subscribe(WRENCH, lambda msg: None, raw=True)
+        else:  # tick 0 has no previous command; later ticks need the wrench stamped k - 1
+            self.gate = TickGate(lambda k: ("odom", "wrench") if k > 0 else ("odom",), self.on_tick,
+                                 realtime=not self.lockstep, trigger="odom")
+            self.gate_input("wrench", WRENCH, tick_offset=1)
         self.gate_input("odom", ODOM)
-        self.gate_input("wrench", WRENCH, tick_offset=1)
         self.estimate = (0.0, 0.0, 0.0)  # the safe output: no estimate is zero compensation
 
     def on_tick(self, k: int, inputs: dict) -> None:
@@ -34,8 +45,11 @@ class ObserverNode(QuadNode):
             self.publish_estimate(k)
             return
         state = odometry_to_state(odometry_from_values(inputs["odom"].values))
-        wrench = inputs.get("wrench")
-        if wrench is None:
+        wrench, rotors = inputs.get("wrench"), inputs.get("rotors")
+        if rotors is not None:
+            applied, omega_r = rotor_inputs(self.model, SCALAR, *rotors.values)
+            held = applied[1:]
+        elif wrench is None:
             held, omega_r = (0.0, 0.0, 0.0), 0.0
         else:
             command = wrench_to_inputs(self.model.arm_length, wrench_from_values(wrench.values))

@@ -24,6 +24,13 @@ Actuators: each tick the commanded (u1, u2, u3, u4) goes through the mixer inver
 squared rotor speeds, each w_i^2 is clipped to [0, rotor_speed_max^2], and the clipped speeds are mixed
 back to the applied inputs. Inputs and Omega_r are held over the tick (zero-order hold); the disturbance
 is a smooth function of time and is evaluated at every RK4 stage time.
+
+Motor lag (``time_constant`` tau > 0; not in the paper, whose rotors are instantaneous): each rotor's
+speed follows its clipped commanded speed c_i through w_i' = (c_i - w_i) / tau. With c_i held over the
+tick the solution is exact, w_i(t_k + s) = c_i + (w_i(t_k) - c_i) exp(-s / tau), and it is evaluated at
+every RK4 stage time, so the inputs and Omega_r vary within the tick as the rotor speeds do. The rotors
+start at the true vehicle's hover speed sqrt(m g / (4 Kp)). With tau = 0 the code path (and every bit
+of its result) is the instantaneous one above.
 """
 
 from __future__ import annotations
@@ -40,6 +47,7 @@ from quad_common.model import (
     coefficients,
     mix,
     rotational_drift,
+    rotor_inputs,
     rotor_relative_speed,
     rotor_speeds_squared,
 )
@@ -99,25 +107,32 @@ class QuadrotorPlant:
     ``params`` are the TRUE physical parameters (fields may be floats, or arrays of shape (B,) for a
     batch with ``ops=ARRAY``); the controllers keep their own (nominal) model. ``disturbance`` is any
     object with ``evaluate(t) -> (Dx, Dy, Dz, Dphi, Dtheta, Dpsi)`` (None: no disturbance).
+    ``rotor_speed_max`` overrides ``params.rotor_speed_max``; ``time_constant`` is the rotor lag tau [s]
+    (0: instantaneous rotors).
 
     After :meth:`step`, these describe the tick just integrated:
-    ``state`` (at t + dt), ``time``, ``commanded_inputs``, ``applied_inputs`` (after saturation),
-    ``rotor_speeds_sq``, ``rotor_speeds`` (w1..w4 [rad/s]), ``omega_r``, ``saturated_rotors`` (four
-    flags: w_i^2 was clipped), ``saturated`` (any rotor clipped) and ``disturbance_value`` (D at the
+    ``state`` (at t + dt), ``time``, ``commanded_inputs``, ``rotor_speeds`` (w1..w4 [rad/s] at t + dt:
+    the speeds held over the tick without lag) and ``rotor_speeds_sq``, ``applied_inputs`` and
+    ``omega_r`` (the inputs and Omega_r those speeds give), ``saturated_rotors`` (four flags: the
+    commanded w_i^2 was clipped), ``saturated`` (any rotor clipped) and ``disturbance_value`` (D at the
     step's start time t). Flags are bools for floats and boolean arrays for a batch.
     """
 
-    def __init__(self, params: QuadrotorParams, disturbance=None, ops=SCALAR, rotor_speed_max: float = 1000.0,
-                 substeps: int = 1, state0=None):
+    def __init__(self, params: QuadrotorParams, disturbance=None, ops=SCALAR, rotor_speed_max=None,
+                 substeps: int = 1, state0=None, time_constant: float = 0.0):
         if int(substeps) != substeps or substeps < 1:
             raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+        rotor_speed_max = params.rotor_speed_max if rotor_speed_max is None else rotor_speed_max
         if np.any(np.asarray(rotor_speed_max) <= 0.0):
             raise ValueError(f"rotor_speed_max must be > 0, got {rotor_speed_max!r}")
+        if not (math.isfinite(time_constant) and time_constant >= 0.0):
+            raise ValueError(f"time_constant must be a finite number >= 0 [s], got {time_constant!r}")
         self.params = params
         self.coeffs = coefficients(params)
         self.disturbance = disturbance
         self.ops = ops
         self.rotor_speed_max = rotor_speed_max
+        self.time_constant = float(time_constant)
         self.substeps = int(substeps)
         self._scalar = ops.name == "scalar"
         self._mass = params.mass
@@ -154,29 +169,45 @@ class QuadrotorPlant:
         self.rotor_speeds_sq = (zero, zero, zero, zero)
         self.rotor_speeds = (zero, zero, zero, zero)
         self.omega_r = zero
+        if self.time_constant > 0.0:  # lagging rotors start spinning at the true vehicle's hover speed
+            hover_sq = zero + self._mass * self._gravity / (4.0 * self.params.thrust_factor)
+            self._set_rotor_speeds((self.ops.sqrt(hover_sq),) * 4)
         self.saturated_rotors = (no, no, no, no)
         self.saturated = no
         self.disturbance_value = self._evaluate(t0)
 
-    def apply_actuators(self, u1, u2, u3, u4):
-        """Saturate a command through the rotors; sets and returns the applied (u1, u2, u3, u4)."""
-        ops, p, top = self.ops, self.params, self._w_sq_max
-        raw = rotor_speeds_squared(p, u1, u2, u3, u4)
-        w_sq = tuple(ops.clip(v, 0.0, top) for v in raw)
+    def _set_rotor_speeds(self, speeds):
+        """The rotor speeds now, and what they apply: w_i^2, the inputs (eq 7) and Omega_r."""
+        self.rotor_speeds = tuple(speeds)
+        self.rotor_speeds_sq = tuple(w * w for w in speeds)
+        self.applied_inputs, self.omega_r = rotor_inputs(self.params, self.ops, *speeds)
+
+    def _clipped(self, u1, u2, u3, u4):
+        """The commanded w_i^2 clipped to [0, rotor_speed_max^2]; records the command and the flags."""
+        raw = rotor_speeds_squared(self.params, u1, u2, u3, u4)
+        w_sq = tuple(self.ops.clip(v, 0.0, self._w_sq_max) for v in raw)
         flags = tuple(c != r for c, r in zip(w_sq, raw))  # also True for a NaN command
         self.commanded_inputs = (u1, u2, u3, u4)
+        self.saturated_rotors = flags
+        self.saturated = flags[0] | flags[1] | flags[2] | flags[3]
+        return w_sq
+
+    def apply_actuators(self, u1, u2, u3, u4):
+        """Saturate a command through instantaneous rotors; sets and returns the applied (u1, u2, u3, u4)."""
+        ops = self.ops
+        w_sq = self._clipped(u1, u2, u3, u4)
         self.rotor_speeds_sq = w_sq
         self.rotor_speeds = tuple(ops.sqrt(v) for v in w_sq)
         self.omega_r = rotor_relative_speed(ops, *w_sq)
-        self.saturated_rotors = flags
-        self.saturated = flags[0] | flags[1] | flags[2] | flags[3]
-        self.applied_inputs = mix(p, *w_sq)
+        self.applied_inputs = mix(self.params, *w_sq)
         return self.applied_inputs
 
     def step(self, t: float, dt: float, u1, u2, u3, u4):
         """Integrate [t, t + dt] with ``substeps`` RK4 steps, the command held. Returns the new state.
 
         The returned list is the plant's own ``state``: read it, do not modify it in place."""
+        if self.time_constant > 0.0:
+            return self._step_lagging(t, dt, u1, u2, u3, u4)
         c = self.coeffs
         v1, v2, v3, v4 = self.apply_actuators(u1, u2, u3, u4)
         thrust_acc = v1 / self._mass
@@ -203,6 +234,47 @@ class QuadrotorPlant:
                                 thrust_acc, in_phi, in_theta, in_psi, d_end, omega_r, ops)
             s = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4)]
             d0 = d_end
+        self.state = s
+        self.time = t + dt
+        return s
+
+    def _step_lagging(self, t: float, dt: float, u1, u2, u3, u4):
+        """:meth:`step` with first-order rotors: the inputs at each RK4 stage come from the exact rotor
+        speeds at that stage's time (see the module docstring)."""
+        c, ops, evaluate, gravity, mass = self.coeffs, self.ops, self._evaluate, self._gravity, self._mass
+        target = tuple(ops.sqrt(v) for v in self._clipped(u1, u2, u3, u4))
+        start = self.rotor_speeds
+        tau, n = self.time_constant, self.substeps
+        h = dt / n
+        hh = 0.5 * h
+        h6 = h / 6.0
+
+        def drive(elapsed):
+            """(u1/m, a1 u2, a2 u3, a3 u4, Omega_r) from the rotor speeds ``elapsed`` s into the tick."""
+            decay = math.exp(-elapsed / tau)
+            (v1, v2, v3, v4), omega_r = rotor_inputs(self.params, ops, *(w_c + (w_0 - w_c) * decay
+                                                                       for w_c, w_0 in zip(target, start)))
+            return v1 / mass, c.a1 * v2, c.a2 * v3, c.a3 * v4, omega_r
+
+        s = self.state
+        d0 = evaluate(t)
+        self.disturbance_value = d0
+        drive0 = drive(0.0)
+        for k in range(n):
+            t0 = t + k * h
+            d_mid, d_end = evaluate(t0 + hh), evaluate(t + (k + 1) * h)
+            drive_mid, drive_end = drive(k * h + hh), drive((k + 1) * h)
+            k1 = _accelerations(c, gravity, s, *drive0[:4], d0, drive0[4], ops)
+            k2 = _accelerations(c, gravity, [a + hh * b for a, b in zip(s, k1)], *drive_mid[:4], d_mid,
+                                drive_mid[4], ops)
+            k3 = _accelerations(c, gravity, [a + hh * b for a, b in zip(s, k2)], *drive_mid[:4], d_mid,
+                                drive_mid[4], ops)
+            k4 = _accelerations(c, gravity, [a + h * b for a, b in zip(s, k3)], *drive_end[:4], d_end,
+                                drive_end[4], ops)
+            s = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4)]
+            d0, drive0 = d_end, drive_end
+        decay = math.exp(-dt / tau)
+        self._set_rotor_speeds(tuple(w_c + (w_0 - w_c) * decay for w_c, w_0 in zip(target, start)))
         self.state = s
         self.time = t + dt
         return s

@@ -18,6 +18,7 @@ from quad_common.shared_params import SHARED_SCHEMA, STALL_REPORT_FRACTION, mode
 from quad_common.validation import MAX_POSITION_M, MAX_RATE_RAD_S, MAX_SPEED_M_S
 from quad_plant.disturbances import Disturbance
 from quad_plant.dynamics import STATE_NAMES, PlantLimits, QuadrotorPlant
+from quad_plant.sensor_noise import SensorNoise
 
 
 def _band_ordered(values):
@@ -53,13 +54,39 @@ def _failsafe_after_stall_report(values):
 
 _AXES = "x, y, z [m/s^2], phi, theta, psi [rad/s^2]"
 
+# Sensor noise (quad_plant.sensor_noise): (parameter stem, SensorNoise group, what, unit, largest |value|).
+# The bounds keep a noisy message far inside the nodes' plausibility bounds (quad_common.validation).
+NOISE_CHANNELS = (
+    ("odometry.position", "position", "odometry position (world x, y, z)", "m", 10.0),
+    ("odometry.attitude", "attitude", "odometry attitude (rotation about world x, y, z)", "rad", 0.5),
+    ("odometry.velocity", "velocity", "odometry velocity (body x, y, z)", "m/s", 10.0),
+    ("odometry.rate", "rate", "odometry body rates (p, q, r)", "rad/s", 10.0),
+    ("imu.orientation", "imu_orientation", "IMU orientation (rotation about world x, y, z)", "rad", 0.5),
+    ("imu.angular_velocity", "imu_angular_velocity", "IMU angular velocity (p, q, r)", "rad/s", 10.0),
+    ("imu.linear_acceleration", "imu_linear_acceleration", "IMU specific force (body x, y, z)", "m/s^2", 100.0),
+)
+_UNIT_SUFFIX = {"m": "m", "rad": "rad", "m/s": "m_s", "rad/s": "rad_s", "m/s^2": "m_s2"}
+
+
+def _noise_params():
+    out = [Param("noise.seed", int, "seed of the sensor noise (counter-based: the draw of a tick and channel "
+                 "depends only on the seed, the tick and the channel)", low=0)]
+    for stem, _, what, unit, bound in NOISE_CHANNELS:
+        suffix = _UNIT_SUFFIX[unit]
+        out.append(Param(f"noise.{stem}_std_{suffix}", list, f"white noise std of the {what} [{unit}], per tick "
+                         "(0: none; the message's covariance carries std^2)", low=0.0, high=bound, length=3))
+        out.append(Param(f"noise.{stem}_bias_{suffix}", list, f"constant bias of the {what} [{unit}]",
+                         low=-bound, high=bound, length=3))
+    return tuple(out)
+
 PLANT_SCHEMA = ParamSchema(
     (
         Param("duration_s", float, "simulated duration of a run [s]", low=0.0, low_open=True),
         Param("physics_substeps", int, "fixed RK4 steps per plant tick (inputs held over the tick)",
               low=1, high=10000),
-        Param("rotor_speed_max", float, "rotor speed limit [rad/s]: each w_i^2 is clipped to "
-              "[0, rotor_speed_max^2]", low=0.0, low_open=True),
+        Param("rotor.time_constant_s", float, "first-order rotor-speed lag tau [s]: w_i' = (w_cmd_i - w_i) / tau, "
+              "w_cmd_i clipped to [0, model.rotor_speed_max]; 0 = instantaneous rotors (the paper's)",
+              low=0.0, high=10.0),
         Param("initial_state", list, "initial state " + ", ".join(STATE_NAMES) +
               " (world ENU m, m/s; ZYX Euler rad, rad/s)", length=len(STATE_NAMES)),
         Param("uncertainty.mass_scale", float, "true mass = nominal model.mass x this",
@@ -97,7 +124,7 @@ PLANT_SCHEMA = ParamSchema(
               "simulation time [s]", low=0.0),
         Param("failsafe.hover_s", float, "failsafe phase 2: level-hover thrust m g (nominal model) with zero "
               "torques for this much simulation time, then end the run with status node_lost [s]", low=0.0),
-    ),
+    ) + _noise_params(),
     (_band_ordered, _limits_within_plausibility, _failsafe_after_stall_report),
 )
 
@@ -129,6 +156,16 @@ def disturbance_from_params(values, batch_size: int | None = None, gust_member: 
     )
 
 
+def noise_from_params(values) -> SensorNoise:
+    """The sensor noise of ``noise.*`` (inactive when every std and bias is 0)."""
+    groups = {}
+    for stem, group, _, unit, _ in NOISE_CHANNELS:
+        suffix = _UNIT_SUFFIX[unit]
+        groups[f"{group}_std"] = values[f"noise.{stem}_std_{suffix}"]
+        groups[f"{group}_bias"] = values[f"noise.{stem}_bias_{suffix}"]
+    return SensorNoise.from_groups(values["noise.seed"], **groups)
+
+
 def limits_from_params(values) -> PlantLimits:
     return PlantLimits(
         max_tilt_rad=values["limits.max_tilt_rad"],
@@ -150,8 +187,8 @@ def plant_from_params(values, ops=SCALAR, batch_size: int | None = None) -> Quad
         true_params_from_params(values),
         disturbance_from_params(values, batch_size=batch_size),
         ops=ops,
-        rotor_speed_max=values["rotor_speed_max"],
         substeps=values["physics_substeps"],
+        time_constant=values["rotor.time_constant_s"],
     )
     state0 = values["initial_state"]
     if batch_size is not None:

@@ -4,6 +4,10 @@ Lockstep (default): publish the state stamped t_k, wait for the wrench stamped t
 [t_k, t_k+1], repeat; start only once every node of the run is connected and ready. Real time: a
 wall-clock timer steps the plant with whatever command arrived last (nobody waits).
 
+Every tick it publishes, stamped t_k: the odometry (a measurement with plant.noise.* on, and then the
+true state on /quad/ground_truth as well), the IMU, the true disturbance and the rotor telemetry
+(JointState: the rotor speeds at t_k; without motor lag the speeds held over [t_k-1, t_k]).
+
 Failsafe (docs/faults.md): once a first command has arrived, no command for the awaited tick within
 ``failsafe.deadline_s`` of wall time (real time: no new command within ``failsafe.realtime_deadline_s``,
 short because the vehicle flies on the stale command meanwhile) means a node is lost. The plant then
@@ -28,9 +32,19 @@ from quad_common.frames import (
     wrench_to_inputs,
 )
 from quad_common.node_support import EXIT_FAULT, QuadNode, main_for, suspect_node
-from quad_common.topics import CLOCK, DIAGNOSTICS, DISTURBANCE, IMU, ODOM, ODOM_OUTER, WRENCH
+from quad_common.topics import (
+    CLOCK,
+    DIAGNOSTICS,
+    DISTURBANCE,
+    GROUND_TRUTH,
+    IMU,
+    ODOM,
+    ODOM_OUTER,
+    ROTOR_SPEEDS,
+    WRENCH,
+)
 from quad_plant.dynamics import check_limits, derivatives
-from quad_plant.params import PLANT_SCHEMA, limits_from_params, plant_from_params
+from quad_plant.params import PLANT_SCHEMA, limits_from_params, noise_from_params, plant_from_params
 
 
 class PlantNode(QuadNode):
@@ -50,8 +64,13 @@ class PlantNode(QuadNode):
         self.pub_odom_outer = self.publisher(ODOM_OUTER)
         self.pub_imu = self.publisher(IMU)
         self.pub_disturbance = self.publisher(DISTURBANCE)
+        self.pub_rotors = self.publisher(ROTOR_SPEEDS)
+        self.noise = noise_from_params(v)
+        # The true state only when the odometry is a measurement (the default graph pays nothing for it).
+        self.pub_truth = self.publisher(GROUND_TRUTH) if self.noise.active else None
         # One message per topic, refilled every tick (quad_common.messages, ``out``).
         self._clock_msg = self._odom_msg = self._imu_msg = self._disturbance_msg = None
+        self._rotors_msg = self._truth_msg = None
         self.subscribe(WRENCH, self.on_wrench, on_rejected=self.on_rejected_wrench)
         self.subscribe(DIAGNOSTICS, self.on_diagnostics)
         self.has_command = False
@@ -67,6 +86,7 @@ class PlantNode(QuadNode):
         for status in msg.status:
             if status.message == "ready":
                 self.ready_nodes.add(status.name)
+                self.note_optional_subscriptions(status)
             elif status.message == "waiting":
                 missing = next((kv.value for kv in status.values if kv.key == "missing"), "")
                 self.waiting_reports[status.name] = [t for t in missing.split(",") if t]
@@ -101,15 +121,23 @@ class PlantNode(QuadNode):
         t = self.timing.tick_time(k)
         s = VehicleState(*self.plant.state)
         fields = state_to_odometry(s)
+        noise = self.noise
+        errors = noise.errors(k) if noise.active else None
         if self.timing.is_outer_tick(k) or k >= self.total_ticks:
             # /clock at the outer rate (as `ros2 bag play --clock` publishes at a fixed rate): every node's
             # time source wakes on it, and lockstep itself runs on message stamps, not on the clock.
             self._clock_msg = messages.clock_msg(ns, out=self._clock_msg)
             self.publish(self.pub_clock, self._clock_msg)
-        odom = self._odom_msg = messages.odometry_msg(fields, ns, out=self._odom_msg)
+        first = self._odom_msg is None
+        odom = self._odom_msg = messages.odometry_msg(fields if errors is None else noise.odometry(fields, errors), ns,
+                                                      out=self._odom_msg)
+        if first and errors is not None:
+            messages.set_covariances(odom, *noise.odometry_covariance())
         self.publish(self.pub_odom, odom)
         if self.timing.is_outer_tick(k):
             self.publish(self.pub_odom_outer, odom)
+        self._rotors_msg = messages.rotor_speeds_msg(ns, self.plant.rotor_speeds, out=self._rotors_msg)
+        self.publish(self.pub_rotors, self._rotors_msg)
         disturbance = self.plant.disturbance.evaluate(t) if self.plant.disturbance is not None else (0.0,) * 6
         self._disturbance_msg = messages.disturbance_msg(ns, disturbance, out=self._disturbance_msg)
         self.publish(self.pub_disturbance, self._disturbance_msg)
@@ -118,8 +146,19 @@ class PlantNode(QuadNode):
                         disturbance, self.plant.omega_r)
         rot = rotation_matrix(s.phi, s.theta, s.psi)
         specific_force = world_to_body(rot, d[3], d[4], d[5] + p.gravity)
-        self._imu_msg = messages.imu_msg(fields, specific_force, ns, out=self._imu_msg)
+        imu_fields = fields
+        if errors is not None:
+            orientation, rates, specific_force = noise.imu(fields.orientation, fields.angular_body, specific_force,
+                                                           errors)
+            imu_fields = fields._replace(orientation=orientation, angular_body=rates)
+        first = self._imu_msg is None
+        self._imu_msg = messages.imu_msg(imu_fields, specific_force, ns, out=self._imu_msg)
+        if first and errors is not None:
+            messages.set_covariances(self._imu_msg, *noise.imu_covariance())
         self.publish(self.pub_imu, self._imu_msg)
+        if self.pub_truth is not None:
+            self._truth_msg = messages.odometry_msg(fields, ns, out=self._truth_msg)
+            self.publish(self.pub_truth, self._truth_msg)
 
     def on_wrench(self, msg) -> None:
         inputs = wrench_to_inputs(self.plant.params.arm_length, wrench_from_values(msg.values))

@@ -44,6 +44,11 @@ class _TwoAxisLaw:
         self.axes[0].align(previous_output[0], x, x_dot, x_d, x_d_dot, x_d_ddot)
         self.axes[1].align(previous_output[1], y, y_dot, y_d, y_d_dot, y_d_ddot)
 
+    def anti_windup(self, excess) -> None:
+        """``excess`` = (Vx, Vy) commanded - delivered: each axis law's own rule."""
+        self.axes[0].anti_windup(excess[0])
+        self.axes[1].anti_windup(excess[1])
+
 
 # --- Adaptive backstepping [40] ----------------------------------------------------------------------
 

@@ -17,6 +17,9 @@ class PositionNode(OuterLoopNode):
     def law_inputs(self, state, ref):
         return state.x, state.vx, state.y, state.vy, ref.x, ref.x_dot, ref.x_ddot, ref.y, ref.y_dot, ref.y_ddot
 
+    def unallocated(self, accel):
+        return accel[0], accel[1]
+
     def output_msg(self, k, output):
         return messages.accel_msg(self.timing.tick_time_ns(k), output[0], output[1], 0.0)
 

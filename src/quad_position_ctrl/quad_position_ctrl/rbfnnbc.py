@@ -18,12 +18,18 @@ network acts mostly as an adaptive bias (documented in docs/paper-notes.md).
 Bumpless switch (``align``, not in the paper): the output is V = -e - K eps - W^T xi, so the weights are
 moved by the smallest change (least norm) that makes W^T xi give the previous output exactly:
 W += xi (target - W^T xi) / ||xi||^2 (xi > 0 always; left alone if ||xi|| underflows).
+
+Anti-windup (``anti_windup``, not in the paper; docs/paper-notes.md P7): when the inner loop could not
+deliver an axis's V of the last outer period, that axis's last weight step is taken back if it moved V
+(by -sum_j xi_j dW_j) further in that direction: the network does not learn the saturation as part of
+the plant.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from quad_common.axis_laws import taken_back
 from quad_common.mathops import SCALAR
 
 
@@ -53,6 +59,7 @@ class _AxisNetwork:
         self.inv_two_b_sq = 1.0 / (2.0 * gains.width * gains.width)
         self.ops = ops
         self.weights = [0.0] * len(gains.centres)
+        self._step = None  # (weights, basis) of the last update
 
     def update(self, chi, chi_dot, chi_d, chi_d_dot, dt):
         e = chi - chi_d
@@ -65,9 +72,20 @@ class _AxisNetwork:
             network = network + w * xi
         command = -e - self.error_gain * eps - network  # eq (33)
         rate, leak = self.learning_rate, self.leakage
+        self._step = (self.weights, basis)
         self.weights = [w + dt * rate * (xi * eps - leak * w) for w, xi in zip(self.weights, basis)]  # eq (34)
         self.network_output = network
         return command
+
+    def anti_windup(self, excess) -> None:
+        if self._step is None:
+            return
+        weights, basis = self._step
+        effect = 0.0
+        for old, new, xi in zip(weights, self.weights, basis):
+            effect = effect - (new - old) * xi  # dV = -xi^T dW
+        self.weights = [taken_back(self.ops, old, new, effect, excess) for old, new in zip(weights, self.weights)]
+        self._step = None
 
     def align(self, previous, chi, chi_dot, chi_d, chi_d_dot):
         ops = self.ops
@@ -83,6 +101,7 @@ class _AxisNetwork:
         active = norm_sq > 1e-300
         step = ops.where(active, (target - network) / ops.where(active, norm_sq, 1.0), 0.0)
         self.weights = [w + step * xi for w, xi in zip(self.weights, basis)]
+        self._step = None
 
 
 class PositionRBFNNBC:
@@ -104,3 +123,8 @@ class PositionRBFNNBC:
         """Seed the weights so that the next ``update`` with these arguments returns ``previous_output``."""
         self.axes[0].align(previous_output[0], x, x_dot, x_d, x_d_dot)
         self.axes[1].align(previous_output[1], y, y_dot, y_d, y_d_dot)
+
+    def anti_windup(self, excess) -> None:
+        """``excess`` = (Vx, Vy) commanded - delivered over the last outer period (module docstring)."""
+        self.axes[0].anti_windup(excess[0])
+        self.axes[1].anti_windup(excess[1])
