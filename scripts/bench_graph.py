@@ -22,6 +22,16 @@ The CPU column is the CPU time the run's child processes used (getrusage RUSAGE_
 on a shared, noisy machine wall times move with the load and CPU times much less.
 
     .venv/bin/python scripts/bench_graph.py [--duration 15] [--skip-1khz]
+
+A/B mode (``--baseline SRC``): instead of (a)-(e), alternate graph runs (a) of another source tree (SRC:
+a checkout with ``src/quad_*``, e.g. ``git archive <commit> | tar -x -C SRC``, run with this venv and
+PYTHONPATH pointing at its packages) with runs of this tree, ``--pairs`` times, this tree once with its
+defaults and once with ``--set`` overrides (``--variant``, e.g. sensor noise on), and print each run's
+real-time factor and the ratios to the baseline of the same pair: on a shared machine only back-to-back
+ratios mean something.
+
+    .venv/bin/python scripts/bench_graph.py --baseline /tmp/main-src --pairs 3 --variant noise \
+        --set plant.noise.odometry.position_std_m=[0.002,0.002,0.002] ...
 """
 
 from __future__ import annotations
@@ -353,12 +363,83 @@ def _f(value, fmt: str) -> str:
     return "-" if value is None else format(value, fmt)
 
 
+def run_cli(label: str, runs_dir: Path, duration: float, extra: list[str], source: Path | None = None) -> dict:
+    """A graph run (``quad run``) in a process of its own, of this tree or of the source tree ``source``."""
+    import subprocess
+
+    env = dict(os.environ)
+    if source is not None:
+        packages = sorted(str(p) for p in (source / "src").glob("quad_*") if (p / "setup.py").is_file())
+        env["PYTHONPATH"] = ":".join(packages + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    run_id = label.replace(" ", "-")
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    command = [sys.executable, "-m", "quad_bringup.cli", "run", "--duration", str(duration), "--runs-dir",
+               str(runs_dir), "--quiet", "--run-id", run_id, *extra]
+    proc = subprocess.run(command, env=env, capture_output=True, text=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    try:
+        metrics = json.loads((runs_dir / run_id / "metrics.json").read_text())
+    except (OSError, ValueError):
+        print(f"{label}: no metrics.json (exit {proc.returncode})\n{proc.stderr[-2000:]}", file=sys.stderr)
+        metrics = {}
+    return {"label": label, "code": proc.returncode, "status": metrics.get("exit_status"),
+            "lost": metrics.get("messages_lost"), "rtf": metrics.get("real_time_factor"), "ticks": metrics.get("ticks"),
+            "cpu_s": (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime),
+            "load": os.getloadavg()[0]}
+
+
+def ab_main(args) -> int:
+    """Alternate baseline / this tree / this tree with the variant's overrides, ``args.pairs`` times."""
+    work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench-graph-ab-"))
+    work.mkdir(parents=True, exist_ok=True)
+    variant = [a for o in args.set for a in ("--set", o)]
+    print(f"nproc {len(os.sched_getaffinity(0))}, load average {os.getloadavg()[0]:.2f} at start; A/B of "
+          f"{args.baseline} (baseline) against this tree, {args.duration:g} s simulated per run, {args.pairs} "
+          f"rounds; variant {args.variant!r}: {' '.join(args.set) or '(none)'}")
+    rows = []
+    try:
+        for i in range(args.pairs):
+            for kind, extra, source in (("baseline", [], Path(args.baseline)), ("this tree", [], None),
+                                        (args.variant, variant, None)):
+                label = f"{i + 1} {kind}"
+                print(f"running {label} ...", file=sys.stderr, flush=True)
+                rows.append(run_cli(label, work, args.duration, extra, source) | {"round": i + 1, "kind": kind})
+    finally:
+        if not args.keep:
+            shutil.rmtree(work, ignore_errors=True)
+    print()
+    print("| round | run | status | RTF | CPU/tick [ms] | RTF / baseline of the round | load at end |")
+    print("|---|---|---|---:|---:|---:|---:|")
+    ratios: dict[str, list[float]] = {}
+    for r in rows:
+        base = next(b for b in rows if b["round"] == r["round"] and b["kind"] == "baseline")
+        ratio = r["rtf"] / base["rtf"] if r["rtf"] and base["rtf"] else None
+        if ratio is not None and r["kind"] != "baseline":
+            ratios.setdefault(r["kind"], []).append(ratio)
+        status = f"{r['status']}" + ("" if r["lost"] == 0 else f", {r['lost']} lost")
+        print(f"| {r['round']} | {r['kind']} | {status} | {_f(r['rtf'], '.2f')} "
+              f"| {_f(1e3 * r['cpu_s'] / r['ticks'] if r['ticks'] else None, '.2f')} | {_f(ratio, '.3f')} "
+              f"| {r['load']:.1f} |")
+    print()
+    for kind, values in ratios.items():
+        mean = sum(values) / len(values)
+        print(f"{kind}: RTF / baseline = {', '.join(f'{v:.3f}' for v in values)} (mean {mean:.3f})")
+    print(f"load average {os.getloadavg()[0]:.2f} at the end")
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=float, default=15.0, help="simulated seconds per graph run (default 15)")
     parser.add_argument("--skip-1khz", action="store_true", help="skip (b), the 1 kHz inner-rate run")
     parser.add_argument("--keep", metavar="DIR", default=None,
                         help="keep the run directories in DIR (default: a temporary directory, removed)")
+    parser.add_argument("--baseline", metavar="SRC", default=None,
+                        help="A/B mode: alternate runs of the source tree SRC with runs of this tree (see above)")
+    parser.add_argument("--pairs", type=int, default=3, help="A/B mode: rounds (default 3)")
+    parser.add_argument("--variant", default="variant", help="A/B mode: name of the runs with --set overrides")
+    parser.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+                        help="A/B mode: an override of the variant runs (repeatable)")
     parser.add_argument("--chain-node", help=argparse.SUPPRESS)
     parser.add_argument("--ticks", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--outer-every", type=int, default=OUTER_EVERY_DEFAULT, help=argparse.SUPPRESS)
@@ -366,6 +447,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.chain_node:
         return chain_node_main(args.chain_node, args.ticks, args.outer_every, Path(args.sync_dir))
+    if args.baseline:
+        return ab_main(args)
 
     work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench-graph-"))
     work.mkdir(parents=True, exist_ok=True)

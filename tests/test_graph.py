@@ -184,3 +184,46 @@ def test_two_graphs_at_once_stay_isolated_and_both_match_the_oracle(tmp_path):
         assert metrics["messages"]["/quad/odom"] == {"published": ticks + 1, "recorded": ticks + 1}
         log = signal_log(tmp_path / rid / "bag", timing_from_params(config.node("plant")), 0.25, ticks=ticks)
         assert all(np.array_equal(log[k], v) for k, v in oracle.items())
+
+
+def test_noise_motor_lag_telemetry_and_the_verdict_over_dds(tmp_path):
+    """One short graph run with everything this branch adds switched on: sensor noise and bias on the
+    odometry and the IMU, lagging rotors with the observer reading the rotor telemetry, and a tracking
+    bound the run cannot keep. It must still equal the oracle bit for bit (the noise is keyed by tick and
+    channel, not drawn from a stream), record the truth and the telemetry, and end tracking_lost (exit 3)."""
+    from rosbags.highlevel import AnyReader
+
+    duration = 0.6
+    overrides = ["plant.noise.seed=3", "plant.noise.odometry.position_std_m=[0.002, 0.002, 0.002]",
+                 "plant.noise.odometry.rate_std_rad_s=[0.002, 0.002, 0.002]",
+                 "plant.noise.odometry.attitude_bias_rad=[0.001, 0.0, 0.0]",
+                 "plant.noise.imu.linear_acceleration_std_m_s2=[0.05, 0.05, 0.05]",
+                 "plant.rotor.time_constant_s=0.02", "disturbance_observer.torque_source=telemetry",
+                 "/**.graph.tracking.settle_s=0.3", "/**.graph.tracking.max_attitude_error_rad=[0.3, 0.3, 0.0001]"]
+    args = ["run", "--duration", str(duration), "--runs-dir", str(tmp_path), "--run-id", "all", "--quiet"]
+    code = cli.main(args + [a for o in overrides for a in ("--set", o)])
+    run_dir = tmp_path / "all"
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    ticks = round(duration * 500)
+    assert code == 3 and metrics["exit_status"] == "tracking_lost", metrics.get("detail")
+    assert metrics["tracking_verdict"]["axis"] == "psi" and metrics["tracking_verdict"]["time_s"] >= 0.3
+    assert metrics["messages_lost"] == 0
+    for topic in ("/quad/ground_truth", "/quad/rotor_speeds"):
+        assert metrics["messages"][topic] == {"published": ticks + 1, "recorded": ticks + 1}
+    config = load_run_config("paper", [f"plant.duration_s={duration}", *overrides])
+    oracle = simulate(config).log
+    recorded = signal_log(run_dir / "bag", timing_from_params(config.node("plant")), 0.25, ticks=ticks)
+    for name, values in oracle.items():
+        assert np.array_equal(recorded[name], values), (name, np.max(np.abs(recorded[name] - values)))
+    with AnyReader([run_dir / "bag"]) as reader:
+        chosen = [c for c in reader.connections if c.topic in ("/quad/odom", "/quad/ground_truth",
+                                                               "/quad/rotor_speeds")]
+        first = {}
+        for connection, _, raw in reader.messages(connections=chosen):
+            first.setdefault(connection.topic, reader.deserialize(raw, connection.msgtype))
+    odom, truth, rotors = first["/quad/odom"], first["/quad/ground_truth"], first["/quad/rotor_speeds"]
+    assert odom.pose.covariance[0] == pytest.approx(4e-6) and odom.twist.covariance[35] == pytest.approx(4e-6)
+    assert truth.pose.covariance[0] == 0.0 and odom.pose.pose.position.x != truth.pose.pose.position.x
+    assert list(rotors.name) == ["rotor_1", "rotor_2", "rotor_3", "rotor_4"]
+    hover = (0.486 * 9.81 / (4 * 2.9842e-5)) ** 0.5
+    assert rotors.velocity.tolist() == pytest.approx([hover] * 4, rel=1e-12)  # lagging rotors start at hover

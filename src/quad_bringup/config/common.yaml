@@ -35,3 +35,7 @@
       startup_timeout_s: 30.0   # wall clock: the graph must connect within this
       input_timeout_s: 5.0      # wall clock: a running tick's inputs must arrive within this
       summary_dir: ""           # set by scripts/quad run to runs/<id>/nodes
+      tracking:                 # the tracking verdict (quad_bringup/metrics.py): completed but beyond a bound
+        settle_s: 2.0           #   after the settling window = status tracking_lost (exit code 3)
+        max_position_error_m: [0.25, 0.25, 0.25]    # x, y, z
+        max_attitude_error_rad: [0.3, 0.3, 0.3]     # phi, theta (vs the filtered set-point), psi

@@ -31,6 +31,10 @@ sampled at the ticks t_k >= ``settle_s`` with the true state at t_k, as the sing
 max |e| come from running sums over those ticks. The observer error (d_hat - D on phi, theta, psi) is
 accumulated the same way.
 
+Tracking: a member that reaches the end but whose error left a bound of ``graph.tracking.*`` after the
+settling window ends ``tracking_lost`` (quad_bringup.metrics.tracking_exceeded, tick by tick; the axis
+and time of the first excursion are kept); its error statistics are kept too.
+
 Failures: after every tick the plant state is checked against the configured limits
 (:func:`quad_plant.dynamics.check_limits`); a member's first broken limit names its status (one of
 :data:`quad_plant.dynamics.LIMIT_STATUSES`; a non-finite command shows as ``non_finite_state`` one tick
@@ -63,8 +67,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quad_bringup.graph_config import RunConfig
-from quad_bringup.metrics import SIGNALS, TRACKED_AXES
-from quad_bringup.simulator import COMPLETED, Cascade
+from quad_bringup.metrics import COMPLETED, SIGNALS, TRACKED_AXES, TRACKING_LOST, TrackingBounds, tracking_exceeded
+from quad_bringup.simulator import Cascade
 from quad_common.mathops import ARRAY
 from quad_plant.dynamics import PHI, PSI, THETA, QuadrotorPlant, X, Y, Z, status_name
 from quad_plant.params import disturbance_from_params, noise_from_params, true_params_from_params
@@ -243,8 +247,9 @@ class BatchResult:
     ticks: int  # ticks stepped (fewer than planned when every member failed early)
     samples: int  # error samples per completed member (ticks with t_k >= settle_s)
     wall_time_s: float
-    status: np.ndarray  # (B,) str: "completed" or a LIMIT_STATUSES name
-    failure_time_s: np.ndarray  # (B,) time of the first broken limit, NaN when completed
+    status: np.ndarray  # (B,) str: "completed", "tracking_lost" or a LIMIT_STATUSES name
+    failure_time_s: np.ndarray  # (B,) time of the first broken limit or lost axis, NaN when completed
+    lost_axis: np.ndarray  # (B,) str: the axis a tracking_lost member lost first ("" otherwise)
     rmse: dict[str, np.ndarray] = field(default_factory=dict)  # axis -> (B,)
     max_abs: dict[str, np.ndarray] = field(default_factory=dict)  # axis -> (B,)
     observer_rmse: dict[str, np.ndarray] = field(default_factory=dict)  # phi/theta/psi -> (B,)
@@ -256,7 +261,17 @@ class BatchResult:
 
     @property
     def completed(self) -> np.ndarray:
+        """Members that reached the end and tracked (the verdict of quad_bringup.metrics)."""
         return self.status == COMPLETED
+
+    @property
+    def flown(self) -> np.ndarray:
+        """Members that reached the end, tracked or not: the error statistics cover these."""
+        return (self.status == COMPLETED) | (self.status == TRACKING_LOST)
+
+    @property
+    def n_flown(self) -> int:
+        return int(np.count_nonzero(self.flown))
 
     @property
     def n_completed(self) -> int:
@@ -289,10 +304,10 @@ class BatchResult:
         }
 
     def summary(self) -> dict:
-        """Statistics over the completed members: per axis mean, median, 95th percentile and max of the
-        RMSE, and max of max |e|."""
-        ok = self.completed
-        out = {"size": self.size, "completed": self.n_completed, "failed": self.n_failed,
+        """Statistics over the members that reached the end (tracked or not): per axis mean, median, 95th
+        percentile and max of the RMSE, and max of max |e|."""
+        ok = self.flown
+        out = {"size": self.size, "completed": self.n_completed, "flown": self.n_flown, "failed": self.n_failed,
                "success_rate": self.success_rate, "failures": self.failure_counts(), "tracking": {}}
         for a in AXES:
             r, mx = self.rmse[a][ok], self.max_abs[a][ok]
@@ -305,7 +320,7 @@ class BatchResult:
 
     def summary_table(self) -> str:
         s = self.summary()
-        lines = [f"{s['completed']}/{s['size']} completed ({100.0 * s['success_rate']:.1f} %)"
+        lines = [f"{s['completed']}/{s['size']} completed and tracked ({100.0 * s['success_rate']:.1f} %)"
                  + (f"; failures: {s['failures']}" if s["failures"] else ""),
                  f"{'axis':<6} {'RMSE mean':>10} {'median':>10} {'p95':>10} {'max':>10} {'max|e|':>10}"]
         for a, m in s["tracking"].items():
@@ -322,14 +337,19 @@ _TRUE_D = tuple(_SIG[f"d_{a}"] for a in OBSERVER_AXES)
 
 
 def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int = 1, seed: int = 0, *,
-                   first_member: int = 0, duration: float | None = None, settle_s: float = 2.0,
+                   first_member: int = 0, duration: float | None = None, settle_s: float | None = None,
                    draws: MemberDraws | None = None) -> BatchResult:
     """Fly members ``first_member .. first_member + size - 1`` of (config, spec, seed) as one batch.
 
-    ``duration`` defaults to the plant's ``duration_s``; ``settle_s`` is the settling window of
-    :func:`quad_bringup.metrics.compute_metrics`. ``draws`` replaces the drawn values (then ``size`` is
-    taken from it); the sensor noise still comes from (spec, seed) (members first_member, ...)."""
+    ``duration`` defaults to the plant's ``duration_s``; ``settle_s`` (default ``graph.tracking.settle_s``)
+    is the settling window of :func:`quad_bringup.metrics.compute_metrics` and of the tracking verdict,
+    whose bounds are the configured ``graph.tracking.*``. ``draws`` replaces the drawn values (then ``size``
+    is taken from it); the sensor noise still comes from (spec, seed) (members first_member, ...)."""
     spec = BatchSpec() if spec is None else spec
+    bounds = TrackingBounds.from_params(config.node("plant"))
+    if settle_s is not None:
+        bounds = TrackingBounds(settle_s, bounds.max_error)
+    settle_s = bounds.settle_s
     if draws is None:
         draws = draw_members(config, spec, size, seed, first_member)
     size = draws.size
@@ -348,6 +368,8 @@ def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int =
     codes = np.zeros(size, dtype=np.int8)
     failure_time = np.full(size, math.nan)
     alive = np.ones(size, dtype=bool)
+    lost_axis = np.full(size, -1, dtype=np.int8)  # index into AXES of the first axis beyond its bound
+    lost_time = np.full(size, math.nan)
     samples = 0
     two_pi = 2.0 * math.pi
     start = time.perf_counter()
@@ -364,6 +386,11 @@ def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int =
                 obs_sum_sq += d * d
                 np.maximum(obs_max, np.abs(d), out=obs_max)
                 samples += 1
+                exceeded = np.stack(tracking_exceeded(signals[0], e, bounds))  # (6, B)
+                newly_lost = (lost_axis < 0) & exceeded.any(axis=0)
+                if newly_lost.any():
+                    lost_axis[newly_lost] = np.argmax(exceeded[:, newly_lost], axis=0)
+                    lost_time[newly_lost] = signals[0]
             status = cascade.check()
             new = alive & (status != 0)
             if new.any():
@@ -374,7 +401,11 @@ def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int =
                     break
     wall = time.perf_counter() - start
 
-    status_names = np.array([COMPLETED if c == 0 else status_name(c) for c in codes])
+    status_names = np.array([(COMPLETED if axis < 0 else TRACKING_LOST) if c == 0 else status_name(c)
+                             for c, axis in zip(codes, lost_axis)])
+    lost = status_names == TRACKING_LOST
+    failure_time[lost] = lost_time[lost]
+    axes = np.array([AXES[a] if flag else "" for a, flag in zip(lost_axis, lost)])
     def finish(values):  # (n, B) statistics; NaN for failed members and when nothing was sampled
         out = values if samples else np.full_like(values, math.nan)
         out[:, ~alive] = math.nan
@@ -387,7 +418,7 @@ def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int =
     return BatchResult(
         spec=spec, seed=int(seed), first_member=int(first_member), draws=draws, duration_s=float(duration),
         settle_s=float(settle_s), ticks=cascade.tick, samples=samples, wall_time_s=wall,
-        status=status_names, failure_time_s=failure_time,
+        status=status_names, failure_time_s=failure_time, lost_axis=axes,
         rmse={a: rmse[i] for i, a in enumerate(AXES)},
         max_abs={a: peak[i] for i, a in enumerate(AXES)},
         observer_rmse={a: obs_rmse[i] for i, a in enumerate(OBSERVER_AXES)},

@@ -22,7 +22,14 @@ from quad_bringup.bag_cli import add_commands as add_bag_commands
 from quad_bringup.compare import add_commands as add_compare_commands
 from quad_bringup.faults import add_commands as add_fault_commands
 from quad_bringup.graph_config import SCHEMES, active_controllers, load_run_config
-from quad_bringup.metrics import compute_metrics, metrics_table
+from quad_bringup.metrics import (
+    COMPLETED,
+    TrackingBounds,
+    compute_metrics,
+    metrics_table,
+    tracked_status,
+    tracking_verdict,
+)
 from quad_bringup.param_tool import add_commands as add_param_commands
 from quad_bringup.run_files import write_json
 from quad_common.params import ParameterError
@@ -54,7 +61,7 @@ def make_run_dir(runs_dir: Path, run_id: str | None, scenario: str) -> Path:
 
 
 def run_in_process(args) -> int:
-    from quad_bringup.simulator import COMPLETED, simulate
+    from quad_bringup.simulator import simulate
 
     config = load_run_config(args.scenario, args.set, scheme=args.scheme)
     run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
@@ -68,13 +75,20 @@ def run_in_process(args) -> int:
     result = simulate(config, progress=progress)
     if not args.quiet:
         print(file=sys.stderr)
-    metrics = compute_metrics(result.log)
+    plant_values = config.node("plant")
+    bounds = TrackingBounds.from_params(plant_values)
+    metrics = compute_metrics(result.log, bounds.settle_s, rotor_speed_max=plant_values["model.rotor_speed_max"])
+    verdict = tracking_verdict(result.log, bounds)
+    status, detail = tracked_status(result.status, verdict)
     summary = {
         "mode": "in-process",
         "scenario": args.scenario,
         "scheme": args.scheme,
         "controllers": active_controllers(config),
-        "exit_status": result.status,
+        "exit_status": status,
+        "detail": detail,
+        "tracking_verdict": verdict,
+        "infeasible_commands": result.extra.get("infeasible_commands", 0),
         "end_time_s": result.end_time,
         "ticks": result.ticks,
         "wall_time_s": result.wall_time_s,
@@ -87,9 +101,10 @@ def run_in_process(args) -> int:
 
         np.savez(run_dir / "signals.npz", **result.log)
     print(metrics_table(metrics))
-    print(f"status {result.status} at t = {result.end_time:.3f} s; real-time factor {result.real_time_factor:.1f}")
+    print(f"status {status} at t = {result.end_time:.3f} s" + (f" ({detail})" if detail else "")
+          + f"; real-time factor {result.real_time_factor:.1f}")
     print(f"wrote {run_dir}")
-    return 0 if result.status == COMPLETED else 3
+    return 0 if status == COMPLETED else 3
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -21,10 +21,12 @@ the bags of a graph comparison, the oracle's ``signals.npz`` and ``metrics.json`
 ``--update-docs`` copies the figures to ``docs/figures/`` and replaces the generated section of
 ``docs/results.md`` (between :data:`BEGIN_MARKER` and :data:`END_MARKER`; appended when the file has
 neither) in place. The markers are checked before any run starts, and nothing in docs/ is written unless
-every run completed, lost no message and matched its oracle.
+every run reached its end (completed or tracking_lost), lost no message and matched its oracle.
 
 Exit codes: 0 done; 2 bad input (unknown scheme, existing output directory, bad markers), nothing run;
-3 a run did not complete, lost messages or differed from its oracle (what completed is still plotted).
+3 a run did not reach its end, lost messages or differed from its oracle (what completed is still
+plotted). A run that reached its end but lost track (``tracking_lost``) is a result, not a failure: it
+is plotted, tabled and counted in the section's tracking verdict line.
 """
 
 from __future__ import annotations
@@ -41,6 +43,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from quad_bringup.graph_config import SCHEMES
+from quad_bringup.metrics import COMPLETED, TRACKING_LOST
+
+FLOWN = (COMPLETED, TRACKING_LOST)  # the statuses of a run that reached its end
 
 REPO_DIR = Path(__file__).resolve().parents[3]  # src/quad_bringup/quad_bringup/compare.py -> the repository
 DOCS_DIR = REPO_DIR / "docs"
@@ -50,7 +55,7 @@ GRAPH, IN_PROCESS = "graph", "in-process"
 BEGIN_MARKER = "<!-- quad compare: generated section, begin (scripts/quad compare --update-docs rewrites it) -->"
 END_MARKER = "<!-- quad compare: generated section, end -->"
 # The metric groups that must agree between a graph run and its oracle, and that the table shows.
-COMPARED_GROUPS = ("tracking", "control", "observer")
+COMPARED_GROUPS = ("tracking", "control", "observer", "rotors")
 SCHEME_LABELS = {"proposed": "proposed (ADIFTSMC / RBFNNBC / FDO-NFTSMC)", "ab-abftsmc": "AB / ABFTSMC [40]",
                  "ismc-bsmc": "ISMC / BSMC [45]", "pid": "PID (PX4-style)"}
 
@@ -171,11 +176,13 @@ def _run_scheme(args, scheme: str, out: Path, mode: str) -> dict:
         metrics = json.loads((run_dir / "metrics.json").read_text())
     except (OSError, ValueError):
         metrics = {}
-    ok = code == 0 and metrics.get("exit_status") == "completed" and all(g in metrics for g in COMPARED_GROUPS)
+    # A run that lost track flew to its end: its figures and metrics count (its status says it lost track).
+    ok = metrics.get("exit_status") in FLOWN and all(g in metrics for g in COMPARED_GROUPS)
     return {"scheme": scheme, "mode": mode, "run_dir": str(run_dir), "exit_code": code, "ok": ok,
             "status": metrics.get("exit_status", "no metrics.json"), "messages_lost": metrics.get("messages_lost"),
             "real_time_factor": metrics.get("real_time_factor"), "ticks": metrics.get("ticks"),
-            "wall_s": time.monotonic() - started, "metrics": {g: metrics.get(g) for g in COMPARED_GROUPS}}
+            "wall_s": time.monotonic() - started, "metrics": {g: metrics.get(g) for g in COMPARED_GROUPS},
+            "detail": metrics.get("detail", "")}
 
 
 def _plot_source(run: Mapping) -> Path:
@@ -214,6 +221,9 @@ def _section(args, runs: list[dict], oracle_check: dict | None, figures: list[Pa
                          "-" if r["real_time_factor"] is None else f"{r['real_time_factor']:.2f}"] for r in runs]),
         "",
     ]
+    lost = [r for r in runs if r["status"] == TRACKING_LOST]
+    lines += [f"Tracking verdict (`graph.tracking.*`): {len(runs) - len(lost)} of {len(runs)} runs tracked"
+              + ("" if not lost else "; lost: " + "; ".join(f"{r['scheme']}, {r['detail']}" for r in lost)) + ".", ""]
     if oracle_check is not None:
         same = [s for s, d in oracle_check.items() if not d]
         lines += [f"Graph against oracle: the metrics of {len(same)} of {len(oracle_check)} schemes are identical "
@@ -333,7 +343,7 @@ def add_commands(subparsers) -> None:
                    help="comparison directory (must not exist or be empty; default runs/<timestamp>-compare)")
     p.add_argument("--update-docs", action="store_true",
                    help="copy the figures to DOCS_DIR/figures and rewrite the generated section of "
-                        "DOCS_DIR/results.md (only when every run completed and matched its oracle)")
+                        "DOCS_DIR/results.md (only when every run reached its end and matched its oracle)")
     p.add_argument("--docs-dir", default=str(DOCS_DIR), help="where results.md and figures/ are")
     p.add_argument("--dpi", type=int, default=100, help="resolution of the PNG figures")
     p.add_argument("--quiet", action="store_true", help="no per-run progress lines")

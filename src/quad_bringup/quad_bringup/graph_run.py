@@ -37,7 +37,7 @@ from quad_bringup.cli import make_run_dir
 from quad_bringup.dds import allocate_domain_id, graph_environment
 from quad_bringup.graph_config import NODES, active_controllers, load_run_config
 from quad_bringup.launcher import ProcessGroup
-from quad_bringup.metrics import compute_metrics, metrics_table
+from quad_bringup.metrics import TrackingBounds, compute_metrics, metrics_table, tracked_status, tracking_verdict
 from quad_bringup.recorder_node import read_summary, wait_until_ready
 from quad_bringup.run_files import read_json, write_json
 from quad_common.params import dump_parameter_file
@@ -296,8 +296,16 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
             if undecodable:  # recorded from a foreign or broken publisher; left out of the signals
                 result["undecodable_messages"] = undecodable
             if log["t"].size:
-                metrics = compute_metrics(log)
+                plant_values = config.node("plant")
+                bounds = TrackingBounds.from_params(plant_values)
+                metrics = compute_metrics(log, bounds.settle_s, rotor_speed_max=plant_values["model.rotor_speed_max"])
                 result.update(metrics)
+                # The tracking verdict: a run that completed but lost the reference (exit code 3).
+                result["tracking_verdict"] = tracking_verdict(log, bounds)
+                status, lost = tracked_status(status, result["tracking_verdict"])
+                if lost:
+                    detail = lost
+                    result["exit_status"], result["detail"] = status, detail
         except IncompleteBag as err:
             result["metrics_error"] = str(err)
         except Exception as err:  # metrics are a by-product: metrics.json must still be written

@@ -5,12 +5,19 @@ either by the simulator or from a bag. Errors are measured against the reference
 given (the prefiltered x_d, y_d; z_d; psi_d) and, for roll and pitch, against the filtered desired angles
 of the inner loop. Values after the settling window (``settle_s``) say how well a scheme tracks once the
 initial transient is over; settling time says how long that transient took.
+
+The tracking verdict (:func:`tracking_exceeded`, :func:`tracking_verdict`): a run that ran to its end
+but whose error on some axis left its bound (``graph.tracking.*``) after the settling window did not
+track; its status becomes ``tracking_lost`` (:func:`tracked_status`), naming the axis and the time. The
+graph run, the in-process run, the Monte Carlo batch, ``quad compare`` and the robustness study all
+judge with these functions.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -40,6 +47,73 @@ TRACKED_AXES = {
 DEFAULT_TOLERANCE = {"x": 0.02, "y": 0.02, "z": 0.02, "phi": 0.02, "theta": 0.02, "psi": 0.02}
 
 
+COMPLETED = "completed"
+TRACKING_LOST = "tracking_lost"
+# A rotor whose speed is within this fraction of w_max of a limit (0 or w_max) runs at that limit.
+ROTOR_LIMIT_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class TrackingBounds:
+    """``graph.tracking.*``: the settling window and the largest |error| per tracked axis after it (in
+    TRACKED_AXES order: x, y, z [m], phi, theta, psi [rad])."""
+
+    settle_s: float = 2.0
+    max_error: tuple[float, ...] = (0.25, 0.25, 0.25, 0.3, 0.3, 0.3)
+
+    def __post_init__(self):
+        values = tuple(float(v) for v in self.max_error)
+        if len(values) != len(TRACKED_AXES) or not all(v > 0.0 for v in values):
+            raise ValueError(f"max_error needs {len(TRACKED_AXES)} bounds > 0 ({', '.join(TRACKED_AXES)}), "
+                             f"got {self.max_error!r}")
+        if not (math.isfinite(self.settle_s) and self.settle_s >= 0.0):
+            raise ValueError(f"settle_s must be a finite time >= 0, got {self.settle_s!r}")
+        object.__setattr__(self, "max_error", values)
+
+    @classmethod
+    def from_params(cls, values) -> TrackingBounds:
+        return cls(values["graph.tracking.settle_s"], tuple(values["graph.tracking.max_position_error_m"])
+                   + tuple(values["graph.tracking.max_attitude_error_rad"]))
+
+
+def tracking_exceeded(t, errors, bounds: TrackingBounds):
+    """Per axis (TRACKED_AXES order), whether |error| is beyond its bound at time(s) ``t`` after the
+    settling window: ``errors`` is a sequence of 6 arrays (any shape broadcasting with ``t``). The one
+    rule every verdict uses (the batch applies it tick by tick)."""
+    after = np.asarray(t) >= bounds.settle_s
+    return [after & (np.abs(e) > bound) for e, bound in zip(errors, bounds.max_error)]
+
+
+def tracking_verdict(log: Mapping[str, np.ndarray], bounds: TrackingBounds) -> dict | None:
+    """None, or where tracking was first lost: ``{"axis", "time_s", "error", "bound"}`` (the earliest
+    tick on any axis; a tie goes to the first axis of TRACKED_AXES)."""
+    t = np.asarray(log["t"])
+    errors = [tracking_error(log, axis) for axis in TRACKED_AXES]
+    first = None
+    for axis, e, bad, bound in zip(TRACKED_AXES, errors, tracking_exceeded(t, errors, bounds), bounds.max_error):
+        hits = np.flatnonzero(bad)
+        if hits.size and (first is None or hits[0] < first[1]):
+            first = (axis, int(hits[0]), float(e[hits[0]]), bound)
+    if first is None:
+        return None
+    axis, k, error, bound = first
+    return {"axis": axis, "time_s": float(t[k]), "error": error, "bound": bound}
+
+
+def describe_verdict(verdict: Mapping) -> str:
+    unit = "m" if verdict["axis"] in ("x", "y", "z") else "rad"
+    return (f"{verdict['axis']} error {verdict['error']:.3g} {unit} beyond its bound {verdict['bound']:g} {unit} "
+            f"at t = {verdict['time_s']:.3f} s")
+
+
+def tracked_status(status: str, verdict: Mapping | None) -> tuple[str, str]:
+    """(status, detail): ``completed`` becomes ``tracking_lost`` when the verdict found a lost axis; any
+    other end (a limit, a fault) keeps its status."""
+    if status == COMPLETED and verdict is not None:
+        return TRACKING_LOST, describe_verdict(verdict)
+    return status, ""
+
+
 def tracking_error(log: Mapping[str, np.ndarray], axis: str) -> np.ndarray:
     actual, desired = TRACKED_AXES[axis]
     e = np.asarray(log[actual]) - np.asarray(log[desired])
@@ -61,10 +135,32 @@ def _integral(t: np.ndarray, y: np.ndarray) -> float:
     return float(np.trapezoid(y, t)) if t.size > 1 else 0.0
 
 
+def rotor_saturation(log: Mapping[str, np.ndarray], rotor_speed_max: float) -> dict:
+    """Per rotor (w1..w4, the speeds at the end of each tick's interval) and for any rotor: the ticks
+    during which it ran at a limit (within ROTOR_LIMIT_TOLERANCE x w_max of 0 or w_max), the time that is
+    (ticks x the tick period) and its largest speed. A log without rotor telemetry (NaN) counts none."""
+    t = np.asarray(log["t"])
+    dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+    tol = ROTOR_LIMIT_TOLERANCE * rotor_speed_max
+    at_limit = []
+    out = {}
+    for i, name in enumerate(ROTOR_SIGNALS, start=1):
+        w = np.asarray(log[name])
+        limited = (w <= tol) | (w >= rotor_speed_max - tol)
+        at_limit.append(limited)
+        n = int(np.count_nonzero(limited))
+        out[f"rotor_{i}"] = {"saturated_ticks": n, "time_s": n * dt,
+                             "max_speed": float(np.max(w)) if w.size and not np.all(np.isnan(w)) else math.nan}
+    n = int(np.count_nonzero(np.logical_or.reduce(at_limit))) if at_limit and t.size else 0
+    out["any"] = {"saturated_ticks": n, "time_s": n * dt}
+    return out
+
+
 def compute_metrics(log: Mapping[str, np.ndarray], settle_s: float = 2.0,
-                    tolerance: Mapping[str, float] = DEFAULT_TOLERANCE) -> dict:
+                    tolerance: Mapping[str, float] = DEFAULT_TOLERANCE, rotor_speed_max: float | None = None) -> dict:
     """Per-axis RMSE, IAE and max error after the settling window, settling time, control effort,
-    chattering (mean absolute change of each input per second) and the observer's estimation error."""
+    chattering (mean absolute change of each input per second), the observer's estimation error and,
+    given ``rotor_speed_max``, the rotors' time at their limits (:func:`rotor_saturation`)."""
     t = np.asarray(log["t"])
     after = t >= settle_s
     t_after = t[after]
@@ -95,8 +191,11 @@ def compute_metrics(log: Mapping[str, np.ndarray], settle_s: float = 2.0,
             "rmse": float(np.sqrt(np.mean(err**2))) if err.size else math.nan,
             "max_abs": float(np.max(np.abs(err))) if err.size else math.nan,
         }
-    return {"settle_window_s": settle_s, "duration_s": duration, "samples": int(t.size),
-            "tracking": axes, "control": effort, "observer": observer}
+    out = {"settle_window_s": settle_s, "duration_s": duration, "samples": int(t.size),
+           "tracking": axes, "control": effort, "observer": observer}
+    if rotor_speed_max is not None:
+        out["rotors"] = rotor_saturation(log, rotor_speed_max)
+    return out
 
 
 def metrics_table(metrics: Mapping) -> str:
@@ -111,4 +210,9 @@ def metrics_table(metrics: Mapping) -> str:
     lines.append(f"{'FDO':<6} {'RMSE':>10} {'max|e|':>10}")
     for axis, m in metrics["observer"].items():
         lines.append(f"{axis:<6} {m['rmse']:10.4g} {m['max_abs']:10.4g}")
+    if "rotors" in metrics:
+        lines.append(f"{'rotor':<6} {'at limit':>10} {'time[s]':>10} {'max w':>10}")
+        for name, m in metrics["rotors"].items():
+            lines.append(f"{name.removeprefix('rotor_'):<6} {m['saturated_ticks']:10d} {m['time_s']:10.4g} "
+                         f"{m.get('max_speed', math.nan):10.4g}")
     return "\n".join(lines)

@@ -6,7 +6,7 @@ identical draws:
 
 * a Monte Carlo batch over every uncertainty at once (:data:`MONTE_CARLO`), summarised by
   :func:`error_statistics`: success rate with failure reasons, and median / p90 / p95 / max of the
-  per-member RMSE of each axis over the completed members;
+  per-member RMSE of each axis over the members that reached the end (tracked or not);
 * one-factor sweeps (:data:`SWEEPS`): one quantity stepped over a grid, everything else as in the
   scenario, each level one member of a single batch (:func:`sweep_draws`); sensor noise, which
   :class:`quad_bringup.batch.BatchSpec` sets per batch, is swept with one batch per level
@@ -65,8 +65,9 @@ class AxisStatistics:
 
 def error_statistics(result: BatchResult) -> dict:
     """Success rate, failures per reason and, per axis, median / p90 / p95 / max of the per-member RMSE
-    over the completed members (NaN when none completed)."""
-    ok = result.completed
+    over the members that reached the end, tracked or not (NaN when none did). The success rate counts
+    the members that completed and tracked (quad_bringup.metrics' verdict)."""
+    ok = result.flown
     axes = {}
     for axis in AXES:
         values = result.rmse[axis][ok]
@@ -75,7 +76,8 @@ def error_statistics(result: BatchResult) -> dict:
             axes[axis] = AxisStatistics(median, p90, p95, float(np.max(values)))
         else:
             axes[axis] = AxisStatistics(math.nan, math.nan, math.nan, math.nan)
-    return {"size": result.size, "completed": result.n_completed, "success_rate": result.success_rate,
+    return {"size": result.size, "completed": result.n_completed, "flown": result.n_flown,
+            "success_rate": result.success_rate,
             "failures": dict(sorted(result.failure_counts().items())), "rmse": axes}
 
 

@@ -39,7 +39,7 @@ import numpy as np
 from quad_altitude_ctrl.params import ALTITUDE_LAWS
 from quad_attitude_ctrl.params import ATTITUDE_LAWS, inner_loop_from_params
 from quad_bringup.graph_config import NODE_BY_NAME, RunConfig
-from quad_bringup.metrics import SIGNALS
+from quad_bringup.metrics import COMPLETED, SIGNALS
 from quad_common.frames import (
     VehicleState,
     inputs_to_wrench,
@@ -59,7 +59,6 @@ from quad_plant.params import limits_from_params, noise_from_params, plant_from_
 from quad_position_ctrl.params import POSITION_LAWS
 from quad_reference.params import reference_from_params
 
-COMPLETED = "completed"
 NON_FINITE_COMMAND = "non_finite_command"
 
 
@@ -216,4 +215,5 @@ def simulate(config: RunConfig, duration: float | None = None, progress=None,
     wall = time.perf_counter() - start
     columns = np.array(rows, dtype=float).T if rows else np.zeros((len(SIGNALS), 0))
     log = {name: columns[i] for i, name in enumerate(SIGNALS)}
-    return SimulationResult(log, status, cascade.timing.tick_time(cascade.tick), wall, cascade.tick)
+    return SimulationResult(log, status, cascade.timing.tick_time(cascade.tick), wall, cascade.tick,
+                            extra={"infeasible_commands": cascade.inner.infeasible_commands})

@@ -174,7 +174,7 @@ def test_sensor_noise_changes_the_flight_independently_per_member(config, paper_
     noisy_spec = BatchSpec(noise_position_m=0.005, noise_velocity_m_s=0.01, noise_angle_rad=0.002,
                            noise_rate_rad_s=0.01)
     noisy = simulate_batch(config, noisy_spec, size=2, seed=4)
-    assert list(noisy.status) == [COMPLETED] * 2
+    assert noisy.flown.all()  # to the end (at 2.5 times the study's noise, yaw may lose track: a verdict)
     for axis in AXES:
         assert np.all(noisy.rmse[axis] != quiet.rmse[axis])
         assert quiet.rmse[axis][0] == quiet.rmse[axis][1]  # no randomisation: identical members

@@ -69,6 +69,13 @@ GRAPH_SCHEMA = ParamSchema(
         Param("graph.input_timeout_s", float, "wall-clock limit for a tick's inputs once running [s]", low=0.0,
               low_open=True),
         Param("graph.summary_dir", str, "directory for each node's exit summary (message counts); '' = none"),
+        Param("graph.tracking.settle_s", float, "settling window of the metrics and the tracking verdict: errors "
+              "count from this time on [s]", low=0.0),
+        Param("graph.tracking.max_position_error_m", list, "tracking verdict: a run that ends with |x - x_d|, "
+              "|y - y_d| or |z - z_d| beyond these after the settling window ends tracking_lost [m]",
+              low=0.0, low_open=True, length=3),
+        Param("graph.tracking.max_attitude_error_rad", list, "tracking verdict: the same for phi, theta (against "
+              "the filtered desired angles) and psi [rad]", low=0.0, low_open=True, length=3),
     ),
     (lambda v: next(((("graph.nodes", f"unknown node {n!r} (known: {', '.join(GRAPH_NODE_NAMES)})"))
                      for n in v["graph.nodes"] if n not in GRAPH_NODE_NAMES), None),),

@@ -139,3 +139,26 @@ def test_a_reference_point_without_a_transform_is_refused():
 def test_negative_stamp_is_not_a_log_time():
     with pytest.raises(cdr.CdrError, match="not a valid log time"):
         cdr.stamp_ns(b"\x00\x01\x00\x00" + struct.pack("<iI", -1, 0))
+
+
+@settings(max_examples=150, deadline=None)
+@given(ns=st.integers(0, 2**40), v=st.lists(any_value, min_size=4, max_size=4), f=frame,
+       names=st.lists(st.text(max_size=9), max_size=5), position=st.lists(value, max_size=5),
+       effort=st.lists(value, max_size=5))
+def test_rotor_telemetry_matches_rclpy(ns, v, f, names, position, effort):
+    from sensor_msgs.msg import JointState
+
+    msg = messages.rotor_speeds_msg(ns, v)
+    msg.header.frame_id, msg.name, msg.position, msg.effort = f, names, position, effort  # every layout around
+    data = serialize_message(msg)
+    got_ns, got = cdr.joint_state(data)
+    assert got_ns == ns and same(got, tuple(deserialize_message(data, JointState).velocity))
+
+
+def test_rotor_telemetry_with_another_number_of_joints_is_refused():
+    from sensor_msgs.msg import JointState
+
+    msg = JointState(name=["rotor_1"], velocity=[200.0])
+    with pytest.raises(cdr.CdrError, match="4"):
+        cdr.joint_state(serialize_message(msg))
+    assert messages.rotor_speeds_msg(0, (1.0, 2.0, 3.0, 4.0)).name == list(messages.ROTOR_JOINTS)

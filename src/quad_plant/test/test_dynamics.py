@@ -431,3 +431,67 @@ def test_plant_params_reject_bad_values(name, value):
     with pytest.raises(ParameterError) as err:
         PLANT_SCHEMA.validate(values)
     assert err.value.param == name
+
+
+# Motor lag ---------------------------------------------------------------------------------------------
+
+def test_lagging_rotors_start_at_hover_and_keep_a_hover_equilibrium():
+    plant = QuadrotorPlant(P, None, SCALAR, time_constant=0.05)
+    hover_speed = math.sqrt(HOVER / (4 * P.thrust_factor))
+    assert plant.rotor_speeds == pytest.approx((hover_speed,) * 4, rel=1e-15)
+    assert plant.applied_inputs == pytest.approx((HOVER, 0.0, 0.0, 0.0), rel=1e-12, abs=1e-15)
+    state = run(plant, (HOVER, 0.0, 0.0, 0.0), 2.0, 0.002)
+    assert max(abs(v) for v in state) < 1e-9
+
+
+def test_rotor_speeds_follow_the_command_exponentially_and_inputs_lag_behind():
+    tau, dt = 0.04, 0.002
+    plant = QuadrotorPlant(P, None, SCALAR, time_constant=tau)
+    start = plant.rotor_speeds[0]
+    command = (1.5 * HOVER, 0.0, 0.0, 0.0)
+    target = math.sqrt(1.5 * HOVER / (4 * P.thrust_factor))
+    for k in range(1, 26):
+        plant.step((k - 1) * dt, dt, *command)
+        expected = target + (start - target) * math.exp(-k * dt / tau)
+        assert plant.rotor_speeds == pytest.approx((expected,) * 4, rel=1e-12)
+    assert plant.applied_inputs[0] < command[0]  # the thrust has not caught up after 1.25 tau
+    # The vehicle climbs more slowly than with instantaneous rotors.
+    instantaneous = QuadrotorPlant(P, None, SCALAR)
+    run(instantaneous, command, 0.05, dt)
+    assert 0.0 < plant.state[VZ] < instantaneous.state[VZ]
+
+
+def test_the_lagging_command_is_clipped_before_the_lag():
+    plant = QuadrotorPlant(P, None, SCALAR, rotor_speed_max=300.0, time_constant=0.01)
+    for k in range(200):
+        plant.step(k * 0.002, 0.002, 100.0, 0.0, 0.0, 0.0)  # far beyond 4 rotors at 300 rad/s
+    assert plant.saturated and plant.rotor_speeds == pytest.approx((300.0,) * 4, rel=1e-12)
+
+
+def test_a_short_time_constant_approaches_instantaneous_rotors():
+    lagging = QuadrotorPlant(P, None, SCALAR, time_constant=1e-5)
+    instantaneous = QuadrotorPlant(P, None, SCALAR)
+    u = (1.2 * HOVER, 0.01, -0.02, 0.001)
+    a, b = run(lagging, u, 0.5, 0.002), run(instantaneous, u, 0.5, 0.002)
+    # Only the first RK4 stage of the first tick still sees the hover speeds the rotors started at.
+    assert a == pytest.approx(b, rel=1e-2, abs=1e-6)
+    assert lagging.rotor_speeds == pytest.approx(instantaneous.rotor_speeds, rel=1e-14)
+
+
+def test_lagging_batch_members_match_single_runs():
+    taus = 0.03
+    batch = QuadrotorPlant(P, None, ARRAY, time_constant=taus, state0=[np.zeros(3)] * 12)
+    commands = np.array([0.8, 1.0, 1.3]) * HOVER
+    singles = [QuadrotorPlant(P, None, SCALAR, time_constant=taus) for _ in commands]
+    for k in range(100):
+        batch.step(k * 0.002, 0.002, commands, 0.01, 0.0, -0.002)
+        for plant, u1 in zip(singles, commands):
+            plant.step(k * 0.002, 0.002, float(u1), 0.01, 0.0, -0.002)
+    for m, plant in enumerate(singles):
+        assert [float(v[m]) for v in batch.state] == pytest.approx(plant.state, rel=1e-12, abs=1e-15)
+
+
+def test_bad_time_constants_are_refused():
+    for bad in (-0.1, math.nan, math.inf):
+        with pytest.raises(ValueError, match="time_constant"):
+            QuadrotorPlant(P, None, SCALAR, time_constant=bad)
