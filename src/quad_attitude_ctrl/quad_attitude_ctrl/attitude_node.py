@@ -10,7 +10,13 @@ from __future__ import annotations
 
 from quad_attitude_ctrl.params import ATTITUDE_LAWS, ATTITUDE_SCHEMA, inner_loop_from_params
 from quad_common import messages
-from quad_common.frames import inputs_to_wrench, odometry_from_values, odometry_to_state, reference_from_values
+from quad_common.frames import (
+    Wrench,
+    inputs_to_wrench,
+    odometry_from_values,
+    odometry_to_state,
+    reference_from_values,
+)
 from quad_common.node_support import REPORT_EVERY, REPORT_FIRST, QuadNode, TickGate, any_unavailable, main_for
 from quad_common.topics import (
     ACCEL_XY,
@@ -23,6 +29,7 @@ from quad_common.topics import (
     WORLD_FRAME,
     WRENCH,
 )
+from quad_common.validation import ACCEL_FIELDS, ESTIMATE_FIELDS, WRENCH_FIELDS
 
 INNER_INPUTS = ("odom", "estimate")
 OUTER_INPUTS = INNER_INPUTS + ("accel_z", "accel_xy", "reference")
@@ -38,8 +45,10 @@ class AttitudeNode(QuadNode):
         self.pub_wrench = self.publisher(WRENCH)
         self.pub_setpoint = self.publisher(ATTITUDE_SETPOINT)
         self.pub_unallocated = self.publisher(UNALLOCATED_ACCEL)
-        # refilled every tick (quad_common.messages, ``out``)
-        self._wrench_msg = self._setpoint_msg = self._unallocated_msg = None
+        # Serialized once, restamped and refilled in their bytes every tick (quad_common.cdr.Encoder).
+        self._wrench_raw = messages.encoder(messages.wrench_msg(0, Wrench(0.0, 0.0, 0.0, 0.0)), WRENCH_FIELDS)
+        self._setpoint_raw = messages.encoder(messages.vector3_msg(0, WORLD_FRAME, 0.0, 0.0, 0.0), ESTIMATE_FIELDS)
+        self._unallocated_raw = messages.encoder(messages.accel_msg(0, 0.0, 0.0, 0.0), ACCEL_FIELDS)
         self.acceleration = (0.0, 0.0, 0.0)
         self.reference = None  # the latest reference message and the tick of its first point
         self.reference_tick = 0
@@ -90,15 +99,12 @@ class AttitudeNode(QuadNode):
 
     def publish_command(self, k: int) -> None:
         ns = self.timing.tick_time_ns(k)
-        self._wrench_msg = messages.wrench_msg(ns, inputs_to_wrench(self.arm_length, *self.command),
-                                               out=self._wrench_msg)
-        self.publish(self.pub_wrench, self._wrench_msg)
+        wrench = inputs_to_wrench(self.arm_length, *self.command)
+        self.publish(self.pub_wrench, self._wrench_raw.encode(ns, (0.0, 0.0, *wrench)))
         angles = self.loop.setpoint.angles if self.loop.setpoint is not None else (0.0, 0.0, 0.0)
-        self._setpoint_msg = messages.vector3_msg(ns, WORLD_FRAME, *angles, out=self._setpoint_msg)
-        self.publish(self.pub_setpoint, self._setpoint_msg)
+        self.publish(self.pub_setpoint, self._setpoint_raw.encode(ns, angles))
         if self.timing.is_outer_tick(k + 1):  # the outer loops' next tick waits for it
-            self._unallocated_msg = messages.accel_msg(ns, *self.loop.outer_feedback(), out=self._unallocated_msg)
-            self.publish(self.pub_unallocated, self._unallocated_msg)
+            self.publish(self.pub_unallocated, self._unallocated_raw.encode(ns, self.loop.outer_feedback()))
         self.progress(k)
 
     def summary(self) -> dict:

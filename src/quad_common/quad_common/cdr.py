@@ -194,6 +194,110 @@ def joint_state(data) -> tuple[int, tuple[float, ...]]:
     return ns, velocities
 
 
+class Encoder:
+    """A message serialized once by rclpy, then restamped and refilled in its bytes for every publish.
+
+    Why: rclpy's conversion of a message object to C costs 15 us per Odometry and 12 us per JointState
+    (measured, no subscriber), against 3-4 us for publishing ready bytes (rclpy's ``publish`` takes
+    ``bytes``). ``template`` is a message object with every constant field set (frame ids, covariances);
+    ``paths`` are the float fields that change, in the order :meth:`encode` takes their values (the
+    order of the topic's field table in quad_common.validation, the decoders' order). Their offsets are
+    found by serializing the template with a distinct sentinel in each, so the bytes are those rclpy
+    would write for the same values, bit for bit (a test checks it)."""
+
+    __slots__ = ("template", "runs", "_stamp", "_prefix")
+
+    _SENTINEL = 1.2345678901234567e-7
+
+    def __init__(self, template, paths=()):
+        from rclpy.serialization import serialize_message
+
+        for i, path in enumerate(paths):
+            _set_path(template, path, self._SENTINEL * (i + 2))
+        data = serialize_message(template)
+        little = _Reader(data, type(template).__name__)._prefix == "<"
+        self._prefix = "<" if little else ">"
+        # rmw pads the serialized buffer to whole 8-byte words; DDS sends (and readers check) the exact size.
+        self.template = bytes(data[:serialized_size(template)])
+        offsets = []
+        for i, path in enumerate(paths):
+            needle = struct.pack(self._prefix + "d", self._SENTINEL * (i + 2))
+            at = self.template.find(needle)
+            if at < 0 or self.template.find(needle, at + 1) >= 0:
+                raise CdrError(f"{type(template).__name__}.{path}: not found once in the serialized template")
+            offsets.append(at)
+        # Runs of consecutive doubles: (byte offset, first value index, count), one pack_into each.
+        self.runs: list[tuple[int, int, struct.Struct]] = []
+        start = 0
+        for i in range(1, len(offsets) + 1):
+            if i == len(offsets) or offsets[i] != offsets[i - 1] + 8:
+                self.runs.append((offsets[start], start, struct.Struct(f"{self._prefix}{i - start}d")))
+                start = i
+        self._stamp = struct.Struct(self._prefix + "iI")
+
+    def encode(self, stamp_ns: int, values=()) -> bytes:
+        buf = bytearray(self.template)
+        self._stamp.pack_into(buf, 4, *divmod(stamp_ns, NS))
+        for offset, first, block in self.runs:
+            block.pack_into(buf, offset, *values[first:first + block.size // 8])
+        return bytes(buf)
+
+
+_PRIMITIVE_SIZES = {"boolean": 1, "octet": 1, "uint8": 1, "int8": 1, "char": 1, "byte": 1, "int16": 2, "uint16": 2,
+                    "int32": 4, "uint32": 4, "float": 4, "int64": 8, "uint64": 8, "double": 8}
+
+
+def serialized_size(msg) -> int:
+    """The exact CDR size of a message object, 4-byte encapsulation header included (plain CDR: every
+    primitive aligned to its size, at most 8, from the end of the header)."""
+
+    def walk(value, type_name: str, pos: int) -> int:
+        if type_name.startswith("sequence<"):
+            inner = type_name[len("sequence<"):-1].split(",")[0]
+            pos = _aligned(pos, 4) + 4
+            for item in value:
+                pos = walk(item, inner, pos)
+            return pos
+        if type_name.endswith("]"):
+            inner, _, count = type_name[:-1].rpartition("[")
+            for item in list(value)[:int(count)]:
+                pos = walk(item, inner, pos)
+            return pos
+        if type_name == "string":
+            return _aligned(pos, 4) + 4 + len(value.encode()) + 1
+        if type_name in _PRIMITIVE_SIZES:
+            size = _PRIMITIVE_SIZES[type_name]
+            return _aligned(pos, size) + size
+        for name, field_type in value.get_fields_and_field_types().items():  # a nested message
+            pos = walk(getattr(value, name), field_type, pos)
+        return pos
+
+    return 4 + walk(msg, "", 0)  # the top level is a message too
+
+
+def _aligned(pos: int, size: int) -> int:
+    size = min(size, 8)
+    return pos + (-pos % size)
+
+
+def _set_path(msg, path: str, value: float) -> None:
+    """Set the field at a dotted path of a message object (``a.b[i].c``, ``velocity[2]``)."""
+    *parents, leaf = path.split(".")
+    for part in parents:
+        if part.endswith("]"):
+            name, index = part[:-1].split("[")
+            msg = getattr(msg, name)[int(index)]
+        else:
+            msg = getattr(msg, part)
+    if leaf.endswith("]"):
+        name, index = leaf[:-1].split("[")
+        values = list(getattr(msg, name))
+        values[int(index)] = value
+        setattr(msg, name, values)
+    else:
+        setattr(msg, leaf, value)
+
+
 #: ROS type name -> decoder: the input types of the graph's nodes (quad_common.node_support subscribes to
 #: these raw and decodes them here).
 DECODERS = {

@@ -21,6 +21,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
+from quad_common import cdr
 from quad_common.frames import (
     OdometryFields,
     ReferenceSample,
@@ -71,6 +72,19 @@ def odometry_msg(fields: OdometryFields, ns: int, out: Odometry | None = None) -
     v.x, v.y, v.z = fields.linear_body
     w.x, w.y, w.z = fields.angular_body
     return msg
+
+
+def encoder(template, fields) -> cdr.Encoder:
+    """A quad_common.cdr.Encoder of ``template`` (a message built by one of the builders here, constant
+    fields set) for the float fields of a field table of quad_common.validation (``fields``), whose
+    values ``encode`` then takes in the table's order. The nodes publish their per-tick messages this
+    way: the same bytes as the message object, a fifth of rclpy's cost."""
+    return cdr.Encoder(template, tuple(path for path, _ in fields))
+
+
+def odometry_values_of(fields: OdometryFields) -> tuple:
+    """OdometryFields flat, in the order of validation.ODOMETRY_FIELDS (what an odometry encoder takes)."""
+    return (*fields.position, *fields.orientation, *fields.linear_body, *fields.angular_body)
 
 
 def set_covariances(msg, *covariances) -> None:

@@ -166,6 +166,11 @@ _READERS = {
 }
 
 
+def values_reader(fields):
+    """The reader of a field table's message layout: message object -> its float values, in order."""
+    return _READERS[fields]
+
+
 class MessageCheck:
     """The plausibility check of one topic's messages: ``check(msg)`` is None or a :class:`Rejection`.
 
@@ -177,7 +182,7 @@ class MessageCheck:
             raise KeyError(f"no plausibility table for topic {topic_name!r} (known: {', '.join(TOPIC_FIELDS)})")
         self.topic = topic_name
         fields = TOPIC_FIELDS[topic_name]
-        self._read = _READERS[fields]
+        self._read = values_reader(fields)
         self._paths = tuple(path for path, _ in fields)
         self._kinds = tuple(kind for _, kind in fields)
         self._bounds = tuple(getattr(bounds, kind) for kind in self._kinds)

@@ -162,3 +162,45 @@ def test_rotor_telemetry_with_another_number_of_joints_is_refused():
     with pytest.raises(cdr.CdrError, match="4"):
         cdr.joint_state(serialize_message(msg))
     assert messages.rotor_speeds_msg(0, (1.0, 2.0, 3.0, 4.0)).name == list(messages.ROTOR_JOINTS)
+
+
+@settings(max_examples=100, deadline=None)
+@given(ns=st.integers(0, 2**62), v=st.lists(any_value, min_size=13, max_size=13), f=frame)
+def test_encoders_write_the_bytes_rclpy_writes(ns, v, f):
+    """What the nodes publish with quad_common.cdr.Encoder equals rclpy's serialization of the message
+    object, cut to its exact size (rmw pads serialize_message's buffer to whole 8-byte words)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from quad_common.validation import (
+        ACCEL_FIELDS,
+        ESTIMATE_FIELDS,
+        IMU_FIELDS,
+        ODOMETRY_FIELDS,
+        ROTOR_FIELDS,
+        WRENCH_FIELDS,
+        values_reader,
+    )
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    fields = odometry_from_values(v)
+    zero = odometry_from_values((0.0,) * 13)
+    cases = [
+        (messages.odometry_msg(zero, 0), ODOMETRY_FIELDS, v, messages.odometry_msg(fields, ns)),
+        (messages.imu_msg(zero, (0.0,) * 3, 0), IMU_FIELDS, (*v[3:7], *v[10:13], *v[0:3]),
+         messages.imu_msg(fields, v[0:3], ns)),
+        (messages.rotor_speeds_msg(0, (0.0,) * 4), ROTOR_FIELDS, v[:4], messages.rotor_speeds_msg(ns, v[:4])),
+        (messages.vector3_msg(0, f, 0.0, 0.0, 0.0), ESTIMATE_FIELDS, v[:3], messages.vector3_msg(ns, f, *v[:3])),
+        (messages.accel_msg(0, 0.0, 0.0, 0.0), ACCEL_FIELDS, v[:3], messages.accel_msg(ns, *v[:3])),
+        (messages.disturbance_msg(0, (0.0,) * 6), WRENCH_FIELDS, v[:6], messages.disturbance_msg(ns, v[:6])),
+        (messages.clock_msg(0), (), (), messages.clock_msg(ns)),
+    ]
+    for template, table, values, expected in cases:
+        data = messages.encoder(template, table).encode(ns, values)
+        want = serialize_message(expected)
+        assert len(data) == cdr.serialized_size(expected) and 0 <= len(want) - len(data) < 8
+        back = deserialize_message(data, type(expected))
+        assert cdr.stamp_ns(data) == ns
+        if table:  # every value, bit for bit (alignment padding may hold anything)
+            assert back.header.frame_id == expected.header.frame_id
+            assert same(values_reader(table)(back), values_reader(table)(expected))
+        store.deserialize_cdr(data, type(expected).__module__.split(".")[0] + "/msg/" + type(expected).__name__)

@@ -13,6 +13,7 @@ from quad_common.model import commanded_rotor_relative_speed, rotor_inputs
 from quad_common.node_support import QuadNode, TickGate, any_unavailable, main_for
 from quad_common.shared_params import model_from_params
 from quad_common.topics import BODY_FRAME, DISTURBANCE_ESTIMATE, ODOM, ROTOR_SPEEDS, WRENCH
+from quad_common.validation import ESTIMATE_FIELDS
 from quad_observer.params import FDO_SCHEMA, observer_from_params
 
 
@@ -22,7 +23,8 @@ class ObserverNode(QuadNode):
         self.observer = observer_from_params(self.params)
         self.model = model_from_params(self.params)
         self.pub = self.publisher(DISTURBANCE_ESTIMATE)
-        self._msg = None  # refilled every tick (quad_common.messages, ``out``)
+        # Serialized once, restamped and refilled in its bytes every tick (quad_common.cdr.Encoder).
+        self._raw = messages.encoder(messages.vector3_msg(0, BODY_FRAME, 0.0, 0.0, 0.0), ESTIMATE_FIELDS)
         self.telemetry = self.params["torque_source"] == "telemetry"
         if self.telemetry:  # the rotor speeds stamped k end the interval [k-1, k]
             self.gate = TickGate(lambda k: ("odom", "rotors"), self.on_tick, realtime=not self.lockstep,
@@ -60,8 +62,7 @@ class ObserverNode(QuadNode):
         self.publish_estimate(k)
 
     def publish_estimate(self, k: int) -> None:
-        self._msg = messages.vector3_msg(self.timing.tick_time_ns(k), BODY_FRAME, *self.estimate, out=self._msg)
-        self.publish(self.pub, self._msg)
+        self.publish(self.pub, self._raw.encode(self.timing.tick_time_ns(k), self.estimate))
         self.progress(k)
 
 

@@ -24,6 +24,7 @@ import time
 
 from quad_common import messages
 from quad_common.frames import (
+    OdometryFields,
     VehicleState,
     rotation_matrix,
     state_to_odometry,
@@ -43,6 +44,7 @@ from quad_common.topics import (
     ROTOR_SPEEDS,
     WRENCH,
 )
+from quad_common.validation import IMU_FIELDS, ODOMETRY_FIELDS, ROTOR_FIELDS, WRENCH_FIELDS
 from quad_plant.dynamics import check_limits, derivatives
 from quad_plant.params import PLANT_SCHEMA, limits_from_params, noise_from_params, plant_from_params
 
@@ -68,9 +70,19 @@ class PlantNode(QuadNode):
         self.noise = noise_from_params(v)
         # The true state only when the odometry is a measurement (the default graph pays nothing for it).
         self.pub_truth = self.publisher(GROUND_TRUTH) if self.noise.active else None
-        # One message per topic, refilled every tick (quad_common.messages, ``out``).
-        self._clock_msg = self._odom_msg = self._imu_msg = self._disturbance_msg = None
-        self._rotors_msg = self._truth_msg = None
+        # One encoder per topic: the message serialized once, restamped and refilled in its bytes every
+        # tick (quad_common.cdr.Encoder; a fifth of rclpy's cost of converting a message object).
+        zero = OdometryFields((0.0,) * 3, (0.0, 0.0, 0.0, 1.0), (0.0,) * 3, (0.0,) * 3)
+        odom, imu = messages.odometry_msg(zero, 0), messages.imu_msg(zero, (0.0,) * 3, 0)
+        if self.noise.active:  # the measurement's covariances (REP-145); the truth's stay 0
+            messages.set_covariances(odom, *self.noise.odometry_covariance())
+            messages.set_covariances(imu, *self.noise.imu_covariance())
+        self._odom_raw = messages.encoder(odom, ODOMETRY_FIELDS)
+        self._truth_raw = messages.encoder(messages.odometry_msg(zero, 0), ODOMETRY_FIELDS)
+        self._imu_raw = messages.encoder(imu, IMU_FIELDS)
+        self._clock_raw = messages.encoder(messages.clock_msg(0), ())
+        self._disturbance_raw = messages.encoder(messages.disturbance_msg(0, (0.0,) * 6), WRENCH_FIELDS)
+        self._rotors_raw = messages.encoder(messages.rotor_speeds_msg(0, (0.0,) * 4), ROTOR_FIELDS)
         self.subscribe(WRENCH, self.on_wrench, on_rejected=self.on_rejected_wrench)
         self.subscribe(DIAGNOSTICS, self.on_diagnostics)
         self.has_command = False
@@ -126,39 +138,26 @@ class PlantNode(QuadNode):
         if self.timing.is_outer_tick(k) or k >= self.total_ticks:
             # /clock at the outer rate (as `ros2 bag play --clock` publishes at a fixed rate): every node's
             # time source wakes on it, and lockstep itself runs on message stamps, not on the clock.
-            self._clock_msg = messages.clock_msg(ns, out=self._clock_msg)
-            self.publish(self.pub_clock, self._clock_msg)
-        first = self._odom_msg is None
-        odom = self._odom_msg = messages.odometry_msg(fields if errors is None else noise.odometry(fields, errors), ns,
-                                                      out=self._odom_msg)
-        if first and errors is not None:
-            messages.set_covariances(odom, *noise.odometry_covariance())
+            self.publish(self.pub_clock, self._clock_raw.encode(ns))
+        measured = fields if errors is None else noise.odometry(fields, errors)
+        odom = self._odom_raw.encode(ns, messages.odometry_values_of(measured))
         self.publish(self.pub_odom, odom)
         if self.timing.is_outer_tick(k):
             self.publish(self.pub_odom_outer, odom)
-        self._rotors_msg = messages.rotor_speeds_msg(ns, self.plant.rotor_speeds, out=self._rotors_msg)
-        self.publish(self.pub_rotors, self._rotors_msg)
+        self.publish(self.pub_rotors, self._rotors_raw.encode(ns, self.plant.rotor_speeds))
         disturbance = self.plant.disturbance.evaluate(t) if self.plant.disturbance is not None else (0.0,) * 6
-        self._disturbance_msg = messages.disturbance_msg(ns, disturbance, out=self._disturbance_msg)
-        self.publish(self.pub_disturbance, self._disturbance_msg)
+        self.publish(self.pub_disturbance, self._disturbance_raw.encode(ns, disturbance))
         p = self.plant.params
         d = derivatives(self.plant.coeffs, p.mass, p.gravity, self.plant.state, self.plant.applied_inputs,
                         disturbance, self.plant.omega_r)
         rot = rotation_matrix(s.phi, s.theta, s.psi)
         specific_force = world_to_body(rot, d[3], d[4], d[5] + p.gravity)
-        imu_fields = fields
+        orientation, rates = fields.orientation, fields.angular_body
         if errors is not None:
-            orientation, rates, specific_force = noise.imu(fields.orientation, fields.angular_body, specific_force,
-                                                           errors)
-            imu_fields = fields._replace(orientation=orientation, angular_body=rates)
-        first = self._imu_msg is None
-        self._imu_msg = messages.imu_msg(imu_fields, specific_force, ns, out=self._imu_msg)
-        if first and errors is not None:
-            messages.set_covariances(self._imu_msg, *noise.imu_covariance())
-        self.publish(self.pub_imu, self._imu_msg)
+            orientation, rates, specific_force = noise.imu(orientation, rates, specific_force, errors)
+        self.publish(self.pub_imu, self._imu_raw.encode(ns, (*orientation, *rates, *specific_force)))
         if self.pub_truth is not None:
-            self._truth_msg = messages.odometry_msg(fields, ns, out=self._truth_msg)
-            self.publish(self.pub_truth, self._truth_msg)
+            self.publish(self.pub_truth, self._truth_raw.encode(ns, messages.odometry_values_of(fields)))
 
     def on_wrench(self, msg) -> None:
         inputs = wrench_to_inputs(self.plant.params.arm_length, wrench_from_values(msg.values))
