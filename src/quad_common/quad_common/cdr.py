@@ -213,7 +213,7 @@ class Encoder:
         from rclpy.serialization import serialize_message
 
         for i, path in enumerate(paths):
-            _set_path(template, path, self._SENTINEL * (i + 2))
+            set_field(template, path, self._SENTINEL * (i + 2))
         data = serialize_message(template)
         little = _Reader(data, type(template).__name__)._prefix == "<"
         self._prefix = "<" if little else ">"
@@ -280,7 +280,7 @@ def _aligned(pos: int, size: int) -> int:
     return pos + (-pos % size)
 
 
-def _set_path(msg, path: str, value: float) -> None:
+def set_field(msg, path: str, value: float) -> None:
     """Set the field at a dotted path of a message object (``a.b[i].c``, ``velocity[2]``)."""
     *parents, leaf = path.split(".")
     for part in parents:

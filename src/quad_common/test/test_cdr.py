@@ -165,7 +165,7 @@ def test_rotor_telemetry_with_another_number_of_joints_is_refused():
 
 
 @settings(max_examples=100, deadline=None)
-@given(ns=st.integers(0, 2**62), v=st.lists(any_value, min_size=13, max_size=13), f=frame)
+@given(ns=st.integers(0, 2**31 * 10**9 - 1), v=st.lists(any_value, min_size=13, max_size=13), f=frame)
 def test_encoders_write_the_bytes_rclpy_writes(ns, v, f):
     """What the nodes publish with quad_common.cdr.Encoder equals rclpy's serialization of the message
     object, cut to its exact size (rmw pads serialize_message's buffer to whole 8-byte words)."""

@@ -10,6 +10,7 @@ import pytest
 
 from quad_bringup.graph_config import load_run_config
 from quad_common import messages
+from quad_common.cdr import set_field
 from quad_common.frames import OdometryFields, ReferenceSample, Wrench
 from quad_common.node_support import UNAVAILABLE, TickGate, any_unavailable, suspect_node
 from quad_common.params import ParameterError
@@ -39,23 +40,6 @@ def good_message(topic):
     if topic == "/quad/cmd/wrench":
         return messages.wrench_msg(0, Wrench(4.8, 0.01, 0.02, 0.03))
     return reference_msg()
-
-
-def set_field(obj, path, value):
-    *parents, leaf = path.split(".")
-    for part in parents:
-        if part.endswith("]"):
-            name, index = part[:-1].split("[")
-            obj = getattr(obj, name)[int(index)]
-        else:
-            obj = getattr(obj, part)
-    if leaf.endswith("]"):  # an element of an array field (JointState.velocity[i])
-        name, index = leaf[:-1].split("[")
-        values = list(getattr(obj, name))
-        values[int(index)] = value
-        setattr(obj, name, values)
-    else:
-        setattr(obj, leaf, value)
 
 
 def test_bounds_come_from_the_model():

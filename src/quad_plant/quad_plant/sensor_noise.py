@@ -58,13 +58,16 @@ def _member_key(seed: int, member) -> np.ndarray:
                            + np.uint64(0x632BE59BD9B4E019))
 
 
-_DRAWS = np.arange(2 * CHANNELS, dtype=np.uint64)  # two uniforms per channel and tick
+BLOCK_TICKS = 500  # a single run draws its noise this many ticks at a time (the same numbers, fewer NumPy calls)
 
 
-def _normals(key: np.ndarray, tick: int) -> np.ndarray:
-    counters = (np.uint64(tick) * np.uint64(2 * CHANNELS) + _DRAWS).reshape((2, CHANNELS) + (1,) * key.ndim)
-    bits = _splitmix64(key + counters * _GOLDEN)  # arrays: uint64 arithmetic wraps without a warning
-    u = ((bits >> _S11).astype(np.float64) + 1.0) * 2.0 ** -53  # (0, 1]
+def _normals(key: np.ndarray, tick, channels: int = CHANNELS) -> np.ndarray:
+    """n of tick(s) ``tick`` (an int, or an array of ticks: then the last axis) for ``key``'s member(s)."""
+    ticks = np.asarray(tick, dtype=np.uint64)
+    draws = np.arange(2 * channels, dtype=np.uint64).reshape((2, channels) + (1,) * (key.ndim + ticks.ndim))
+    counters = ticks * np.uint64(2 * CHANNELS) + draws
+    bits = _splitmix64(key[..., None] + counters * _GOLDEN if ticks.ndim else key + counters * _GOLDEN)
+    u = ((bits >> _S11).astype(np.float64) + 1.0) * 2.0 ** -53  # (0, 1]; uint64 arrays wrap without a warning
     return np.sqrt(-2.0 * np.log(u[0])) * np.cos(_TWO_PI * u[1])
 
 
@@ -93,7 +96,7 @@ class SensorNoise:
             raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
         object.__setattr__(self, "_std", np.asarray(self.std))
         object.__setattr__(self, "_bias", np.asarray(self.bias))
-        object.__setattr__(self, "_keys", {})
+        object.__setattr__(self, "_blocks", {})  # member -> (block index, errors of its ticks as tuples)
 
     @classmethod
     def from_groups(cls, seed: int = 0, **groups) -> SensorNoise:
@@ -115,33 +118,39 @@ class SensorNoise:
         return any(self.std) or any(self.bias)
 
     def errors(self, tick: int, member=0) -> tuple:
-        """The 21 channel errors bias + std n of one tick (floats, or arrays over ``member``)."""
+        """The 21 channel errors bias + std n of one tick (floats, or arrays over ``member``).
+
+        One member (a single run) draws BLOCK_TICKS ticks at once and keeps them: a draw is a function
+        of (seed, member, tick, channel) only, so which block computed it cannot change it."""
         if np.ndim(member) == 0:
-            key = self._keys.get(member)
-            if key is None:
-                key = self._keys[member] = _member_key(self.seed, member)
-            return tuple((self._bias + self._std * _normals(key, tick)).tolist())
+            index, row = divmod(int(tick), BLOCK_TICKS)
+            cached = self._blocks.get(member)
+            if cached is None or cached[0] != index:
+                ticks = np.arange(index * BLOCK_TICKS, (index + 1) * BLOCK_TICKS, dtype=np.uint64)
+                n = _normals(_member_key(self.seed, member), ticks)  # (channels, ticks)
+                cached = self._blocks[member] = (index, [tuple(e) for e in
+                                                         (self._bias[:, None] + self._std[:, None] * n).T.tolist()])
+            return cached[1][row]
         n = standard_normals(self.seed, member, tick)
         return tuple(b + s * v for b, s, v in zip(self.bias, self.std, n))
 
     def odometry(self, fields: OdometryFields, errors, ops=SCALAR) -> OdometryFields:
         """The measured odometry: ``fields`` (the truth) with the odometry channels of ``errors``."""
         e = errors
-        rotation = euler_to_quaternion(*e[_ODOM["attitude"]], ops)
+        (x, y, z), (vx, vy, vz), (p, q, r) = fields.position, fields.linear_body, fields.angular_body
         return OdometryFields(
-            tuple(v + d for v, d in zip(fields.position, e[_ODOM["position"]])),
-            quaternion_multiply(rotation, fields.orientation),
-            tuple(v + d for v, d in zip(fields.linear_body, e[_ODOM["velocity"]])),
-            tuple(v + d for v, d in zip(fields.angular_body, e[_ODOM["rate"]])),
+            (x + e[0], y + e[1], z + e[2]),
+            quaternion_multiply(euler_to_quaternion(e[3], e[4], e[5], ops), fields.orientation),
+            (vx + e[6], vy + e[7], vz + e[8]),
+            (p + e[9], q + e[10], r + e[11]),
         )
 
     def imu(self, orientation, angular_velocity, specific_force, errors):
         """The measured IMU channels (orientation quaternion, body rates, specific force)."""
         e = errors
-        rotation = euler_to_quaternion(*e[_IMU["orientation"]])
-        return (quaternion_multiply(rotation, orientation),
-                tuple(v + d for v, d in zip(angular_velocity, e[_IMU["angular_velocity"]])),
-                tuple(v + d for v, d in zip(specific_force, e[_IMU["linear_acceleration"]])))
+        (p, q, r), (ax, ay, az) = angular_velocity, specific_force
+        return (quaternion_multiply(euler_to_quaternion(e[12], e[13], e[14]), orientation),
+                (p + e[15], q + e[16], r + e[17]), (ax + e[18], ay + e[19], az + e[20]))
 
     def odometry_covariance(self) -> tuple[list[float], list[float]]:
         """(pose, twist) 6x6 row-major covariances with std^2 on the diagonal (REP-145)."""
