@@ -118,6 +118,7 @@ TABLE_ROWS = (
       (("u1", "N"), ("u2", "N"), ("u3", "N"), ("u4", "N m"))],
     *[("control", u, "chattering", f"chattering {u} [1/s]") for u in ("u1", "u2", "u3", "u4")],
     *[("observer", a, "rmse", f"observer RMSE {a} [rad/s^2]") for a in ("phi", "theta", "psi")],
+    ("rotors", "any", "time_s", "time with a rotor at a limit [s]"),
 )
 
 
@@ -128,7 +129,7 @@ def comparison_table(metrics: Mapping[str, Mapping]) -> str:
     schemes = list(metrics)
     rows = []
     for group, item, name, label in TABLE_ROWS:
-        values = [metrics[s][group][item][name] for s in schemes]
+        values = [((metrics[s].get(group) or {}).get(item) or {}).get(name) for s in schemes]  # "-" if absent
         finite = [v for v in values if v is not None and math.isfinite(v)]
         best = format_value(min(finite)) if len(finite) > 1 else None
         cells = [format_value(v) for v in values]

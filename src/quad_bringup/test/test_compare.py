@@ -53,7 +53,8 @@ def _metrics(rmse_x, settle_x, chatter_u1=1.0):
     control = {u: {"rms": 1.0, "max_abs": 2.0, "chattering": chatter_u1 if u == "u1" else 3.0}
                for u in ("u1", "u2", "u3", "u4")}
     observer = {a: {"rmse": 0.01, "max_abs": 0.1} for a in ("phi", "theta", "psi")}
-    return {"tracking": tracking, "control": control, "observer": observer}
+    rotors = {"any": {"saturated_ticks": 3, "time_s": 0.006}}
+    return {"tracking": tracking, "control": control, "observer": observer, "rotors": rotors}
 
 
 def _row(table: str, label: str) -> list[str]:
@@ -68,6 +69,9 @@ def test_comparison_table_has_a_column_per_scheme_and_bolds_the_best():
     assert _row(table, "settling x [s]") == ["-", "0.3"]  # never settled: shown as -, never best
     assert _row(table, "chattering u1 [1/s]") == ["**5**", "7"]
     assert _row(table, "RMSE y [m]") == ["**0.5**", "**0.5**"]  # a tie marks both
+    assert _row(table, "time with a rotor at a limit [s]") == ["**0.006**", "**0.006**"]
+    old = {"a": _metrics(0.01, 0.3), "b": {k: v for k, v in _metrics(0.02, 0.3).items() if k != "rotors"}}
+    assert _row(comparison_table(old), "time with a rotor at a limit [s]") == ["0.006", "-"]  # before telemetry
     # Values that print the same are equally best: the reader cannot tell them apart.
     near = comparison_table({"a": _metrics(0.012344, 0.3), "b": _metrics(0.012341, 0.3), "c": _metrics(0.01236, 0.3)})
     assert _row(near, "RMSE x [m]") == ["**0.01234**", "**0.01234**", "0.01236"]
