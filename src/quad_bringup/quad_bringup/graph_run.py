@@ -275,6 +275,8 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
     # A process that died wrote no summary: what it published is unknown, so its topics are not in the count.
     result["unaccounted_publishers"] = sorted(n for n in exit_codes if n in MODULES and not summaries.get(n))
     result["rejected_inputs"] = {name: s["rejected"] for name, s in summaries.items() if s and s.get("rejected")}
+    # Commands the allocation had to replace (non-finite) or raise (negative thrust): never sent as they were.
+    result["infeasible_commands"] = (summaries.get("attitude_controller") or {}).get("infeasible_commands", 0)
     plant = summaries.get("plant") or {}
     result["failsafe"] = plant.get("failsafe")
     result["deaths"] = [dict(d, sim_time_s=_death_sim_time(d["process"], summaries, timing)) for d in deaths]
