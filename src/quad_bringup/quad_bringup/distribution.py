@@ -31,8 +31,9 @@ values a parameter refuses (checked at both ends of each range), and trajectorie
 (checked at the lower ends, the middle and the upper ends of their ranges; each member is checked again
 when it is built) are errors that name the key.
 
-Sensor noise: the plant has no sensor-noise parameters yet (branch ``actuators`` adds them); its rows
-are in :data:`TABLE`, marked pending, and a distribution that uses one is refused with that reason.
+A key that needs a fresh integer seed per member (a gust's realisation, the sensor noise's) reseeds
+that parameter from a draw keyed by the parameter's own name, so several keys sharing one seed (the
+noise channels) give it one value, whichever of them the file uses.
 """
 
 from __future__ import annotations
@@ -61,7 +62,6 @@ from quad_reference.params import REFERENCE_SCHEMA
 DISTURBANCE_AXES = ("x", "y", "z", "phi", "theta", "psi")
 POSITION_AXES = ("x", "y", "z")
 ANGLE_AXES = ("phi", "theta", "psi")
-PENDING_NOISE = "pending: the plant has no sensor-noise parameters yet (branch actuators adds them)"
 
 
 @dataclass(frozen=True)
@@ -70,7 +70,7 @@ class Row:
 
     ``axes``: the key takes a range per axis (names of the list's ``elements``); ``offset``: the drawn
     value is added to the scenario's; ``reseed``: an integer parameter drawn afresh per member whenever
-    the key is used (a gust's realisation); ``pending``: not available yet, and why."""
+    the key is used (a gust's realisation, the sensor noise's)."""
 
     key: str
     param: str | None
@@ -79,7 +79,6 @@ class Row:
     elements: tuple[int, ...] = ()
     offset: bool = False
     reseed: str | None = None
-    pending: str | None = None
 
 
 #: Distribution key -> parameter: the one table.
@@ -96,10 +95,21 @@ TABLE: tuple[Row, ...] = (
     Row("initial_offset.velocity_m_s", "initial_state", axes=POSITION_AXES, elements=(3, 4, 5), offset=True),
     Row("initial_offset.attitude_rad", "initial_state", axes=ANGLE_AXES, elements=(6, 7, 8), offset=True),
     Row("initial_offset.rate_rad_s", "initial_state", axes=ANGLE_AXES, elements=(9, 10, 11), offset=True),
-    Row("sensor_noise.position_m", None, axes=POSITION_AXES, pending=PENDING_NOISE),
-    Row("sensor_noise.velocity_m_s", None, axes=POSITION_AXES, pending=PENDING_NOISE),
-    Row("sensor_noise.angle_rad", None, axes=ANGLE_AXES, pending=PENDING_NOISE),
-    Row("sensor_noise.rate_rad_s", None, axes=ANGLE_AXES, pending=PENDING_NOISE),
+    # Sensor noise (quad_plant.params NOISE_CHANNELS): white-noise std per channel, body axes for velocity and rates.
+    Row("sensor_noise.position_m", "noise.odometry.position_std_m", axes=POSITION_AXES, elements=(0, 1, 2),
+        reseed="noise.seed"),
+    Row("sensor_noise.velocity_m_s", "noise.odometry.velocity_std_m_s", axes=POSITION_AXES, elements=(0, 1, 2),
+        reseed="noise.seed"),
+    Row("sensor_noise.angle_rad", "noise.odometry.attitude_std_rad", axes=ANGLE_AXES, elements=(0, 1, 2),
+        reseed="noise.seed"),
+    Row("sensor_noise.rate_rad_s", "noise.odometry.rate_std_rad_s", axes=ANGLE_AXES, elements=(0, 1, 2),
+        reseed="noise.seed"),
+    Row("sensor_noise.imu_orientation_rad", "noise.imu.orientation_std_rad", axes=ANGLE_AXES, elements=(0, 1, 2),
+        reseed="noise.seed"),
+    Row("sensor_noise.imu_angular_velocity_rad_s", "noise.imu.angular_velocity_std_rad_s", axes=ANGLE_AXES,
+        elements=(0, 1, 2), reseed="noise.seed"),
+    Row("sensor_noise.imu_specific_force_m_s2", "noise.imu.linear_acceleration_std_m_s2", axes=POSITION_AXES,
+        elements=(0, 1, 2), reseed="noise.seed"),
 )
 ROW_BY_KEY = {r.key: r for r in TABLE}
 TOP_KEYS = ("scenario", "seed", "description", "trajectories")
@@ -154,7 +164,7 @@ class Distribution:
         changes: dict[str, Any] = {}
         for key, ranges in self.draws.items():
             row = ROW_BY_KEY[key]
-            u = uniforms(self.seed, member, key, max(len(row.axes), 1) + (1 if row.reseed else 0))
+            u = uniforms(self.seed, member, key, max(len(row.axes), 1))
             if not row.axes:
                 changes[row.param] = _scaled(ranges[""], u[0])
             else:
@@ -165,7 +175,7 @@ class Distribution:
                         values[element] = values[element] + drawn if row.offset else drawn
                 changes[row.param] = values
             if row.reseed:
-                changes[row.reseed] = int(u[-1] * 2**31)
+                changes[row.reseed] = int(uniforms(self.seed, member, row.reseed, 1)[0] * 2**31)
         out = {"plant": changes} if changes else {}
         reference = self.trajectory_values(self.trajectory_of(member), member)
         if reference:
@@ -332,8 +342,6 @@ def _parse_range(value, key: str, fail) -> Range:
 
 def _parse_row(row: Row, value, fail) -> dict[str, Range]:
     key = f"distribution.{row.key}"
-    if row.pending:
-        fail(key, row.pending)
     if not row.axes:
         return {"": _parse_range(value, key, fail)}
     if isinstance(value, Mapping):

@@ -236,6 +236,7 @@ def check_run(values: dict[str, dict[str, Any]], source: str | None = None) -> N
     file's path absolute (the nodes may run in another directory) and copies a lender's values into the
     nodes that borrow them (NodeSpec.borrows)."""
     _check_shared_agree(values)
+    _check_across_nodes(values)
     reference = values["reference"]
     if reference["trajectory.type"] == "csv":
         reference["csv.file"] = str(Path(reference["csv.file"]).resolve())
@@ -257,7 +258,7 @@ def _check_trajectory(values: dict[str, dict[str, Any]]) -> None:
     envelope = Envelope(
         gravity=attitude["model.gravity"], max_tilt_rad=attitude["mapping.max_tilt"],
         vz_min=attitude["mapping.vz_min"], vz_max=attitude["mapping.vz_max"], true_mass=true.mass,
-        max_thrust_n=4.0 * true.thrust_factor * plant["rotor_speed_max"] ** 2,
+        max_thrust_n=4.0 * true.thrust_factor * plant["model.rotor_speed_max"] ** 2,
         max_abs_position_m=limits.max_abs_position_m, max_speed_m_s=limits.max_speed_m_s,
         max_rate_rad_s=limits.max_rate_rad_s)
     times = tick_times(plant["duration_s"], plant["timing.inner_rate_hz"])
@@ -265,6 +266,14 @@ def _check_trajectory(values: dict[str, dict[str, Any]]) -> None:
     if problem is not None:
         kind = values["reference"]["trajectory.type"]
         raise ParameterError("trajectory.type", f"({kind}) {problem}", node="reference")
+
+def _check_across_nodes(values: dict[str, dict[str, Any]]) -> None:
+    """Rules that tie one node's parameters to another's (checked once every override is in)."""
+    lag = values["plant"]["rotor.time_constant_s"]
+    if lag > 0.0 and values["disturbance_observer"]["torque_source"] != "telemetry":
+        raise ParameterError("torque_source", f"must be 'telemetry' when the plant's rotors lag "
+                             f"(plant.rotor.time_constant_s = {lag!r}): the commanded torques are then not the "
+                             "ones the rotors apply", node="disturbance_observer")
 
 
 def _check_shared_agree(values: dict[str, dict[str, Any]]) -> None:

@@ -26,17 +26,13 @@ from quad_common.topics import (
     DISTURBANCE_ESTIMATE,
     ODOM_OUTER,
     REFERENCE,
+    ROTOR_SPEEDS,
     SCENE,
     SCENE_TRANSFORM,
 )
 
 LAYOUT_FILE = Path(__file__).resolve().parent.parent / "layouts" / "quad.json"
 
-#: Rotor speeds (sensor_msgs/JointState, joints rotor_1..rotor_4, velocity in rad/s): published by the plant
-#: once branch ``actuators`` lands (issue 10); until then this panel stays empty. Topics here that are not
-#: (yet) in quad_common.topics, with their types.
-ROTOR_SPEEDS = "/quad/rotor_speeds"
-PENDING_TOPICS = {ROTOR_SPEEDS: "sensor_msgs/msg/JointState"}
 
 _REF = f"{REFERENCE.name}.points[0].transforms[0]"
 
@@ -80,7 +76,7 @@ def layout() -> dict:
         _series(f"{ODOM_OUTER.name}.pose.pose.orientation.@rpy.yaw", "psi", measured),
         _series(f"{_REF}.rotation.@rpy.yaw", "psi_d", desired)])
     plots["Plot!rotors"] = _plot("rotor speeds [rad/s]", [
-        _series(f"{ROTOR_SPEEDS}.velocity[{i}]", f"rotor_{i + 1}") for i in range(4)])
+        _series(f"{ROTOR_SPEEDS.name}.velocity[{i}]", f"rotor_{i + 1}") for i in range(4)])
     plots["Plot!observer"] = _plot("observer: estimate and true D [rad/s^2]", [
         s for name, field in (("phi", "x"), ("theta", "y"), ("psi", "z"))
         for s in (_series(f"{DISTURBANCE_ESTIMATE.name}.vector.{field}", f"D_{name} estimate"),
@@ -120,7 +116,7 @@ def layout() -> dict:
 
 
 def topic_types() -> dict[str, str]:
-    """Every topic the layout names, with its type (quad_common.topics, or :data:`PENDING_TOPICS`)."""
+    """Every topic the layout names, with its type (quad_common.topics)."""
     names = set()
     for panel in layout()["configById"].values():
         for series in panel.get("paths", []):
@@ -128,7 +124,7 @@ def topic_types() -> dict[str, str]:
         names.update(panel.get("topics", {}))
         if "topicToRender" in panel:
             names.add(panel["topicToRender"])
-    return {n: BY_NAME[n].type_name if n in BY_NAME else PENDING_TOPICS[n] for n in sorted(names)}
+    return {n: BY_NAME[n].type_name for n in sorted(names)}
 
 
 def text() -> str:
