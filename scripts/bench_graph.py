@@ -16,12 +16,27 @@ Prints figures; asserts nothing.
     set; the ratio graph ticks/s / chain ticks/s is how close the graph gets to it;
 (e) total resident memory of the graph's processes: the sum of VmRSS (/proc/<pid>/status) over the
     node processes (and Pss from smaps_rollup, which does not count shared pages once per process),
-    sampled in the middle of the tick phase, multi-process against composed.
+    sampled in the middle of the tick phase, multi-process against composed;
+(f) the live bridge: the same run without and with ``--live`` and one connected client (a process of its own,
+    subscribed to the topics of the shipped Foxglove layout), in alternating pairs (``--live-pairs``): the
+    real-time factor of each, and the live latency, the wall time from the plant's publish of an
+    /quad/odom_outer message (its DDS source timestamp, seen by a best-effort probe in the client's
+    process that subscribes once the plant ticks) to the client's receipt of it over the WebSocket.
 
 The CPU column is the CPU time the run's child processes used (getrusage RUSAGE_CHILDREN), per tick:
 on a shared, noisy machine wall times move with the load and CPU times much less.
 
-    .venv/bin/python scripts/bench_graph.py [--duration 15] [--skip-1khz]
+    .venv/bin/python scripts/bench_graph.py [--duration 15] [--skip-1khz] [--live-pairs 3] [--live-only]
+
+A/B mode (``--baseline SRC``): instead of (a)-(f), alternate graph runs (a) of another source tree (SRC:
+a checkout with ``src/quad_*``, e.g. ``git archive <commit> | tar -x -C SRC``, run with this venv and
+PYTHONPATH pointing at its packages) with runs of this tree, ``--pairs`` times, this tree once with its
+defaults and once with ``--set`` overrides (``--variant``, e.g. sensor noise on), and print each run's
+real-time factor and the ratios to the baseline of the same pair: on a shared machine only back-to-back
+ratios mean something.
+
+    .venv/bin/python scripts/bench_graph.py --baseline /tmp/main-src --pairs 3 --variant noise \
+        --set plant.noise.odometry.position_std_m=[0.002,0.002,0.002] ...
 """
 
 from __future__ import annotations
@@ -33,6 +48,7 @@ import json
 import os
 import resource
 import shutil
+import subprocess
 import sys
 import tempfile
 import threading
@@ -347,48 +363,90 @@ def run_chain(work_dir: Path, ticks: int, outer_every: int = OUTER_EVERY_DEFAULT
 
 
 # --------------------------------------------------------------------------------------------------
+# (f) The live bridge: a client of its own (this script with --live-client) against a run with --live
+
+
+def live_client_main(url: str, run_dir: Path, out: Path) -> int:
+    """Subscribe over the WebSocket to the layout's topics at once; once the plant ticks, also subscribe over
+    DDS (best-effort, as the bridge does) to /quad/odom_outer for the source timestamps; write what was seen."""
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from quad_bringup.param_tool import join_run_domain
+    from quad_common import cdr
+    from quad_common.node_support import message_class
+    from quad_common.topics import BY_NAME, ODOM_OUTER
+    from quad_viz import layout
+    from quad_viz.client import BackgroundClient
+
+    topics = [t for t in layout.topic_types() if t in BY_NAME]
+    client = BackgroundClient(url, topics).start()
+    plant_log = run_dir / "logs" / "plant.log"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (plant_log.exists() and "started:" in plant_log.read_text()):
+        time.sleep(0.02)
+    join_run_domain(str(run_dir))
+    rclpy.init(args=["live_probe"])
+    node = rclpy.create_node("live_latency_probe", start_parameter_services=False)
+    published: dict[int, int] = {}  # stamp -> the plant's source timestamp (wall clock, ns)
+    # Polled, not spun: a reader that keeps the last 200 samples (2 s at 100 Hz), emptied every 0.1 s with
+    # take_message as rclpy.wait_for_message takes, so the probe costs the machine next to nothing.
+    reader = node.create_subscription(message_class(ODOM_OUTER.type_name), ODOM_OUTER.name, lambda _: None,
+                                      QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, depth=200), raw=True)
+    while not client.session.closed_by_server and client.session.error is None and time.monotonic() < deadline:
+        while (taken := reader.handle.take_message(reader.msg_type, True)) is not None:
+            data, info = taken
+            published[cdr.stamp_ns(data)] = info["source_timestamp"]
+        time.sleep(0.1)
+    session = client.stop()
+    node.destroy_node()
+    rclpy.try_shutdown()
+    latencies = [(m.wall_ns - published[m.log_time_ns]) * 1e-6 for m in session.of(ODOM_OUTER.name)
+                 if m.log_time_ns in published]
+    out.write_text(json.dumps({"latency_ms": latencies, "messages": len(session.messages),
+                               "topics": topics, "error": session.error}))
+    return 0
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def run_live(label: str, runs_dir: Path, duration: float) -> dict:
+    """One run with --live and the client process; the run's figures plus the client's."""
+    port = free_port()
+    run_id = label.replace(" ", "-")
+    out = runs_dir / f"{run_id}-client.json"
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    client = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--live-client", f"ws://127.0.0.1:{port}",
+                               "--run-dir", str(runs_dir / run_id), "--client-out", str(out)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        result = run_graph(label, runs_dir, duration, ["--live", "--live-port", str(port)])
+        client.wait(timeout=60)
+    finally:
+        if client.poll() is None:
+            client.kill()
+            client.wait()
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    seen = json.loads(out.read_text()) if out.exists() else {"latency_ms": [], "messages": 0, "error": "no output"}
+    # CPU of the run's processes, the bridge's and the client's (all children of this one, reaped by now).
+    cpu_s = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    return result | {"client": seen, "cpu_s": cpu_s}
+
+
+# --------------------------------------------------------------------------------------------------
 
 
 def _f(value, fmt: str) -> str:
     return "-" if value is None else format(value, fmt)
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--duration", type=float, default=15.0, help="simulated seconds per graph run (default 15)")
-    parser.add_argument("--skip-1khz", action="store_true", help="skip (b), the 1 kHz inner-rate run")
-    parser.add_argument("--keep", metavar="DIR", default=None,
-                        help="keep the run directories in DIR (default: a temporary directory, removed)")
-    parser.add_argument("--chain-node", help=argparse.SUPPRESS)
-    parser.add_argument("--ticks", type=int, help=argparse.SUPPRESS)
-    parser.add_argument("--outer-every", type=int, default=OUTER_EVERY_DEFAULT, help=argparse.SUPPRESS)
-    parser.add_argument("--sync-dir", help=argparse.SUPPRESS)
-    args = parser.parse_args(argv)
-    if args.chain_node:
-        return chain_node_main(args.chain_node, args.ticks, args.outer_every, Path(args.sync_dir))
-
-    work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench-graph-"))
-    work.mkdir(parents=True, exist_ok=True)
-    print(f"nproc {len(os.sched_getaffinity(0))}, load average {os.getloadavg()[0]:.2f} at start; "
-          f"paper scenario, {args.duration:g} s simulated per graph run; runs in {work}")
-    try:
-        runs = []
-        plan = [("(a) multi-process 500 Hz", []),
-                ("(b) multi-process 1 kHz", ["--set", "/**.timing.inner_rate_hz=1000"]),
-                ("(c) composed 500 Hz", ["--compose"])]
-        for label, extra in plan:
-            if args.skip_1khz and "1 kHz" in label:
-                continue
-            print(f"running {label} ...", file=sys.stderr, flush=True)
-            runs.append(run_graph(label.split(" ", 1)[1], work, args.duration, extra) | {"key": label[:3]})
-        ticks = int(round(args.duration * 500.0))
-        print("running (d) bare chain ...", file=sys.stderr, flush=True)
-        chain = run_chain(work, ticks)
-        load_end = os.getloadavg()[0]
-    finally:
-        if not args.keep:
-            shutil.rmtree(work, ignore_errors=True)
-
+def print_graph_table(runs: list[dict], chain: dict) -> None:
     chain_tps = chain["ticks"] / chain["tick_wall_s"] if chain["tick_wall_s"] else None
     print()
     print("| run | status | ticks | tick phase [s] | RTF | ticks/s | wall incl. start-up [s] | CPU/tick [ms] "
@@ -419,6 +477,172 @@ def main(argv=None) -> int:
     for r in runs:
         if r["lost_topics"]:
             print(f"  {r['key']} published != recorded: {r['lost_topics']} (recorder ran {r['recorder_wall_s']} s)")
+
+
+def print_live_table(pairs: list[dict]) -> None:
+    import statistics
+
+    print()
+    print("| pair | RTF without --live | RTF with --live and a client | with / without | CPU/tick without [ms] "
+          "| CPU/tick with [ms] | status (with) | client messages | latency median [ms] | latency p99 [ms] |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    ratios, latencies = [], []
+    for i, pair in enumerate(pairs, 1):
+        without, with_live = pair["without"], pair["with"]
+        ratio = with_live["rtf"] / without["rtf"] if with_live["rtf"] and without["rtf"] else None
+        if ratio is not None:
+            ratios.append(ratio)
+        lat = sorted(with_live["client"]["latency_ms"])
+        latencies += lat
+        status = with_live["status"] + ("" if with_live["lost"] == 0 else f", {with_live['lost']} lost")
+        cpu = [1e3 * r["cpu_s"] / r["ticks"] if r["ticks"] else None for r in (without, with_live)]
+        print(f"| {i} | {_f(without['rtf'], '.3f')} | {_f(with_live['rtf'], '.3f')} | {_f(ratio, '.3f')} "
+              f"| {_f(cpu[0], '.3f')} | {_f(cpu[1], '.3f')} | {status} "
+              f"| {with_live['client']['messages']} | {_f(statistics.median(lat) if lat else None, '.2f')} "
+              f"| {_f(lat[min(len(lat) - 1, int(0.99 * len(lat)))] if lat else None, '.2f')} |")
+    latencies.sort()
+    if ratios:
+        print(f"RTF with / without --live: median {statistics.median(ratios):.3f}, lowest {min(ratios):.3f} over "
+              f"{len(ratios)} pairs (target >= 0.90)")
+    if latencies:
+        print(f"live latency (plant publish -> client receipt, /quad/odom_outer, {len(latencies)} messages): median "
+              f"{statistics.median(latencies):.2f} ms, p99 {latencies[int(0.99 * (len(latencies) - 1))]:.2f} ms, "
+              f"max {latencies[-1]:.2f} ms")
+
+
+def run_cli(label: str, runs_dir: Path, duration: float, extra: list[str], source: Path | None = None) -> dict:
+    """A graph run (``quad run``) in a process of its own, of this tree or of the source tree ``source``."""
+    import subprocess
+
+    env = dict(os.environ)
+    if source is not None:
+        packages = sorted(str(p) for p in (source / "src").glob("quad_*") if (p / "setup.py").is_file())
+        env["PYTHONPATH"] = ":".join(packages + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    run_id = label.replace(" ", "-")
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    command = [sys.executable, "-m", "quad_bringup.cli", "run", "--duration", str(duration), "--runs-dir",
+               str(runs_dir), "--quiet", "--run-id", run_id, *extra]
+    proc = subprocess.run(command, env=env, capture_output=True, text=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    try:
+        metrics = json.loads((runs_dir / run_id / "metrics.json").read_text())
+    except (OSError, ValueError):
+        print(f"{label}: no metrics.json (exit {proc.returncode})\n{proc.stderr[-2000:]}", file=sys.stderr)
+        metrics = {}
+    return {"label": label, "code": proc.returncode, "status": metrics.get("exit_status"),
+            "lost": metrics.get("messages_lost"), "rtf": metrics.get("real_time_factor"), "ticks": metrics.get("ticks"),
+            "cpu_s": (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime),
+            "load": os.getloadavg()[0]}
+
+
+def ab_main(args) -> int:
+    """Alternate baseline / this tree / this tree with the variant's overrides, ``args.pairs`` times."""
+    work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench-graph-ab-"))
+    work.mkdir(parents=True, exist_ok=True)
+    variant = [a for o in args.set for a in ("--set", o)]
+    print(f"nproc {len(os.sched_getaffinity(0))}, load average {os.getloadavg()[0]:.2f} at start; A/B of "
+          f"{args.baseline} (baseline) against this tree, {args.duration:g} s simulated per run, {args.pairs} "
+          f"rounds; variant {args.variant!r}: {' '.join(args.set) or '(none)'}")
+    rows = []
+    try:
+        for i in range(args.pairs):
+            for kind, extra, source in (("baseline", [], Path(args.baseline)), ("this tree", [], None),
+                                        (args.variant, variant, None)):
+                label = f"{i + 1} {kind}"
+                print(f"running {label} ...", file=sys.stderr, flush=True)
+                rows.append(run_cli(label, work, args.duration, extra, source) | {"round": i + 1, "kind": kind})
+    finally:
+        if not args.keep:
+            shutil.rmtree(work, ignore_errors=True)
+    print()
+    print("| round | run | status | RTF | CPU/tick [ms] | RTF / baseline of the round | load at end |")
+    print("|---|---|---|---:|---:|---:|---:|")
+    ratios: dict[str, list[float]] = {}
+    for r in rows:
+        base = next(b for b in rows if b["round"] == r["round"] and b["kind"] == "baseline")
+        ratio = r["rtf"] / base["rtf"] if r["rtf"] and base["rtf"] else None
+        if ratio is not None and r["kind"] != "baseline":
+            ratios.setdefault(r["kind"], []).append(ratio)
+        status = f"{r['status']}" + ("" if r["lost"] == 0 else f", {r['lost']} lost")
+        print(f"| {r['round']} | {r['kind']} | {status} | {_f(r['rtf'], '.2f')} "
+              f"| {_f(1e3 * r['cpu_s'] / r['ticks'] if r['ticks'] else None, '.2f')} | {_f(ratio, '.3f')} "
+              f"| {r['load']:.1f} |")
+    print()
+    for kind, values in ratios.items():
+        mean = sum(values) / len(values)
+        print(f"{kind}: RTF / baseline = {', '.join(f'{v:.3f}' for v in values)} (mean {mean:.3f})")
+    print(f"load average {os.getloadavg()[0]:.2f} at the end")
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--duration", type=float, default=15.0, help="simulated seconds per graph run (default 15)")
+    parser.add_argument("--skip-1khz", action="store_true", help="skip (b), the 1 kHz inner-rate run")
+    parser.add_argument("--keep", metavar="DIR", default=None,
+                        help="keep the run directories in DIR (default: a temporary directory, removed)")
+    parser.add_argument("--live-pairs", type=int, default=3,
+                        help="(f): pairs of runs without and with --live and a client (default 3; 0 skips)")
+    parser.add_argument("--live-only", action="store_true", help="run only (f)")
+    parser.add_argument("--baseline", metavar="SRC", default=None,
+                        help="A/B mode: alternate runs of the source tree SRC with runs of this tree (see above)")
+    parser.add_argument("--pairs", type=int, default=3, help="A/B mode: rounds (default 3)")
+    parser.add_argument("--variant", default="variant", help="A/B mode: name of the runs with --set overrides")
+    parser.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+                        help="A/B mode: an override of the variant runs (repeatable)")
+    parser.add_argument("--live-client", help=argparse.SUPPRESS)
+    parser.add_argument("--run-dir", help=argparse.SUPPRESS)
+    parser.add_argument("--client-out", help=argparse.SUPPRESS)
+    parser.add_argument("--chain-node", help=argparse.SUPPRESS)
+    parser.add_argument("--ticks", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--outer-every", type=int, default=OUTER_EVERY_DEFAULT, help=argparse.SUPPRESS)
+    parser.add_argument("--sync-dir", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.chain_node:
+        return chain_node_main(args.chain_node, args.ticks, args.outer_every, Path(args.sync_dir))
+    if args.live_client:
+        return live_client_main(args.live_client, Path(args.run_dir), Path(args.client_out))
+    if args.baseline:
+        return ab_main(args)
+
+    work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench-graph-"))
+    work.mkdir(parents=True, exist_ok=True)
+    print(f"nproc {len(os.sched_getaffinity(0))}, load average {os.getloadavg()[0]:.2f} at start; "
+          f"paper scenario, {args.duration:g} s simulated per graph run; runs in {work}")
+    try:
+        runs, live_pairs = [], []
+        for i in range(max(args.live_pairs, 0)):
+            # Alternating, and the order flipped every other pair: neither variant always runs first.
+            order = ("without", "with") if i % 2 == 0 else ("with", "without")
+            pair = {}
+            for variant in order:
+                print(f"running (f) pair {i + 1}: {variant} --live ...", file=sys.stderr, flush=True)
+                label = f"live-{i + 1}-{variant}"
+                pair[variant] = (run_live(label, work, args.duration) if variant == "with"
+                                 else run_graph(label, work, args.duration, []))
+            live_pairs.append(pair)
+        plan = [] if args.live_only else [("(a) multi-process 500 Hz", []),
+                ("(b) multi-process 1 kHz", ["--set", "/**.timing.inner_rate_hz=1000"]),
+                ("(c) composed 500 Hz", ["--compose"])]
+        for label, extra in plan:
+            if args.skip_1khz and "1 kHz" in label:
+                continue
+            print(f"running {label} ...", file=sys.stderr, flush=True)
+            runs.append(run_graph(label.split(" ", 1)[1], work, args.duration, extra) | {"key": label[:3]})
+        ticks = int(round(args.duration * 500.0))
+        chain = None
+        if not args.live_only:
+            print("running (d) bare chain ...", file=sys.stderr, flush=True)
+            chain = run_chain(work, ticks)
+        load_end = os.getloadavg()[0]
+    finally:
+        if not args.keep:
+            shutil.rmtree(work, ignore_errors=True)
+
+    if chain is not None:
+        print_graph_table(runs, chain)
+    if live_pairs:
+        print_live_table(live_pairs)
     print(f"load average {load_end:.2f} at the end")
     return 0
 

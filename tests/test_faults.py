@@ -50,7 +50,7 @@ def test_every_fault_ends_as_expected(suite):
 
 def test_bad_messages_are_rejected_counted_reported_and_never_reach_an_output(suite):
     result, metrics = suite[0]["bad_messages"], metrics_of(suite, "bad_messages")
-    assert result.rejected == faults.expected_rejections() == 22
+    assert result.rejected == faults.expected_rejections() == 25
     # Every subscriber of each corrupted topic rejected each injected message (2 odom, 1 odom_outer, 2
     # reference, 1 accel_z, 1 accel_xy, 1 estimate, 2 wrench messages, and a wrench whose bytes are cut short).
     assert metrics["rejected_inputs"] == {
@@ -61,6 +61,7 @@ def test_bad_messages_are_rejected_counted_reported_and_never_reach_an_output(su
         "altitude_controller": {"/quad/odom_outer": 1, "/quad/reference": 2},
         "position_controller": {"/quad/odom_outer": 1, "/quad/reference": 2},
         "reference": {"/quad/odom_outer": 1},
+        "scene": {"/quad/odom_outer": 1, "/quad/cmd/accel_z": 1, "/quad/cmd/accel_xy": 1},
     }
     # Reported on /diagnostics: the bag holds one rejected_input warning per rejection.
     from rosbags.highlevel import AnyReader
@@ -71,7 +72,7 @@ def test_bad_messages_are_rejected_counted_reported_and_never_reach_an_output(su
             for status in reader.deserialize(raw, conn.msgtype).status:
                 if status.message == "rejected_input":
                     warnings.append({kv.key: kv.value for kv in status.values})
-    assert len(warnings) == 22 and all(w["tick"].isdigit() for w in warnings)
+    assert len(warnings) == 25 and all(w["tick"].isdigit() for w in warnings)
     assert {w["field"] for w in warnings} >= {"pose.pose.position.x", "accel.linear.z", "wrench.force.z", "points",
                                               "(message)"}
     # The recorder kept the injected messages (the bag shows the bus), and the count check says so: 11 more
@@ -126,7 +127,7 @@ def test_a_killed_plant_ends_the_run_and_the_others_exit_cleanly(suite):
     assert others and all(code == 0 for code in others.values()), others
     nodes = {p.stem for p in (suite[1] / "kill_plant" / "nodes").glob("*.json")}
     assert nodes == {"reference", "altitude_controller", "position_controller", "disturbance_observer",
-                     "attitude_controller"}
+                     "attitude_controller", "scene"}
 
 
 def test_a_recorder_killed_after_a_quiet_flush_period_loses_nothing_published_before(suite, tmp_path):

@@ -14,6 +14,7 @@
   <exec_depend>quad_position_ctrl</exec_depend>
   <exec_depend>quad_attitude_ctrl</exec_depend>
   <exec_depend>quad_observer</exec_depend>
+  <exec_depend>quad_viz</exec_depend>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
@@ -28,6 +29,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
   <!-- mcap, mcap-ros2-support and rosbags have no rosdep keys: they come from requirements.txt. -->
 
   <test_depend>python3-pytest</test_depend>

@@ -19,6 +19,9 @@
       drag_roll: 5.5670e-4      # K_aphi [N m s^2]
       drag_pitch: 5.5670e-4     # K_atheta [N m s^2]
       drag_yaw: 6.3540e-4       # K_apsi [N m s^2]
+      rotor_speed_max: 1000.0   # w_max [rad/s], chosen: the paper states no rotor limit; hover is ~200 rad/s,
+                                #   so this allows ~25x hover thrust per rotor. The plant clips each w_i to
+                                #   [0, w_max]; the attitude controller's allocation keeps its command inside
       drag_form: signed         # w|w| (opposes motion); "printed" uses w^2 as eqs (4)-(6) print it
     timing:
       # Fig. 2 cascade: plant, observer and attitude every tick; reference, altitude, position every
@@ -28,9 +31,13 @@
     graph:
       mode: lockstep            # deterministic; "realtime" paces the plant by the wall clock
       nodes: [plant, reference, altitude_controller, position_controller, disturbance_observer,
-              attitude_controller, recorder]
+              attitude_controller, scene, recorder]
       startup_timeout_s: 30.0   # wall clock: the graph must connect within this
       input_timeout_s: 5.0      # wall clock: a running tick's inputs must arrive within this
       summary_dir: ""           # set by scripts/quad run to runs/<id>/nodes
       rejection_limit: 10       # ticks in a row with only rejected input (or non-finite law output): lost
       realtime_input_deadline_s: 0.25  # real time: an input this stale (simulation time) is lost
+      tracking:                 # the tracking verdict (quad_bringup/metrics.py): completed but beyond a bound
+        settle_s: 2.0           #   after the settling window = status tracking_lost (exit code 3)
+        max_position_error_m: [0.25, 0.25, 0.25]    # x, y, z
+        max_attitude_error_rad: [0.3, 0.3, 0.3]     # phi, theta (vs the filtered set-point), psi

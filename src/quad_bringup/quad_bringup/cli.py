@@ -6,6 +6,8 @@
     quad param list|get|set|describe NODE ... [--run RUN_DIR]
     quad compare [--schemes S ...] [--in-process] [--duration S] [--out DIR] [--update-docs]
     quad faults [--only FAULT ...]                  (the fault-injection suite, a table of outcomes)
+    quad distribution check|member DIST [N]         (scenario distributions; quad run --scenario DIST --member N)
+    quad study run DIST --scheme S --members N [--scheduler ADDR]   (a study on Dask)
 
 A run writes ``runs/<run-id>/`` with ``params.yaml`` (the effective parameters of every node) and
 ``metrics.json``; a graph run adds the bag (see quad_bringup.graph_run).
@@ -23,9 +25,19 @@ from pathlib import Path
 from quad_bringup.bag_cli import add_commands as add_bag_commands
 from quad_bringup.compare import add_commands as add_compare_commands
 from quad_bringup.errors import QuadError
+from quad_bringup.distribution import add_commands as add_distribution_commands
 from quad_bringup.faults import add_commands as add_fault_commands
 from quad_bringup.graph_config import SCHEMES, active_controllers, load_run_config
-from quad_bringup.metrics import compute_metrics, metrics_table
+from quad_bringup.live import add_live_options
+from quad_bringup.member_study import add_commands as add_study_commands
+from quad_bringup.metrics import (
+    COMPLETED,
+    TrackingBounds,
+    compute_metrics,
+    metrics_table,
+    tracked_status,
+    tracking_verdict,
+)
 from quad_bringup.param_tool import add_commands as add_param_commands
 from quad_bringup.run_files import SIGNALS_FILE, make_run_dir, release_reserve, write_json
 from quad_common.params import ParameterError
@@ -44,7 +56,7 @@ def run_in_process(args) -> int:
     from quad_bringup.run_status import judge
     from quad_bringup.simulator import simulate
 
-    config = load_run_config(args.scenario, args.set, scheme=args.scheme)
+    config = load_run_config(args.scenario, args.set, scheme=args.scheme, member=getattr(args, "member", None))
     run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
     (run_dir / "params.yaml").write_text(config.dump())
 
@@ -56,21 +68,29 @@ def run_in_process(args) -> int:
     result = simulate(config, progress=progress)
     if not args.quiet:
         print(file=sys.stderr)
-    metrics = compute_metrics(result.log)
+    plant_values = config.node("plant")
+    bounds = TrackingBounds.from_params(plant_values)
+    metrics = compute_metrics(result.log, bounds.settle_s, rotor_speed_max=plant_values["model.rotor_speed_max"])
+    verdict = tracking_verdict(result.log, bounds)
+    status, detail = tracked_status(result.status, verdict)
     summary = {
         "mode": "in-process",
         "scenario": args.scenario,
+        "member": getattr(args, "member", None),
         "scheme": args.scheme,
         "controllers": active_controllers(config),
-        "exit_status": result.status,
+        "exit_status": status,
+        "detail": detail,
+        "tracking_verdict": verdict,
+        "infeasible_commands": result.extra.get("infeasible_commands", 0),
         "end_time_s": result.end_time,
         "ticks": result.ticks,
         "wall_time_s": result.wall_time_s,
         "real_time_factor": result.real_time_factor,
         **metrics,
     }
-    verdict = judge(summary)
-    summary.update(exit_status=verdict.status, verdict=verdict.as_dict())
+    judged = judge(summary)
+    summary.update(exit_status=judged.status, verdict=judged.as_dict())
     # The signal log, for quad plot and quad bag info (there is no bag) and quad compare's figures.
     import numpy as np
 
@@ -78,9 +98,10 @@ def run_in_process(args) -> int:
     write_json(run_dir / "metrics.json", summary)
     release_reserve(run_dir)
     print(metrics_table(metrics))
-    print(f"status {verdict.status} at t = {result.end_time:.3f} s; real-time factor {result.real_time_factor:.1f}")
+    print(f"status {judged.status} at t = {result.end_time:.3f} s" + (f" ({detail})" if detail else "")
+          + f"; real-time factor {result.real_time_factor:.1f}")
     print(f"wrote {run_dir}")
-    return verdict.exit_code
+    return judged.exit_code
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -89,6 +110,8 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="fly a scenario and record it")
     run.add_argument("--in-process", action="store_true", help="run the in-process oracle, not the DDS graph")
     run.add_argument("--scenario", default="paper", help="shipped scenario name or a YAML file (default: paper)")
+    run.add_argument("--member", type=int, default=None, metavar="N",
+                     help="with a scenario distribution as --scenario: fly its member N (quad distribution)")
     run.add_argument("--scheme", default=None, choices=sorted(SCHEMES),
                      help="controller preset: which law runs in each loop (default: the parameter files', "
                           "i.e. proposed)")
@@ -105,9 +128,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--network", action="store_true",
                      help="let DDS discovery leave this machine (default: loopback only)")
     run.add_argument("--quiet", action="store_true", help="no progress line")
+    add_live_options(run)
     add_bag_commands(sub)
     add_param_commands(sub)
     add_compare_commands(sub)
+    add_distribution_commands(sub)
+    add_study_commands(sub)
     add_fault_commands(sub)
     return parser
 
@@ -126,6 +152,9 @@ def main(argv=None) -> int:
             # An override like any other, so params.yaml states the duration the run used.
             args.set = [*args.set, f"plant.duration_s={args.duration!r}"]
         if args.in_process:
+            if args.live:
+                raise ParameterError("--live", "serves a graph run's topics; --in-process has none",
+                                     source="the command line")
             return run_in_process(args)
         from quad_bringup.graph_run import run_graph
 

@@ -49,10 +49,11 @@ from quad_bringup.dds import (
 from quad_bringup.errors import LaunchError
 from quad_bringup.graph_config import NODES, active_controllers, load_run_config
 from quad_bringup.launcher import ProcessGroup
-from quad_bringup.metrics import compute_metrics, metrics_table
+from quad_bringup.live import LiveRun
+from quad_bringup.metrics import TrackingBounds, compute_metrics, metrics_table, tracked_status, tracking_verdict
 from quad_bringup.recorder_node import read_summary, wait_until_ready
 from quad_bringup.run_files import make_run_dir, read_json, release_reserve, write_json
-from quad_bringup.run_status import EXIT_NOT_STARTED, judge
+from quad_bringup.run_status import EXIT_BAD_INPUT, EXIT_NOT_STARTED, judge
 from quad_common.params import dump_parameter_file
 from quad_common.shared_params import model_from_params, timing_from_params
 from quad_common.topics import ALL_TOPICS
@@ -65,6 +66,7 @@ MODULES = {
     "position_controller": "quad_position_ctrl.position_node",
     "disturbance_observer": "quad_observer.observer_node",
     "attitude_controller": "quad_attitude_ctrl.attitude_node",
+    "scene": "quad_viz.scene_node",
 }
 GRAPH_NODES = [spec.name for spec in NODES] + ["recorder"]
 CONTAINER = "container"  # the process name of a composed run (``quad run --compose``)
@@ -121,7 +123,8 @@ def write_node_parameters(config, run_dir: Path, mode: str) -> Path:
 def run_graph(args) -> int:
     """``quad run`` (graph mode): the exit code of run_status.judge, 2 (raised as LaunchError or
     ParameterError: nothing started) or 5 (the recorder did not start)."""
-    config = load_run_config(args.scenario, args.set, scheme=args.scheme)
+    config = load_run_config(args.scenario, args.set, scheme=args.scheme, member=getattr(args, "member", None))
+    live = LiveRun.from_args(args)  # --live: the port is checked before anything starts
     network = getattr(args, "network", False)
     with _StopSignals() as stop_signals:
         try:
@@ -134,7 +137,7 @@ def run_graph(args) -> int:
                 except OSError as err:
                     shutil.rmtree(run_dir, ignore_errors=True)
                     raise LaunchError(f"cannot write the run's files into {run_dir}: {err.strerror}") from None
-                return _fly(args, config, run_dir, int(lease), network, files, stop_signals)
+                return _fly(args, config, run_dir, int(lease), network, files, live)
         except Interrupted as sig:  # before anything started
             print(f"quad: interrupted ({sig}) before the graph started", file=sys.stderr)
             return 130
@@ -155,7 +158,7 @@ def _write_start_files(config, run_dir: Path, domain_id: int, network: bool, mod
             "mode": mode}
 
 
-def _fly(args, config, run_dir: Path, domain_id: int, network: bool, files: dict, stop_signals) -> int:
+def _fly(args, config, run_dir: Path, domain_id: int, network: bool, files: dict, live: LiveRun | None) -> int:
     compose = getattr(args, "compose", False)
     plant_values = config.node("plant")
     timing = timing_from_params(plant_values)
@@ -177,19 +180,31 @@ def _fly(args, config, run_dir: Path, domain_id: int, network: bool, files: dict
         try:
             if compose:
                 # Every node and the recorder in one process (quad_bringup.container), same topics.
-                first = group.start(CONTAINER, [python, "-m", "quad_bringup.container", "--ros-args", "--params-file",
-                                                str(params_file), "-p", f"recorder:output_dir:={run_dir / 'bag'}"],
-                                    env=env)
+                before, after = live.container_args() if live else ([], [])
+                first = group.start(CONTAINER, [python, "-m", "quad_bringup.container", *before, "--ros-args",
+                                                "--params-file", str(params_file), "-p",
+                                                f"recorder:output_dir:={run_dir / 'bag'}", *after], env=env)
+                if live:
+                    live.attach(group.log_path(CONTAINER), lambda: first.poll() is None)
             else:
+                if live:
+                    live.start(run_dir / "logs", env)
                 first = group.start("recorder", [python, "-m", "quad_bringup.recorder_node", "--ros-args",
                                                  "-p", f"output_dir:={run_dir / 'bag'}"], env=env)
             try:
                 wait_until_ready(run_dir / "bag", timeout=30.0, pid=first.pid, alive=lambda: first.poll() is None)
             except (TimeoutError, RuntimeError) as err:
                 group.stop()
+                if live:
+                    live.finish(run_dir)
                 print(f"quad: {first_name} did not start: {err}\n{group.describe_failures()}", file=sys.stderr)
                 write_json(run_dir / "run.json", {**run_info, "finished": True})
                 return EXIT_NOT_STARTED
+            if live and not live.wait(run_dir):
+                group.stop()
+                live.finish(run_dir)
+                write_json(run_dir / "run.json", {**run_info, "finished": True})
+                return EXIT_BAD_INPUT
             if not compose:
                 for spec in NODES:
                     group.start(spec.name, [python, "-m", MODULES[spec.name], "--ros-args", "--params-file",
@@ -197,7 +212,8 @@ def _fly(args, config, run_dir: Path, domain_id: int, network: bool, files: dict
             run_info["processes"] = {name: group.pid(name) for name in group.names}  # for tools (quad faults)
             write_json(run_dir / "run.json", run_info)
             status, detail, tick_start = _supervise(group, run_dir, plant_values["duration_s"], args.quiet, deaths,
-                                                    _failsafe_budget_s(plant_values))
+                                                    _failsafe_budget_s(plant_values),
+                                                    on_started=live.release if live else None)
         except (KeyboardInterrupt, Interrupted) as sig:
             name = str(sig) if isinstance(sig, Interrupted) else "SIGINT"
             status, detail = "interrupted", f"{name} to quad run"
@@ -213,6 +229,8 @@ def _fly(args, config, run_dir: Path, domain_id: int, network: bool, files: dict
                 group.stop(grace_s=0.0, term_s=0.5)
             except (KeyboardInterrupt, Interrupted):
                 pass
+        if live:
+            live.finish(run_dir)
         exit_codes = {name: group.returncode(name) for name in group.names}
     if not run_dir.exists():  # deleted while the graph ran: put the summary where the user looks for it
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -284,9 +302,10 @@ def _run_dir_identity(run_dir: Path):
 
 
 def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool, deaths: list[dict],
-               failsafe_budget_s: float = 0.0):
+               failsafe_budget_s: float = 0.0, on_started=None):
     """Wait for the plant to end the run; watch for processes that die (recorded into ``deaths``) and for
-    the run directory to disappear. Returns (status, detail, t_start)."""
+    the run directory to disappear. ``on_started()`` is called once the plant ticks. Returns (status,
+    detail, t_start)."""
     nodes_dir = run_dir / "nodes"
     last_print = 0.0
     tick_start = None
@@ -331,6 +350,8 @@ def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool,
                     f"{run_dir / 'bag'}", tick_start)
         if not plant_ticking:
             plant_ticking = bool(_log_lines(plant_log, "started:"))
+            if plant_ticking and on_started is not None:
+                on_started()
         others = {n: c for n, c in exited.items() if n != "plant"}
         if others:
             name, code = next(iter(others.items()))
@@ -473,6 +494,8 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
     stalls = {name: s["stalls"] for name, s in [*summaries.items(), ("recorder", recorder)] if s and s.get("stalls")}
     if stalls:  # a process that did not run for a while (SIGSTOP, starved): named, not a failure by itself
         result["stalls"] = stalls
+    # Commands the allocation had to replace (non-finite) or raise (negative thrust): never sent as they were.
+    result["infeasible_commands"] = (summaries.get("attitude_controller") or {}).get("infeasible_commands", 0)
     plant = summaries.get("plant") or {}
     result["failsafe"] = plant.get("failsafe")
     if plant.get("command_gap_max_s") is not None:  # real time: how close the commands came to the deadline
@@ -497,8 +520,16 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
                 if undecodable:  # recorded from a foreign or broken publisher; left out of the signals
                     result["undecodable_messages"] = undecodable
                 if log["t"].size:
-                    metrics = compute_metrics(log)
+                    plant_values = config.node("plant")
+                    bounds = TrackingBounds.from_params(plant_values)
+                    metrics = compute_metrics(log, bounds.settle_s,
+                                              rotor_speed_max=plant_values["model.rotor_speed_max"])
                     result.update(metrics)
+                    # The tracking verdict: a run that completed but lost the reference (exit code 3).
+                    result["tracking_verdict"] = tracking_verdict(log, bounds)
+                    status, lost = tracked_status(status, result["tracking_verdict"])
+                    if lost:
+                        result["exit_status"], result["detail"] = status, lost
                     if hold and not realtime:
                         result["metrics_note"] = ("the bag misses messages of some ticks (see messages_lost): the "
                                                   "metrics hold each signal's last value across them")

@@ -42,6 +42,8 @@ class Status:
 
 STATUSES: tuple[Status, ...] = (
     Status("completed", "the plant ran all duration_s x inner_rate ticks", ok=True),
+    Status("tracking_lost", "completed, but an axis's error left its graph.tracking.* bound after the settling "
+           "window (the axis and the time are in detail and tracking_verdict)"),
     Status("non_finite_state", "the plant's state became NaN or infinite"),
     Status("tilt_limit", "tilt beyond plant.limits.max_tilt_rad"),
     Status("position_limit", "x, y or z beyond plant.limits.max_abs_position_m in magnitude"),
@@ -153,11 +155,21 @@ FINDINGS: tuple[Finding, ...] = (
     Finding("undecodable_messages", "recorded messages whose bytes do not decode (left out of the metrics)",
             _counted("undecodable_messages", "recorded messages that do not decode")),
     Finding("metrics_error", "the metrics could not be computed from the bag", _metrics_error),
+    # A note: the allocation sent a defined command instead (a non-finite law output also counts as a law
+    # failure, above); negative thrust demands are a law's right at the edge of its envelope.
+    Finding("infeasible_commands", "commands the control allocation had to replace (non-finite) or raise "
+            "(negative thrust), a note", _counted("infeasible_commands", "commands replaced or raised by the "
+                                                   "allocation"), fails=False),
 )
 
+def _tracking(result):
+    """``tracking_lost`` when the metrics' tracking verdict (quad_bringup.metrics) found a lost axis."""
+    return "tracking_lost" if result.get("tracking_verdict") else None
+
+
 #: Functions of the result (metrics included) that may replace ``completed`` by a status of their own
-#: (a row of STATUSES): the first one that returns a name wins. Empty here; a tracking verdict slots in.
-METRIC_VERDICTS: tuple[Callable[[Mapping], str | None], ...] = ()
+#: (a row of STATUSES): the first one that returns a name wins.
+METRIC_VERDICTS: tuple[Callable[[Mapping], str | None], ...] = (_tracking,)
 
 
 @dataclass(frozen=True)

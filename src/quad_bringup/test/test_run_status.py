@@ -44,17 +44,23 @@ def test_every_other_status_fails(status):
     assert verdict.exit_code == EXIT_RUN_FAILED and verdict.reasons[0] == f"status {status}: why"
 
 
-def test_a_metrics_verdict_replaces_completed(monkeypatch):
-    """Where a tracking verdict slots in: a row of STATUSES and a function of METRIC_VERDICTS."""
-    monkeypatch.setattr(run_status, "STATUSES", run_status.STATUSES + (
-        run_status.Status("tracking_lost", "the tracking error left its bound"),))
-    monkeypatch.setattr(run_status, "METRIC_VERDICTS", (
-        lambda r: "tracking_lost" if r["tracking"]["z"]["max_abs"] > 1.0 else None,))
-    assert judge({"exit_status": "completed", "tracking": {"z": {"max_abs": 0.1}}}).ok
-    verdict = judge({"exit_status": "completed", "tracking": {"z": {"max_abs": 18.0}}})
+def test_the_tracking_verdict_replaces_completed():
+    """The metrics' tracking verdict (quad_bringup.metrics.tracking_verdict) ends a completed run
+    tracking_lost, exit 3; a run that ended otherwise keeps its status."""
+    lost = {"axis": "z", "time_s": 4.2, "error": 0.4, "bound": 0.25}
+    assert judge({"exit_status": "completed", "tracking_verdict": None}).ok
+    verdict = judge({"exit_status": "completed", "tracking_verdict": lost})
     assert verdict.status == "tracking_lost" and verdict.exit_code == EXIT_RUN_FAILED
-    # Only a run that completed is judged by its metrics: a limit stays the status.
-    assert judge({"exit_status": "tilt_limit", "tracking": {"z": {"max_abs": 18.0}}}).status == "tilt_limit"
+    assert verdict.reasons[0].startswith("status tracking_lost: completed, but an axis's error")
+    assert judge({"exit_status": "tilt_limit", "tracking_verdict": lost}).status == "tilt_limit"
+    # graph_run and the in-process run name the axis in detail, and judge says it
+    named = judge({"exit_status": "tracking_lost", "detail": "z error 0.4 m", "tracking_verdict": lost})
+    assert named.reasons[0] == "status tracking_lost: z error 0.4 m"
+
+
+def test_infeasible_commands_are_a_note_not_a_failure():
+    verdict = judge({"exit_status": "completed", "infeasible_commands": 11})
+    assert verdict.ok and verdict.notes == ("11 commands replaced or raised by the allocation",)
 
 
 def test_the_tables_render_for_the_docs():

@@ -10,6 +10,7 @@ import pytest
 
 from quad_bringup.graph_config import load_run_config
 from quad_common import messages
+from quad_common.cdr import set_field
 from quad_common.frames import OdometryFields, ReferenceSample, Wrench
 from quad_common.node_support import UNAVAILABLE, TickGate, any_unavailable, suspect_node
 from quad_common.params import ParameterError
@@ -26,28 +27,19 @@ def reference_msg(n=5):
 
 def good_message(topic):
     """A plausible message of each table topic, and a setter that puts a value into field ``i``."""
-    if topic in ("/quad/odom", "/quad/odom_outer"):
+    if topic in ("/quad/odom", "/quad/odom_outer", "/quad/ground_truth"):
         return messages.odometry_msg(LEVEL, 0)
     if topic == "/quad/imu":
         return messages.imu_msg(LEVEL, (0.0, 0.0, 9.81), 0)
-    if topic in ("/quad/cmd/accel_z", "/quad/cmd/accel_xy"):
+    if topic in ("/quad/cmd/accel_z", "/quad/cmd/accel_xy", "/quad/cmd/accel_unallocated"):
         return messages.accel_msg(0, 0.1, 0.2, 0.3)
+    if topic == "/quad/rotor_speeds":
+        return messages.rotor_speeds_msg(0, (190.0, 200.0, 210.0, 220.0))
     if topic == "/quad/disturbance_estimate":
         return messages.vector3_msg(0, "base_link", 1.0, 2.0, 3.0)
     if topic == "/quad/cmd/wrench":
         return messages.wrench_msg(0, Wrench(4.8, 0.01, 0.02, 0.03))
     return reference_msg()
-
-
-def set_field(obj, path, value):
-    *parents, leaf = path.split(".")
-    for part in parents:
-        if part.endswith("]"):
-            name, index = part[:-1].split("[")
-            obj = getattr(obj, name)[int(index)]
-        else:
-            obj = getattr(obj, part)
-    setattr(obj, leaf, value)
 
 
 def test_bounds_come_from_the_model():
