@@ -24,14 +24,13 @@ from pathlib import Path
 
 from quad_bringup.bag_cli import add_commands as add_bag_commands
 from quad_bringup.compare import add_commands as add_compare_commands
-from quad_bringup.errors import QuadError
 from quad_bringup.distribution import add_commands as add_distribution_commands
+from quad_bringup.errors import QuadError
 from quad_bringup.faults import add_commands as add_fault_commands
 from quad_bringup.graph_config import SCHEMES, active_controllers, load_run_config
 from quad_bringup.live import add_live_options
 from quad_bringup.member_study import add_commands as add_study_commands
 from quad_bringup.metrics import (
-    COMPLETED,
     TrackingBounds,
     compute_metrics,
     metrics_table,

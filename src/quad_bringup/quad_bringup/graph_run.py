@@ -126,7 +126,7 @@ def run_graph(args) -> int:
     config = load_run_config(args.scenario, args.set, scheme=args.scheme, member=getattr(args, "member", None))
     live = LiveRun.from_args(args)  # --live: the port is checked before anything starts
     network = getattr(args, "network", False)
-    with _StopSignals() as stop_signals:
+    with _StopSignals():
         try:
             # The lease first: without a domain nothing is created (a failed start leaves no run directory).
             with allocate_domain_id(purpose=f"{RUN_PURPOSE} in {Path(args.runs_dir).absolute()}") as lease:

@@ -169,7 +169,7 @@ def test_quad_distribution_and_quad_run_with_a_member(dist_file, tmp_path, capsy
      "known here: amplitude, frequency_rad_s, phase_rad"),
     (("amplitude: [1.0, 3.0]", "amplitude: {w: [1.0, 3.0]}"), "distribution.disturbance.amplitude.w", "unknown axis"),
     (("mass_scale: [0.8, 1.2]", "mass_scale: [0.0, 1.2]"), "distribution.mass_scale",
-     "0.0 is refused by plant.uncertainty.mass_scale: must be float in (0.0, 10.0]"),
+     "0.0 is refused by plant.uncertainty.mass_scale: must be float in [1e-12, 10.0]"),
     (("mass_scale: [0.8, 1.2]", "mass_scale: [0.8, .nan]"), "distribution.mass_scale", "must be finite"),
     (("mass_scale: [0.8, 1.2]", "mass_scale: [0.8, 1.2, 1.3]"), "distribution.mass_scale", "must be a range"),
     (("mass_scale: [0.8, 1.2]", "sensor_noise: {position_m: {x: [0.0, 20.0]}}"),

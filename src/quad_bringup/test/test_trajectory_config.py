@@ -38,7 +38,7 @@ def test_the_plants_failure_limits_and_true_mass_enter_the_rule():
     with pytest.raises(ParameterError, match="limits.max_speed_m_s = 0.4"):
         load_run_config("figure8", ["plant.limits.max_speed_m_s=0.4"])
     with pytest.raises(ParameterError, match="N of thrust"):
-        load_run_config("figure8", ["plant.uncertainty.mass_scale=10.0", "plant.rotor_speed_max=300.0"])
+        load_run_config("figure8", ["plant.uncertainty.mass_scale=10.0", "/**.model.rotor_speed_max=300.0"])
 
 
 def test_a_layer_is_validated_as_a_whole_and_by_the_run_rules():

@@ -232,7 +232,7 @@ def test_the_type_parameter_chooses_the_trajectory(tmp_path):
     ({"trajectory.type": "waypoints", "waypoints.x": [0.0, 1.0, 2.0]}, "waypoints.x", "one value per entry"),
     ({"trajectory.type": "csv"}, "csv.file", "must name a CSV file"),
     ({"trajectory.type": "csv", "csv.file": "/nonexistent/t.csv"}, "csv.file", "cannot be read"),
-    ({"trajectory.type": "circle", "circle.radius_m": 0.0}, "circle.radius_m", "must be float in (0.0, inf]"),
+    ({"trajectory.type": "circle", "circle.radius_m": 0.0}, "circle.radius_m", "must be float in [1e-12, 1e+06]"),
     ({"trajectory.type": "spiral"}, "trajectory.type", "must be one of steps_sine, circle"),
     ({"lissajous.frequency_ratio": [1.0, -2.0, 1.0, 1.0]}, "lissajous.frequency_ratio", "must be"),
 ])
