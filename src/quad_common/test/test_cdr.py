@@ -18,7 +18,8 @@ from quad_common.validation import reference_point_values
 value = st.floats(allow_nan=False, allow_infinity=False, width=64)
 any_value = st.floats(width=64)  # NaN and inf decode too: rejecting them is the receiver's job
 stamp = st.integers(0, 2**31 - 1).map(lambda s: s * 1_000_000_000) | st.integers(0, 2**62)
-frame = st.text(max_size=12)
+# ROS strings are C strings: rclpy's serializer stops at an embedded NUL, so a frame id never holds one.
+frame = st.text(st.characters(blacklist_characters="\x00"), max_size=12)
 
 
 def same(a, b) -> bool:
