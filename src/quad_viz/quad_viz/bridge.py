@@ -86,7 +86,7 @@ class LiveBridge(Node):
     container's plant); a process is released by SIGUSR1 instead.
 
     It has what quad_common.node_support.run_node asks of a node (``done``, ``exit_code``,
-    ``wait_for_delivery``, ``write_summary``), so its process runs like every node's."""
+    ``stop_by_signal``, ``wait_for_delivery``, ``write_summary``), so its process runs like every node's."""
 
     def __init__(self, graph_started=None, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
@@ -198,6 +198,14 @@ class LiveBridge(Node):
         return forward
 
     # What run_node asks of a node ------------------------------------------------------------------------
+
+    def stop_by_signal(self, signum: int) -> None:
+        """SIGINT or SIGTERM (from a signal handler): end the spin; the summary is written after it."""
+        if self.status is None:
+            self.status = "stopped"
+            self.status_detail = f"{signal.Signals(signum).name} received"
+        if not self.done.done():
+            self.done.set_result("stopped")
 
     def wait_for_delivery(self, timeout_s: float = 0.0) -> bool:
         return True  # it publishes nothing over DDS
