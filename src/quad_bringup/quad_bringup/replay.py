@@ -494,8 +494,10 @@ class Player:
                 now = time.monotonic()
                 due = self._pacer.due(self.paced[i])
                 if clock_pub is not None and now >= next_clock:
-                    clock_msg.clock.sec, clock_msg.clock.nanosec = divmod(max(self._pacer.sim_now(now) + shift, 0),
-                                                                          1_000_000_000)
+                    # Never ahead of the next message still to send: a player that lags (a loaded machine, a
+                    # high --rate) would otherwise show a time past the bag's end, then step back to it.
+                    replay_ns = min(max(self._pacer.sim_now(now) + shift, 0), log_ns)
+                    clock_msg.clock.sec, clock_msg.clock.nanosec = divmod(replay_ns, 1_000_000_000)
                     clock_pub.publish(clock_msg)
                     report.clock_messages += 1
                     next_clock = max(next_clock + clock_period, now)
