@@ -496,8 +496,11 @@ def _all_of(*checks):
     return check
 
 
-def _rejected_exactly(n: int):
+def _rejected_as_expected():
+    """Exactly the rejections one injection causes (expected_rejections: from the topic table, so a node
+    that subscribes to a corrupted topic counts without this check changing)."""
     def check(result, metrics, run_dir):
+        n = expected_rejections()
         return [] if result.rejected == n else [f"{result.rejected} rejections, expected {n}"]
     return check
 
@@ -748,7 +751,7 @@ FAULTS: tuple[Fault, ...] = (
     Fault("bad_messages", "NaN, inf, absurd values, broken structure and undecodable bytes on every node input, "
           "from a writer inside the run's partition", "completed", "5", findings=INSIDER,
           action=injector(), injected=True,
-          check=_all_of(_rejected_exactly(22), _tracking_within(0.2)), **TOOL),
+          check=_all_of(_rejected_as_expected(), _tracking_within(0.2)), **TOOL),
     Fault("rejected_command_stream", "an insider answers every state with a NaN command and the attitude "
           "controller hangs: nothing but rejected commands", "input_rejected", "3", suspect="attitude_controller",
           findings=INSIDER - {"undecodable_messages"},
