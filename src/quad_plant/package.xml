@@ -18,6 +18,8 @@
   <exec_depend>sensor_msgs</exec_depend>
 
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <!-- plant.dynamics: rotorpy needs the pip package rotorpy (requirements.txt); it has no rosdep key -->
 
   <test_depend>python3-pytest</test_depend>
 

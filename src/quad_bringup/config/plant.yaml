@@ -9,6 +9,14 @@ plant:
                                   #   tick within ~1e-7 RMSE of a 1e-5 s step; to be confirmed by our study
     rotor_speed_max: 1000.0       # chosen: the paper states no rotor limit; hover is ~200 rad/s, so this
                                   #   allows ~25x hover thrust per rotor and binds only on runaway commands
+    dynamics: paper               # chosen: the paper's eqs 1-8 (quad_plant.dynamics); 'rotorpy' flies RotorPy's
+                                  #   Multirotor with this vehicle instead (docs/plant-models.md)
+    rotorpy:                      # only with dynamics: rotorpy
+      motor_time_constant_s: 0.005  # chosen: RotorPy's own value for its Hummingbird (the paper has no motor lag)
+      aero: true                  # chosen: RotorPy's rotor drag and inflow on (k_d, k_z matched to model.drag_* at hover)
+      integrator: RK45            # chosen: RotorPy's default solve_ivp method ...
+      rtol: 1.0e-3                #   ... and SciPy's default tolerances, which RotorPy keeps; one step per tick
+      atol: 1.0e-6                #   meets them (docs/plant-models.md: the metrics with 1e-10 differ by < 1e-6)
     # paper: "the initial condition of each of the quadrotor states is 0.001" (all 12 states)
     # order: x, y, z, vx, vy, vz, phi, theta, psi, phi_dot, theta_dot, psi_dot
     initial_state: [0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001]

@@ -65,7 +65,7 @@ from quad_bringup.simulator import COMPLETED, Cascade
 from quad_common.frames import VehicleState
 from quad_common.mathops import ARRAY
 from quad_plant.dynamics import PHI, PSI, STATE_SIZE, THETA, QuadrotorPlant, X, Y, Z, status_name
-from quad_plant.params import disturbance_from_params, true_params_from_params
+from quad_plant.params import plant_from_params
 
 AXES = tuple(TRACKED_AXES)  # x, y, z, phi, theta, psi
 OBSERVER_AXES = ("phi", "theta", "psi")
@@ -210,13 +210,7 @@ def batch_plant(config: RunConfig, draws: MemberDraws, first_member: int = 0) ->
     values["disturbance.phase_rad"] = list(draws.phase_rad)
     values["uncertainty.mass_scale"] = draws.mass_scale
     values["uncertainty.inertia_scale"] = draws.inertia_scale
-    plant = QuadrotorPlant(
-        true_params_from_params(values),
-        disturbance_from_params(values, batch_size=draws.size, gust_member=first_member),
-        ops=ARRAY,
-        rotor_speed_max=values["rotor_speed_max"],
-        substeps=values["physics_substeps"],
-    )
+    plant = plant_from_params(values, ARRAY, batch_size=draws.size, gust_member=first_member)
     plant.reset(list(draws.initial_state))
     return plant
 

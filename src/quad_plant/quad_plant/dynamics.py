@@ -33,6 +33,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from quad_common.frames import rotation_matrix, world_to_body
 from quad_common.mathops import SCALAR
 from quad_common.model import (
     ModelCoefficients,
@@ -206,6 +207,13 @@ class QuadrotorPlant:
         self.state = s
         self.time = t + dt
         return s
+
+    def specific_force(self, disturbance):
+        """What an accelerometer at the centre of mass reads now [m/s^2, body frame]: R^T (a + g e3) with the
+        inputs held over the last tick and ``disturbance`` (D counts as a force). Scalar backend."""
+        p = self.params
+        d = derivatives(self.coeffs, p.mass, p.gravity, self.state, self.applied_inputs, disturbance, self.omega_r)
+        return world_to_body(rotation_matrix(*self.state[ANGLES]), d[3], d[4], d[5] + p.gravity)
 
 
 # Limits ----------------------------------------------------------------------------------------------

@@ -18,6 +18,10 @@ from quad_common.shared_params import SHARED_SCHEMA, STALL_REPORT_FRACTION, mode
 from quad_common.validation import MAX_POSITION_M, MAX_RATE_RAD_S, MAX_SPEED_M_S
 from quad_plant.disturbances import Disturbance
 from quad_plant.dynamics import STATE_NAMES, PlantLimits, QuadrotorPlant
+from quad_plant.rotorpy_plant import INTEGRATORS, MIN_MOTOR_TIME_CONSTANT_S, RotorPyPlant
+
+#: plant.dynamics: who integrates the vehicle (docs/plant-models.md).
+DYNAMICS = ("paper", "rotorpy")
 
 
 def _band_ordered(values):
@@ -51,15 +55,41 @@ def _failsafe_after_stall_report(values):
     return None
 
 
+def _rotorpy_vehicle(values):
+    """RotorPy takes one rotor-drag factor for body x and y, and a motor lag of 0 or >= 1 ms."""
+    if values["dynamics"] != "rotorpy":
+        return None
+    tau = values["rotorpy.motor_time_constant_s"]
+    if 0.0 < tau < MIN_MOTOR_TIME_CONSTANT_S:
+        return "rotorpy.motor_time_constant_s", (f"must be 0 (instantaneous rotors) or >= "
+                                                 f"{MIN_MOTOR_TIME_CONSTANT_S} s, got {tau!r}")
+    if "model.drag_x" in values and values["model.drag_x"] != values["model.drag_y"]:
+        return "dynamics", ("'rotorpy' needs model.drag_x == model.drag_y (RotorPy's rotor drag k_d acts alike "
+                            f"on body x and y), got {values['model.drag_x']!r} and {values['model.drag_y']!r}")
+    return None
+
+
 _AXES = "x, y, z [m/s^2], phi, theta, psi [rad/s^2]"
 
 PLANT_SCHEMA = ParamSchema(
     (
         Param("duration_s", float, "simulated duration of a run [s]", low=0.0, low_open=True),
-        Param("physics_substeps", int, "fixed RK4 steps per plant tick (inputs held over the tick)",
+        Param("physics_substeps", int, "fixed RK4 steps per plant tick (inputs held over the tick); "
+              "rotorpy: RotorPy steps per tick",
               low=1, high=10000),
         Param("rotor_speed_max", float, "rotor speed limit [rad/s]: each w_i^2 is clipped to "
               "[0, rotor_speed_max^2]", low=0.0, low_open=True),
+        Param("dynamics", str, "who integrates the vehicle: 'paper' (eqs 1-8, RK4) or 'rotorpy' (RotorPy's "
+              "Multirotor with this vehicle's parameters, rotor drag and motor lag; docs/plant-models.md)",
+              choices=DYNAMICS),
+        Param("rotorpy.motor_time_constant_s", float, "rotorpy: RotorPy's motor lag tau_m [s]; 0 = instantaneous "
+              f"rotors, else >= {MIN_MOTOR_TIME_CONSTANT_S}", low=0.0, high=10.0),
+        Param("rotorpy.aero", bool, "rotorpy: RotorPy's rotor drag and inflow (k_d, k_z from model.drag_x, "
+              "model.drag_z at hover speed) on"),
+        Param("rotorpy.integrator", str, "rotorpy: scipy solve_ivp method of RotorPy's step", choices=INTEGRATORS),
+        Param("rotorpy.rtol", float, "rotorpy: relative tolerance of the integrator", low=0.0, high=1.0,
+              low_open=True, high_open=True),
+        Param("rotorpy.atol", float, "rotorpy: absolute tolerance of the integrator", low=0.0, low_open=True),
         Param("initial_state", list, "initial state " + ", ".join(STATE_NAMES) +
               " (world ENU m, m/s; ZYX Euler rad, rad/s)", length=len(STATE_NAMES)),
         Param("uncertainty.mass_scale", float, "true mass = nominal model.mass x this",
@@ -98,7 +128,7 @@ PLANT_SCHEMA = ParamSchema(
         Param("failsafe.hover_s", float, "failsafe phase 2: level-hover thrust m g (nominal model) with zero "
               "torques for this much simulation time, then end the run with status node_lost [s]", low=0.0),
     ),
-    (_band_ordered, _limits_within_plausibility, _failsafe_after_stall_report),
+    (_band_ordered, _limits_within_plausibility, _failsafe_after_stall_report, _rotorpy_vehicle),
 )
 
 #: Everything the plant node validates: the shared model.* and timing.* plus its own.
@@ -138,21 +168,40 @@ def limits_from_params(values) -> PlantLimits:
     )
 
 
-def plant_from_params(values, ops=SCALAR, batch_size: int | None = None) -> QuadrotorPlant:
-    """A plant reset to ``initial_state``, from validated PLANT_NODE_SCHEMA values.
+def plant_from_params(values, ops=SCALAR, batch_size: int | None = None, gust_member: int = 0):
+    """The plant that ``dynamics`` names, reset to ``initial_state``, from validated PLANT_NODE_SCHEMA values:
+    a QuadrotorPlant (paper) or a RotorPyPlant (rotorpy, scalar backend only).
 
     With ``ops=ARRAY`` and ``batch_size=B`` every member starts from ``initial_state`` and draws its own
-    gust; values may also hold arrays of shape (B,) (e.g. per-member ``uncertainty.*`` scales) that pass
-    through unchanged."""
+    gust (members ``gust_member`` .. + B - 1); values may also hold arrays of shape (B,) (e.g. per-member
+    ``uncertainty.*`` scales) that pass through unchanged."""
     if batch_size is not None and ops.name != "array":
         raise ValueError("a batch needs the ARRAY backend")
-    plant = QuadrotorPlant(
-        true_params_from_params(values),
-        disturbance_from_params(values, batch_size=batch_size),
-        ops=ops,
-        rotor_speed_max=values["rotor_speed_max"],
-        substeps=values["physics_substeps"],
-    )
+    disturbance = disturbance_from_params(values, batch_size=batch_size, gust_member=gust_member)
+    if values["dynamics"] == "rotorpy":
+        if ops.name != "scalar":
+            raise ValueError("plant.dynamics 'rotorpy' flies one vehicle at a time: the batch simulator steps "
+                             "the paper model only (RotorPy's batched vehicle runs on PyTorch; "
+                             "docs/plant-models.md)")
+        plant = RotorPyPlant(
+            true_params_from_params(values),
+            disturbance,
+            rotor_speed_max=values["rotor_speed_max"],
+            motor_time_constant=values["rotorpy.motor_time_constant_s"],
+            aero=values["rotorpy.aero"],
+            integrator=values["rotorpy.integrator"],
+            rtol=values["rotorpy.rtol"],
+            atol=values["rotorpy.atol"],
+            substeps=values["physics_substeps"],
+        )
+    else:
+        plant = QuadrotorPlant(
+            true_params_from_params(values),
+            disturbance,
+            ops=ops,
+            rotor_speed_max=values["rotor_speed_max"],
+            substeps=values["physics_substeps"],
+        )
     state0 = values["initial_state"]
     if batch_size is not None:
         state0 = [np.full(batch_size, float(v)) for v in state0]

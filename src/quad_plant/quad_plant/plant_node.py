@@ -19,17 +19,10 @@ from __future__ import annotations
 import time
 
 from quad_common import messages
-from quad_common.frames import (
-    VehicleState,
-    rotation_matrix,
-    state_to_odometry,
-    world_to_body,
-    wrench_from_values,
-    wrench_to_inputs,
-)
+from quad_common.frames import VehicleState, state_to_odometry, wrench_from_values, wrench_to_inputs
 from quad_common.node_support import EXIT_FAULT, QuadNode, main_for, suspect_node
 from quad_common.topics import CLOCK, DIAGNOSTICS, DISTURBANCE, IMU, ODOM, ODOM_OUTER, WRENCH
-from quad_plant.dynamics import check_limits, derivatives
+from quad_plant.dynamics import check_limits
 from quad_plant.params import PLANT_SCHEMA, limits_from_params, plant_from_params
 
 
@@ -113,11 +106,7 @@ class PlantNode(QuadNode):
         disturbance = self.plant.disturbance.evaluate(t) if self.plant.disturbance is not None else (0.0,) * 6
         self._disturbance_msg = messages.disturbance_msg(ns, disturbance, out=self._disturbance_msg)
         self.publish(self.pub_disturbance, self._disturbance_msg)
-        p = self.plant.params
-        d = derivatives(self.plant.coeffs, p.mass, p.gravity, self.plant.state, self.plant.applied_inputs,
-                        disturbance, self.plant.omega_r)
-        rot = rotation_matrix(s.phi, s.theta, s.psi)
-        specific_force = world_to_body(rot, d[3], d[4], d[5] + p.gravity)
+        specific_force = self.plant.specific_force(disturbance)
         self._imu_msg = messages.imu_msg(fields, specific_force, ns, out=self._imu_msg)
         self.publish(self.pub_imu, self._imu_msg)
 

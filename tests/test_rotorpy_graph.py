@@ -1,0 +1,44 @@
+"""The real graph over DDS with RotorPy's Multirotor as the plant (plant.dynamics: rotorpy): it completes,
+records every message, and its signal log equals the in-process oracle's on the same model bit for bit."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from quad_bringup import cli
+from quad_bringup.bag_signals import signal_log
+from quad_bringup.graph_config import load_run_config
+from quad_bringup.simulator import simulate
+from quad_common.shared_params import timing_from_params
+
+pytestmark = pytest.mark.graph
+DURATION = 0.4  # s: 200 ticks; the shipped rotorpy scenario (the paper's, flown by RotorPy)
+
+
+def test_rotorpy_graph_run_equals_the_oracle_bit_for_bit(tmp_path):
+    code = cli.main(["run", "--scenario", "rotorpy", "--duration", str(DURATION), "--runs-dir", str(tmp_path),
+                     "--run-id", "r", "--quiet"])
+    run_dir = tmp_path / "r"
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert code == 0 and metrics["exit_status"] == "completed", metrics.get("detail")
+    assert metrics["messages_lost"] == 0, metrics["messages"]
+    for topic, n in metrics["messages"].items():
+        assert n["published"] == n["recorded"] > 0, topic
+    params = yaml.safe_load((run_dir / "params.yaml").read_text())["plant"]["ros__parameters"]
+    assert params["dynamics"] == "rotorpy" and params["rotorpy"]["motor_time_constant_s"] == 0.005
+
+    config = load_run_config("rotorpy", [f"plant.duration_s={DURATION}"])
+    oracle = simulate(config)
+    assert oracle.status == "completed"
+    ticks = round(DURATION * 500)
+    recorded = signal_log(run_dir / "bag", timing_from_params(config.node("plant")), 0.25, ticks=ticks)
+    assert recorded["t"].size == oracle.log["t"].size == ticks
+    for name, values in oracle.log.items():
+        assert np.array_equal(recorded[name], values), (name, np.max(np.abs(recorded[name] - values)))
+    # The two models part within the run: the recording is RotorPy's, not the paper model's.
+    paper = simulate(load_run_config("paper", [f"plant.duration_s={DURATION}"])).log
+    assert not np.array_equal(paper["psi_dot"], recorded["psi_dot"])
