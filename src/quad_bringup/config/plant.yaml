@@ -15,8 +15,8 @@ plant:
       motor_time_constant_s: 0.005  # chosen: RotorPy's own value for its Hummingbird (the paper has no motor lag)
       aero: true                  # chosen: RotorPy's rotor drag and inflow on (k_d, k_z matched to model.drag_* at hover)
       integrator: RK45            # chosen: RotorPy's default solve_ivp method ...
-      rtol: 1.0e-3                #   ... and SciPy's default tolerances, which RotorPy keeps; one step per tick
-      atol: 1.0e-6                #   meets them (docs/plant-models.md: the metrics with 1e-10 differ by < 1e-6)
+      rtol: 1.0e-3                #   ... and SciPy's default tolerances, which RotorPy keeps: one RK45 step per
+      atol: 1.0e-6                #   tick meets them; tighter ones cost more and change little (docs/plant-models.md)
     # paper: "the initial condition of each of the quadrotor states is 0.001" (all 12 states)
     # order: x, y, z, vx, vy, vz, phi, theta, psi, phi_dot, theta_dot, psi_dot
     initial_state: [0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001]
