@@ -277,8 +277,8 @@ def test_the_scene_draws_the_recorded_pose_and_reference(live_run):
 
 
 def test_the_layouts_plots_read_numbers_from_the_bag(live_run):
-    """Each plotted path of the shipped layout evaluates to a number on a recorded message (topics that
-    exist in this tree; the rotor speeds come with issue 10)."""
+    """Each plotted path of the shipped layout evaluates to a number on a recorded message (the rotor
+    speeds included)."""
     from quad_bringup.bag import read_messages
 
     types = layout.topic_types()
@@ -286,8 +286,6 @@ def test_the_layouts_plots_read_numbers_from_the_bag(live_run):
     for panel in layout.layout()["configById"].values():
         for series in panel.get("paths", []):
             topic, _, path = series["value"].partition(".")
-            if topic in layout.PENDING_TOPICS:
-                continue
             value = last[topic]
             for step in path.split("."):
                 if step == "@rpy":

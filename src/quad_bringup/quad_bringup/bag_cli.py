@@ -17,6 +17,7 @@ so ``quad run`` does not pay for them.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -69,9 +70,13 @@ def _default_plot_dir(paths: list[str]) -> Path:
 
     if len(paths) > 1:
         return Path("plots-overlay")
+    from quad_bringup.run_files import in_process_run
+
     path = Path(paths[0])
     if path.suffix == ".npz":
         return path.with_name(f"{path.stem}_plots")
+    if in_process_run(path) is not None:
+        return path / "plots"
     ref = resolve_bag(path)
     if ref.run_dir is not None and ref.bag_dir is not None and ref.bag_dir.parent == ref.run_dir:
         return ref.run_dir / "plots"
@@ -123,21 +128,46 @@ def cmd_replay(args) -> int:
                           remap=args.remap, start_offset_s=args.start_offset, start_paused=args.start_paused,
                           clock_hz=args.clock, wait_for_subscribers=args.wait_for_subscribers,
                           keyboard=not args.disable_keyboard_controls)
+    from quad_bringup.dds import (
+        DomainUnavailable,
+        applied_environment,
+        graph_environment,
+        held_by_run,
+        lease_domain_id,
+    )
+
     try:
         live = settings_from_args(args, hold=False)  # --live: the port is checked before anything starts
         player = Player(load_recording(args.path), options, log=lambda text: print(text, file=sys.stderr, flush=True))
-        if args.domain_id is not None:
-            from quad_bringup.dds import applied_environment, graph_environment
-
-            with applied_environment(graph_environment(args.domain_id)), serving(live):
-                report = player.run()
-        else:
-            with serving(live):
-                report = player.run()
-    except (BagError, ValueError) as err:
+        # The domain's lease, for the whole replay: a live run holds its domain's, so a replay into it is
+        # refused (it would mix recorded commands into the run's graph), and no run starts into the replay's.
+        # A domain another tool holds (a test that leased it for the nodes it replays to) is played into.
+        domain = args.domain_id if args.domain_id is not None else _environment_domain()
+        with contextlib.ExitStack() as stack:
+            try:
+                stack.enter_context(lease_domain_id(domain, purpose="quad replay"))
+            except DomainUnavailable:
+                if held_by_run(domain):
+                    raise
+            if args.domain_id is not None:
+                stack.enter_context(applied_environment(graph_environment(args.domain_id)))
+            stack.enter_context(serving(live))
+            report = player.run()
+    except (BagError, ValueError, DomainUnavailable) as err:
         return _fail(err)
     print(format_report(report))
     return 0 if not report.interrupted and report.acknowledged else 3
+
+
+def _environment_domain() -> int:
+    """The DDS domain rcl will use: ROS_DOMAIN_ID, or 0."""
+    import os
+
+    text = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    try:
+        return int(text) if text else 0
+    except ValueError:
+        raise ValueError(f"ROS_DOMAIN_ID={text!r} is not a domain number") from None
 
 
 def add_commands(subparsers) -> None:

@@ -54,6 +54,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import shutil
 import struct
 import zlib
@@ -65,7 +66,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from quad_bringup.run_files import read_json
+from quad_bringup.run_files import SIGNALS_FILE, in_process_run, read_json
+from quad_common.params import yaml_error_text
 from quad_common.topics import BY_NAME
 
 
@@ -496,7 +498,7 @@ def _load_metadata(bag_dir: Path) -> dict:
     except OSError as err:
         raise BagError(f"cannot read {path}: {err.strerror}") from None
     except yaml.YAMLError as err:
-        raise BagError(f"{path} is not valid YAML: {err}") from None
+        raise BagError(f"{path} is not valid YAML: {yaml_error_text(err)}") from None
     info = data.get("rosbag2_bagfile_information") if isinstance(data, dict) else None
     if not isinstance(info, dict):
         raise BagError(f"{path} is not rosbag2 metadata (no rosbag2_bagfile_information mapping)")
@@ -636,11 +638,30 @@ def _published_counts(run_dir: Path | None) -> dict[str, int] | None:
 
 # -- Info ----------------------------------------------------------------------------------------------
 
-def parse_qos_text(text: str | None):
+def parse_qos_text(text):
+    """Offered QoS profiles as recorded: YAML text (an MCAP channel's, and metadata.yaml's before version 9)
+    or, from version 9 on in metadata.yaml, the list itself. None when absent or unreadable."""
+    if isinstance(text, list):
+        return text
     try:
         return yaml.safe_load(text) if text else None
     except yaml.YAMLError:
         return None
+
+
+def in_process_info(run_dir: Path) -> dict:
+    """bag_info's answer for an in-process run: no bag, its signal log and the run."""
+    signals = run_dir / SIGNALS_FILE
+    run = _run_info(BagRef(run_dir, None, (), None, run_dir))
+    try:
+        with np.load(signals, allow_pickle=False) as data:
+            t = np.asarray(data["t"]) if "t" in data.files else np.zeros(0)
+    except (OSError, ValueError):
+        t = None
+    return {"path": str(run_dir), "bag": False, "signals": signals.name if signals.is_file() else None,
+            "ticks": None if t is None else int(t.size),
+            "duration_s": float(t[-1] - t[0]) if t is not None and t.size > 1 else None, "run": run,
+            "warnings": [] if t is not None else [f"{signals} is missing or unreadable"]}
 
 
 def bag_info(path: str | Path) -> dict:
@@ -653,6 +674,9 @@ def bag_info(path: str | Path) -> dict:
     run_dir, scenario, scheme, exit_status, detail, ticks, end_time_s, messages_lost, real_time_factor,
     rmse, observer_rmse, control_rms).
     """
+    run_dir = in_process_run(path)
+    if run_dir is not None:
+        return in_process_info(run_dir)
     ref = resolve_bag(path)
     summaries = [read_summary(p) for p in ref.mcap_files]
     warnings: list[str] = []
@@ -785,6 +809,18 @@ def _fmt(value, spec=".4g") -> str:
 def format_info(info: Mapping) -> str:
     """``ros2 bag info``'s layout, times in simulation seconds (and nanoseconds), then the run."""
     label = 19
+    if info.get("bag") is False:  # an in-process run
+        lines = [f"{'In-process run:':<{label}}no bag; the signal log is {info.get('signals') or 'missing'}",
+                 f"{'Signal log:':<{label}}{info.get('ticks')} ticks, {_fmt(info.get('duration_s'), '.3f')} s"]
+    else:
+        lines = _bag_lines(info, label)
+    lines += _run_lines(info.get("run"), label)
+    for w in info.get("warnings") or []:
+        lines.append(f"{'Warning:':<{label}}{w}")
+    return "\n".join(lines)
+
+
+def _bag_lines(info: Mapping, label: int) -> list[str]:
     lines = [
         f"{'Files:':<{label}}" + ("\n" + " " * label).join(f["path"] for f in info["files"]),
         f"{'Bag size:':<{label}}{format_size(info['size_bytes'])}",
@@ -799,7 +835,11 @@ def format_info(info: Mapping) -> str:
               f"Serialization Format: {t['serialization_format']}" for t in info["topics"]]
     lines.append(f"{'Topic information:':<{label}}" + ("\n" + " " * label).join(topics))
     lines.append(f"{'Service:':<{label}}0")
-    run = info.get("run")
+    return lines
+
+
+def _run_lines(run: Mapping | None, label: int) -> list[str]:
+    lines = []
     if run:
         lines.append(f"{'Run:':<{label}}{run['run_dir']}")
         lines.append(f"{'Scenario:':<{label}}{run.get('scenario') or 'unknown'}")
@@ -807,8 +847,9 @@ def format_info(info: Mapping) -> str:
             lines.append(f"{'Scheme:':<{label}}{run['scheme']}")
         if run.get("exit_status"):
             status = run["exit_status"] + (f" ({run['detail']})" if run.get("detail") else "")
-            extra = [f"t_end {_fmt(run.get('end_time_s'), '.3f')} s", f"ticks {run.get('ticks')}",
-                     f"messages lost {run.get('messages_lost')}"]
+            extra = [f"t_end {_fmt(run.get('end_time_s'), '.3f')} s", f"ticks {run.get('ticks')}"]
+            if run.get("mode") != "in-process":
+                extra.append(f"messages lost {run.get('messages_lost')}")
             if run.get("real_time_factor"):
                 extra.append(f"real-time factor {run['real_time_factor']:.2f}")
             lines.append(f"{'Exit status:':<{label}}{status}; " + ", ".join(extra))
@@ -824,9 +865,7 @@ def format_info(info: Mapping) -> str:
                          + ", ".join(f"{u} {_fmt(v)}" for u, v in run["control_rms"].items()))
         if run.get("note"):
             lines.append(f"{'Note:':<{label}}{run['note']}")
-    for w in info.get("warnings") or []:
-        lines.append(f"{'Warning:':<{label}}{w}")
-    return "\n".join(lines)
+    return lines
 
 
 # -- Reading messages --------------------------------------------------------------------------------
@@ -1266,9 +1305,7 @@ def recover(bag_or_mcap: str | Path, output: str | Path | None = None) -> dict:
     Raises:
         BagError: not an MCAP file, an existing output, nothing recoverable, an unknown message type.
     """
-    from rosbags.rosbag2 import StoragePlugin, Writer
-
-    from quad_bringup.bag import BAG_VERSION, _typestore
+    from quad_bringup.bag import _typestore, close_bag_writer, open_bag_writer
 
     src = Path(bag_or_mcap)
     mcap_path, bag_dir = _recover_input(src)
@@ -1284,8 +1321,7 @@ def recover(bag_or_mcap: str | Path, output: str | Path | None = None) -> dict:
     by_key: dict[tuple, Any] = {}
     counts: dict[str, int] = {}
     times: list[int] = [2**63 - 1, -1]
-    writer = Writer(target, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
-    writer.open()
+    writer = open_bag_writer(target)
     finished = False
     try:
         def on_channel(channel: McapChannel) -> None:
@@ -1312,8 +1348,9 @@ def recover(bag_or_mcap: str | Path, output: str | Path | None = None) -> dict:
         if total == 0:
             raise BagError(f"{mcap_path}: nothing to recover: no complete chunk with messages "
                            f"({scan.size} bytes; the writer died before its first flush?)")
-        writer.set_custom_data("recovered_from", str(mcap_path.resolve()))
-        writer.close()
+        # Relative to the new bag, so the pair can move together (no machine path in the metadata).
+        writer.set_custom_data("recovered_from", os.path.relpath(mcap_path.resolve(), target.resolve()))
+        close_bag_writer(writer)
         finished = True
     finally:
         if not finished:

@@ -6,7 +6,8 @@ Nothing of the cascade is re-implemented here; this module only
 
 1. draws the members' randomised values (:class:`BatchSpec` -> :class:`MemberDraws`),
 2. builds the batch plant from them (true parameters, disturbance, initial state),
-3. adds sensor noise to what the controllers measure (``Cascade(measurement_noise=...)``), and
+3. adds sensor noise to what the controllers measure (``Cascade(noise=...)``: the plant node's model,
+   quad_plant.sensor_noise), and
 4. steps the cascade, checks the limits every tick, and keeps running sums of the tracking errors so that
    memory stays O(B) whatever the duration (no per-tick log is kept).
 
@@ -19,15 +20,20 @@ the configured scenario exactly):
 * mass and inertia (Ix, Iy, Iz together): the plant's configured ``uncertainty.*_scale`` x a scale drawn
   per member; the controllers keep the nominal model, so this is parameter mismatch;
 * initial state: offsets added to the configured x, y, z (one draw per axis) and phi, theta, psi;
-* sensor noise: zero-mean Gaussian, standard deviations per channel group (position m, velocity m/s,
-  angle rad, rate rad/s), added to the measurement the controllers see at every tick; the plant state,
-  the limit checks and the tracking errors use the true state.
+* sensor noise: zero-mean Gaussian, standard deviations per channel group of the odometry (position m,
+  body velocity m/s, attitude rad, body rates rad/s), added to the odometry the controllers see at every
+  tick by the plant node's model (quad_plant.sensor_noise); the plant state, the limit checks and the
+  tracking errors use the true state. With no noise in the spec, the configured ``plant.noise.*`` applies.
 
 Tracking errors are those of :func:`quad_bringup.metrics.compute_metrics` (x, y, z against the
 reference the controllers were given, phi, theta against the filtered desired angles, psi wrapped),
 sampled at the ticks t_k >= ``settle_s`` with the true state at t_k, as the single-run log does. RMSE and
 max |e| come from running sums over those ticks. The observer error (d_hat - D on phi, theta, psi) is
 accumulated the same way.
+
+Tracking: a member that reaches the end but whose error left a bound of ``graph.tracking.*`` after the
+settling window ends ``tracking_lost`` (quad_bringup.metrics.tracking_exceeded, tick by tick; the axis
+and time of the first excursion are kept); its error statistics are kept too.
 
 Failures: after every tick the plant state is checked against the configured limits
 (:func:`quad_plant.dynamics.check_limits`); a member's first broken limit names its status (one of
@@ -41,8 +47,9 @@ them by design. The loop stops early once every member has failed.
 
 Reproducibility: ``simulate_batch(config, spec, size, seed)`` is a deterministic function of its
 arguments (same NumPy build and machine: identical results, bit for bit). Member m draws its values from
-``SeedSequence(seed, spawn_key=(m, 0))`` and its sensor noise from ``SeedSequence(seed, spawn_key=(m, 1))``,
-so a member's draws do not depend on the batch size or on the other members: ``simulate_batch(...,
+``SeedSequence(seed, spawn_key=(m, 0))``, and its sensor noise is the counter-based noise of (seed, m, tick,
+channel) (quad_plant.sensor_noise), so a member's draws do not depend on the batch size or on the other
+members: ``simulate_batch(...,
 size=1, first_member=m)`` re-runs member m of any batch of the same (config, spec, seed) alone (equal up
 to round-off: NumPy may evaluate a few transcendental functions through a different SIMD path for another
 array length). Each member always draws every randomised value (fixed layout), so changing one range
@@ -60,12 +67,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quad_bringup.graph_config import RunConfig
-from quad_bringup.metrics import SIGNALS, TRACKED_AXES
-from quad_bringup.simulator import COMPLETED, Cascade
-from quad_common.frames import VehicleState
+from quad_bringup.metrics import COMPLETED, SIGNALS, TRACKED_AXES, TRACKING_LOST, TrackingBounds, tracking_exceeded
+from quad_bringup.simulator import Cascade
 from quad_common.mathops import ARRAY
-from quad_plant.dynamics import PHI, PSI, STATE_SIZE, THETA, QuadrotorPlant, X, Y, Z, status_name
-from quad_plant.params import plant_from_params
+from quad_plant.dynamics import PHI, PSI, THETA, QuadrotorPlant, X, Y, Z, status_name
+from quad_plant.params import noise_from_params, plant_from_params
+from quad_plant.sensor_noise import SensorNoise
 
 AXES = tuple(TRACKED_AXES)  # x, y, z, phi, theta, psi
 OBSERVER_AXES = ("phi", "theta", "psi")
@@ -124,10 +131,15 @@ class BatchSpec:
         return cls(**values)
 
     @property
-    def noise_std(self) -> tuple[float, ...]:
-        """The 12 per-channel standard deviations, in state order."""
-        return ((self.noise_position_m,) * 3 + (self.noise_velocity_m_s,) * 3 + (self.noise_angle_rad,) * 3
-                + (self.noise_rate_rad_s,) * 3)
+    def has_noise(self) -> bool:
+        return any(v > 0.0 for v in (self.noise_position_m, self.noise_velocity_m_s, self.noise_angle_rad,
+                                     self.noise_rate_rad_s))
+
+    def sensor_noise(self, seed: int) -> SensorNoise:
+        """The odometry noise of this spec (every channel of a group with the group's std), keyed by ``seed``."""
+        return SensorNoise.from_groups(int(seed), position_std=[self.noise_position_m] * 3,
+                                       velocity_std=[self.noise_velocity_m_s] * 3,
+                                       attitude_std=[self.noise_angle_rad] * 3, rate_std=[self.noise_rate_rad_s] * 3)
 
 
 @dataclass(frozen=True)
@@ -158,7 +170,7 @@ _U_INERTIA = 19
 _U_POSITION = slice(20, 23)
 _U_ATTITUDE = slice(23, 26)
 _U_COUNT = 26
-_DRAW_STREAM, _NOISE_STREAM = 0, 1
+_DRAW_STREAM = 0
 
 
 def _member_rng(seed: int, member: int, stream: int) -> np.random.Generator:
@@ -215,37 +227,6 @@ def batch_plant(config: RunConfig, draws: MemberDraws, first_member: int = 0) ->
     return plant
 
 
-class MeasurementNoise:
-    """Gaussian sensor noise for ``Cascade(measurement_noise=...)``: ``(tick, state) -> noisy state``.
-
-    Member m's noise comes from its own generator, drawn in blocks of ``block`` ticks x 12 channels, so
-    it does not depend on the batch size (memory: 12 x block x B values)."""
-
-    def __init__(self, std, seed: int, first_member: int, size: int, block: int = 32):
-        self.std = np.asarray(std, dtype=float)
-        if self.std.shape != (STATE_SIZE,):
-            raise ValueError(f"std must have {STATE_SIZE} entries")
-        self.channels = [i for i in range(STATE_SIZE) if self.std[i] > 0.0]
-        self.block = int(block)
-        self._generators = [_member_rng(seed, first_member + m, _NOISE_STREAM) for m in range(size)]
-        self._buffer = None
-        self._block_index = None
-
-    def __call__(self, tick: int, state: VehicleState) -> VehicleState:
-        index, row = divmod(tick, self.block)
-        if index != self._block_index:
-            if self._block_index is not None and index != self._block_index + 1:
-                raise ValueError("MeasurementNoise must be called with consecutive ticks from 0")
-            # (block, 12, B): every member draws its next block of 12-channel samples.
-            self._buffer = np.stack([g.standard_normal((self.block, STATE_SIZE)) for g in self._generators], -1)
-            self._block_index = index
-        noise = self._buffer[row]
-        values = list(state)
-        for i in self.channels:
-            values[i] = values[i] + self.std[i] * noise[i]
-        return VehicleState(*values)
-
-
 @dataclass
 class BatchResult:
     """Per-member outcome of :func:`simulate_batch`. Arrays have one entry per member; error statistics
@@ -260,8 +241,9 @@ class BatchResult:
     ticks: int  # ticks stepped (fewer than planned when every member failed early)
     samples: int  # error samples per completed member (ticks with t_k >= settle_s)
     wall_time_s: float
-    status: np.ndarray  # (B,) str: "completed" or a LIMIT_STATUSES name
-    failure_time_s: np.ndarray  # (B,) time of the first broken limit, NaN when completed
+    status: np.ndarray  # (B,) str: "completed", "tracking_lost" or a LIMIT_STATUSES name
+    failure_time_s: np.ndarray  # (B,) time of the first broken limit or lost axis, NaN when completed
+    lost_axis: np.ndarray  # (B,) str: the axis a tracking_lost member lost first ("" otherwise)
     rmse: dict[str, np.ndarray] = field(default_factory=dict)  # axis -> (B,)
     max_abs: dict[str, np.ndarray] = field(default_factory=dict)  # axis -> (B,)
     observer_rmse: dict[str, np.ndarray] = field(default_factory=dict)  # phi/theta/psi -> (B,)
@@ -273,7 +255,17 @@ class BatchResult:
 
     @property
     def completed(self) -> np.ndarray:
+        """Members that reached the end and tracked (the verdict of quad_bringup.metrics)."""
         return self.status == COMPLETED
+
+    @property
+    def flown(self) -> np.ndarray:
+        """Members that reached the end, tracked or not: the error statistics cover these."""
+        return (self.status == COMPLETED) | (self.status == TRACKING_LOST)
+
+    @property
+    def n_flown(self) -> int:
+        return int(np.count_nonzero(self.flown))
 
     @property
     def n_completed(self) -> int:
@@ -306,10 +298,10 @@ class BatchResult:
         }
 
     def summary(self) -> dict:
-        """Statistics over the completed members: per axis mean, median, 95th percentile and max of the
-        RMSE, and max of max |e|."""
-        ok = self.completed
-        out = {"size": self.size, "completed": self.n_completed, "failed": self.n_failed,
+        """Statistics over the members that reached the end (tracked or not): per axis mean, median, 95th
+        percentile and max of the RMSE, and max of max |e|."""
+        ok = self.flown
+        out = {"size": self.size, "completed": self.n_completed, "flown": self.n_flown, "failed": self.n_failed,
                "success_rate": self.success_rate, "failures": self.failure_counts(), "tracking": {}}
         for a in AXES:
             r, mx = self.rmse[a][ok], self.max_abs[a][ok]
@@ -322,7 +314,7 @@ class BatchResult:
 
     def summary_table(self) -> str:
         s = self.summary()
-        lines = [f"{s['completed']}/{s['size']} completed ({100.0 * s['success_rate']:.1f} %)"
+        lines = [f"{s['completed']}/{s['size']} completed and tracked ({100.0 * s['success_rate']:.1f} %)"
                  + (f"; failures: {s['failures']}" if s["failures"] else ""),
                  f"{'axis':<6} {'RMSE mean':>10} {'median':>10} {'p95':>10} {'max':>10} {'max|e|':>10}"]
         for a, m in s["tracking"].items():
@@ -339,21 +331,26 @@ _TRUE_D = tuple(_SIG[f"d_{a}"] for a in OBSERVER_AXES)
 
 
 def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int = 1, seed: int = 0, *,
-                   first_member: int = 0, duration: float | None = None, settle_s: float = 2.0,
+                   first_member: int = 0, duration: float | None = None, settle_s: float | None = None,
                    draws: MemberDraws | None = None) -> BatchResult:
     """Fly members ``first_member .. first_member + size - 1`` of (config, spec, seed) as one batch.
 
-    ``duration`` defaults to the plant's ``duration_s``; ``settle_s`` is the settling window of
-    :func:`quad_bringup.metrics.compute_metrics`. ``draws`` replaces the drawn values (then ``size`` is
-    taken from it); the sensor noise still comes from (spec, seed)."""
+    ``duration`` defaults to the plant's ``duration_s``; ``settle_s`` (default ``graph.tracking.settle_s``)
+    is the settling window of :func:`quad_bringup.metrics.compute_metrics` and of the tracking verdict,
+    whose bounds are the configured ``graph.tracking.*``. ``draws`` replaces the drawn values (then ``size``
+    is taken from it); the sensor noise still comes from (spec, seed) (members first_member, ...)."""
     spec = BatchSpec() if spec is None else spec
+    bounds = TrackingBounds.from_params(config.node("plant"))
+    if settle_s is not None:
+        bounds = TrackingBounds(settle_s, bounds.max_error)
+    settle_s = bounds.settle_s
     if draws is None:
         draws = draw_members(config, spec, size, seed, first_member)
     size = draws.size
     plant = batch_plant(config, draws, first_member)
-    noise = (MeasurementNoise(spec.noise_std, seed, first_member, size)
-             if any(v > 0.0 for v in spec.noise_std) else None)
-    cascade = Cascade(config, ops=ARRAY, plant=plant, message_roundtrip=False, measurement_noise=noise)
+    noise = spec.sensor_noise(seed) if spec.has_noise else noise_from_params(config.node("plant"))
+    cascade = Cascade(config, ops=ARRAY, plant=plant, message_roundtrip=False, noise=noise,
+                      noise_member=np.arange(first_member, first_member + size, dtype=np.uint64))
     timing = cascade.timing
     duration = config.node("plant")["duration_s"] if duration is None else duration
     ticks = int(round(duration * timing.inner_rate_hz))
@@ -365,6 +362,8 @@ def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int =
     codes = np.zeros(size, dtype=np.int8)
     failure_time = np.full(size, math.nan)
     alive = np.ones(size, dtype=bool)
+    lost_axis = np.full(size, -1, dtype=np.int8)  # index into AXES of the first axis beyond its bound
+    lost_time = np.full(size, math.nan)
     samples = 0
     two_pi = 2.0 * math.pi
     start = time.perf_counter()
@@ -381,6 +380,11 @@ def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int =
                 obs_sum_sq += d * d
                 np.maximum(obs_max, np.abs(d), out=obs_max)
                 samples += 1
+                exceeded = np.stack(tracking_exceeded(signals[0], e, bounds))  # (6, B)
+                newly_lost = (lost_axis < 0) & exceeded.any(axis=0)
+                if newly_lost.any():
+                    lost_axis[newly_lost] = np.argmax(exceeded[:, newly_lost], axis=0)
+                    lost_time[newly_lost] = signals[0]
             status = cascade.check()
             new = alive & (status != 0)
             if new.any():
@@ -391,7 +395,11 @@ def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int =
                     break
     wall = time.perf_counter() - start
 
-    status_names = np.array([COMPLETED if c == 0 else status_name(c) for c in codes])
+    status_names = np.array([(COMPLETED if axis < 0 else TRACKING_LOST) if c == 0 else status_name(c)
+                             for c, axis in zip(codes, lost_axis)])
+    lost = status_names == TRACKING_LOST
+    failure_time[lost] = lost_time[lost]
+    axes = np.array([AXES[a] if flag else "" for a, flag in zip(lost_axis, lost)])
     def finish(values):  # (n, B) statistics; NaN for failed members and when nothing was sampled
         out = values if samples else np.full_like(values, math.nan)
         out[:, ~alive] = math.nan
@@ -404,7 +412,7 @@ def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int =
     return BatchResult(
         spec=spec, seed=int(seed), first_member=int(first_member), draws=draws, duration_s=float(duration),
         settle_s=float(settle_s), ticks=cascade.tick, samples=samples, wall_time_s=wall,
-        status=status_names, failure_time_s=failure_time,
+        status=status_names, failure_time_s=failure_time, lost_axis=axes,
         rmse={a: rmse[i] for i, a in enumerate(AXES)},
         max_abs={a: peak[i] for i, a in enumerate(AXES)},
         observer_rmse={a: obs_rmse[i] for i, a in enumerate(OBSERVER_AXES)},

@@ -40,6 +40,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from quad_bringup.recorder_node import Recorder, RecorderError, SpinUntilStopped, _drain, _StopRequest
 from quad_common.node_support import EXIT_OK, EXIT_PARAMETERS
+from quad_common.param_services import ParameterServer
 from quad_common.params import ParameterError
 
 # The graph's nodes as "module:class", in the order the bring-up starts their processes.
@@ -70,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, stop)
     from rclpy.experimental import EventsExecutor
 
-    recorder = bridge = None
+    recorder = bridge = server = None
     nodes: list = []
     code = EXIT_OK
     error = None
@@ -88,6 +89,9 @@ def main(argv: list[str] | None = None) -> int:
             except ParameterError as err:
                 print(f"container: {cls.__name__}: parameter error: {err}", file=sys.stderr, flush=True)
                 return EXIT_PARAMETERS
+        server = ParameterServer()  # every node's parameter services, on a thread of their own
+        for node in nodes:
+            server.serve(node)
         if live:
             from quad_viz.bridge import LiveBridge
 
@@ -128,7 +132,10 @@ def main(argv: list[str] | None = None) -> int:
                 code = code or node.exit_code
             node.write_summary()
     finally:
+        if server is not None:
+            server.stop()
         if recorder is not None:
+            recorder.stop_reason = stop.reason
             summary = recorder.finish(error)
             recorder.get_logger().info(f"wrote {summary['total']} messages: {summary['counts']}")
             if not summary["clean"]:

@@ -7,6 +7,7 @@ the environment's ROS_DOMAIN_ID is used. A refused ``set`` prints the node's rea
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import sys
@@ -14,16 +15,28 @@ from pathlib import Path
 
 import yaml
 
-TIMEOUT_S = 10.0
+from quad_bringup.errors import QuadError
+from quad_common.params import load_yaml, yaml_error_text
+
+TIMEOUT_S = 20.0  # discovery of a node's services took over 10 s on this loaded machine
 
 
-class ToolError(RuntimeError):
+class ToolError(QuadError):
     pass
 
 
+def _alive(pid) -> bool:
+    try:
+        os.kill(int(pid), 0)
+    except (OSError, TypeError, ValueError):
+        return False
+    return True
+
+
 def join_run_domain(run_dir: str | None) -> None:
-    """Put this process in the DDS domain (and transport profile) of the running graph of ``run_dir``
-    (its run.json), so the rclpy context it creates next sees that graph's nodes. None: stay as is."""
+    """Put this process in the DDS domain, transport profile and partition of the running graph of
+    ``run_dir`` (its run.json), so the rclpy context it creates next sees that graph's nodes. None: stay
+    as is. Raises ToolError when the run is not (or no longer) going."""
     from quad_bringup.dds import graph_environment
 
     if run_dir is None:
@@ -33,9 +46,14 @@ def join_run_domain(run_dir: str | None) -> None:
         info = json.loads(info_path.read_text())
     except (OSError, ValueError) as err:
         raise ToolError(f"{info_path}: cannot read the run's domain ({err}); is the run still going?") from None
+    if not isinstance(info, dict) or not isinstance(info.get("domain_id"), int):
+        raise ToolError(f"{info_path} does not say which DDS domain the run uses")
     if info.get("finished"):
         raise ToolError(f"run {run_dir} has finished: its nodes are gone")
-    os.environ.update({k: v for k, v in graph_environment(info["domain_id"], info.get("network", False)).items()})
+    if "launcher_pid" in info and not _alive(info["launcher_pid"]):
+        raise ToolError(f"run {run_dir} is not going: its quad run (pid {info['launcher_pid']}) is gone")
+    profile = Path(run_dir) / info["profile"] if info.get("profile") else None
+    os.environ.update(graph_environment(info["domain_id"], info.get("network", False), profile=profile))
 
 
 def _value_text(value) -> str:
@@ -46,7 +64,9 @@ def _value_text(value) -> str:
              ParameterType.PARAMETER_DOUBLE_ARRAY: "double_array_value",
              ParameterType.PARAMETER_STRING_ARRAY: "string_array_value",
              ParameterType.PARAMETER_INTEGER_ARRAY: "integer_array_value",
-             ParameterType.PARAMETER_BOOL_ARRAY: "bool_array_value"}
+             ParameterType.PARAMETER_BOOL_ARRAY: "bool_array_value",
+             # an empty list (rclpy can type one only as bytes: quad_common.node_support._redeclare_empty)
+             ParameterType.PARAMETER_BYTE_ARRAY: "byte_array_value"}
     if value.type == ParameterType.PARAMETER_NOT_SET:
         return "(not set)"
     v = getattr(value, kinds[value.type])
@@ -68,12 +88,15 @@ def run(args) -> int:
     import rclpy
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
+    from rclpy.qos import qos_profile_parameters
 
     join_run_domain(args.run)
-    rclpy.init(args=None)
+    rclpy.init(args=[])  # not sys.argv: rcl would read a value such as a:=b as a remap rule
     node = rclpy.create_node("quad_param_tool")
     try:
-        client = AsyncParameterClient(node, args.node)
+        # The parameter profile (depth 1000), not the services' default (10), for the answers too: a reply that
+        # arrives while ten others wait is otherwise dropped, and the request is never answered.
+        client = AsyncParameterClient(node, args.node, qos_profile=qos_profile_parameters)
         if not client.wait_for_services(timeout_sec=TIMEOUT_S):
             raise ToolError(f"node {args.node!r} does not answer (no parameter services within {TIMEOUT_S} s)")
 
@@ -83,12 +106,20 @@ def run(args) -> int:
                 raise ToolError(f"node {args.node!r} did not reply within {TIMEOUT_S} s")
             return future.result()
 
+        declared = set(call(client.list_parameters()).result.names)
         if args.action == "list":
-            names = sorted(call(client.list_parameters()).result.names)
-            print("\n".join(names))
+            print("\n".join(sorted(declared)))
             return 0
+        wanted = args.names if args.action in ("get", "describe") else [args.name]
+        unknown = [n for n in wanted if n not in declared]
+        if unknown:  # the services answer nothing at all when one name is unknown: say which
+            print(f"quad param: node {args.node!r} has no parameter {', '.join(repr(n) for n in unknown)} "
+                  f"(quad param list {args.node} shows them all)", file=sys.stderr)
+            return 1
         if args.action == "get":
             values = call(client.get_parameters(args.names)).values
+            if len(values) != len(args.names):
+                raise ToolError(f"node {args.node!r} answered {len(values)} values for {len(args.names)} names")
             for name, value in zip(args.names, values):
                 print(f"{name}: {_value_text(value)}")
             return 0 if all(v.type != 0 for v in values) else 1
@@ -99,13 +130,11 @@ def run(args) -> int:
             return 0
         # set
         try:
-            value = yaml.safe_load(args.value)
+            value = load_yaml(args.value)
         except yaml.YAMLError as err:
-            raise ToolError(f"value {args.value!r} is not valid YAML: {err}") from None
+            raise ToolError(f"value {args.value!r} is not valid YAML: {yaml_error_text(err)}") from None
         types = call(client.get_parameter_types([args.name])).types
-        if not types or types[0] == 0:
-            raise ToolError(f"node {args.node!r} has no parameter {args.name!r}")
-        value = _coerce(value, types[0])
+        value = _coerce(value, types[0] if types else 0)
         try:
             parameter = Parameter(args.name, value=value)
         except (TypeError, ValueError) as err:
@@ -123,18 +152,17 @@ def run(args) -> int:
 
 def add_commands(subparsers) -> None:
     p = subparsers.add_parser("param", help="list, get, set or describe parameters of a running node")
-    p.add_argument("--run", default=None, help="the run directory whose graph to talk to (default: ROS_DOMAIN_ID)")
+    run_help = "the run directory whose graph to talk to (default: ROS_DOMAIN_ID)"
+    p.add_argument("--run", default=None, help=run_help)
     actions = p.add_subparsers(dest="action", required=True)
-    for name in ("list",):
-        actions.add_parser(name).add_argument("node")
-    for name in ("get", "describe"):
-        a = actions.add_parser(name)
+    parsers = {name: actions.add_parser(name) for name in ("list", "get", "describe", "set")}
+    for a in parsers.values():
+        a.add_argument("--run", default=argparse.SUPPRESS, help=run_help)  # before or after the action
         a.add_argument("node")
-        a.add_argument("names", nargs="+")
-    s = actions.add_parser("set")
-    s.add_argument("node")
-    s.add_argument("name")
-    s.add_argument("value", help="parsed as YAML: 2.5, true, [1, 2, 3], bsmc")
+    for name in ("get", "describe"):
+        parsers[name].add_argument("names", nargs="+")
+    parsers["set"].add_argument("name")
+    parsers["set"].add_argument("value", help="parsed as YAML: 2.5, 1e-3, true, [1, 2, 3], bsmc")
     p.set_defaults(handler=_handle)
 
 

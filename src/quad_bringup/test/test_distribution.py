@@ -97,6 +97,32 @@ def test_drawn_values_lie_in_their_ranges_and_the_rest_keeps_the_scenario(dist):
         assert state[3:8] == base["initial_state"][3:8] and state[9:] == base["initial_state"][9:]
 
 
+def test_sensor_noise_is_drawn_per_channel_with_one_fresh_seed(tmp_path):
+    noisy = load_distribution(_write(tmp_path, DIST.replace("inertia_scale: 1.1", """inertia_scale: 1.1
+  sensor_noise:
+    position_m: [0.0, 0.01]
+    rate_rad_s: {psi: [0.001, 0.002]}
+    imu_specific_force_m_s2: 0.05""")))
+    seeds = set()
+    for m in range(20):
+        config = noisy.member_config(m)  # validated by the plant's schema
+        plant = config.node("plant")
+        assert all(0.0 <= s <= 0.01 for s in plant["noise.odometry.position_std_m"])
+        rate = plant["noise.odometry.rate_std_rad_s"]
+        assert rate[:2] == [0.0, 0.0] and 0.001 <= rate[2] <= 0.002
+        assert plant["noise.imu.linear_acceleration_std_m_s2"] == [0.05, 0.05, 0.05]
+        seeds.add(plant["noise.seed"])
+    assert len(seeds) == 20  # a realisation per member
+    # the seed is keyed by its own name: dropping one noise key leaves it (and every other draw) unchanged
+    fewer = load_distribution(_write(tmp_path, DIST.replace("inertia_scale: 1.1", """inertia_scale: 1.1
+  sensor_noise:
+    position_m: [0.0, 0.01]""")))
+    for m in range(5):
+        a, b = noisy.member_values(m)["plant"], fewer.member_values(m)["plant"]
+        assert a["noise.seed"] == b["noise.seed"]
+        assert a["noise.odometry.position_std_m"] == b["noise.odometry.position_std_m"]
+
+
 def test_trajectories_are_drawn_by_weight_with_their_ranges(dist):
     counts = Counter(dist.trajectory_of(m).name for m in range(3000))
     assert abs(counts["figure8"] / 3000 - 0.5) < 0.03 and abs(counts["paper"] / 3000 - 0.25) < 0.03
@@ -143,11 +169,11 @@ def test_quad_distribution_and_quad_run_with_a_member(dist_file, tmp_path, capsy
      "known here: amplitude, frequency_rad_s, phase_rad"),
     (("amplitude: [1.0, 3.0]", "amplitude: {w: [1.0, 3.0]}"), "distribution.disturbance.amplitude.w", "unknown axis"),
     (("mass_scale: [0.8, 1.2]", "mass_scale: [0.0, 1.2]"), "distribution.mass_scale",
-     "0.0 is refused by plant.uncertainty.mass_scale: must be float in (0.0, 10.0]"),
+     "0.0 is refused by plant.uncertainty.mass_scale: must be float in [1e-12, 10.0]"),
     (("mass_scale: [0.8, 1.2]", "mass_scale: [0.8, .nan]"), "distribution.mass_scale", "must be finite"),
     (("mass_scale: [0.8, 1.2]", "mass_scale: [0.8, 1.2, 1.3]"), "distribution.mass_scale", "must be a range"),
-    (("mass_scale: [0.8, 1.2]", "sensor_noise: {position_m: [0.0, 0.01]}"), "distribution.sensor_noise.position_m",
-     "pending: the plant has no sensor-noise parameters yet"),
+    (("mass_scale: [0.8, 1.2]", "sensor_noise: {position_m: {x: [0.0, 20.0]}}"),
+     "distribution.sensor_noise.position_m.x", "is refused by plant.noise.odometry.position_std_m"),
     (("seed: 3", "seed: -1"), "distribution.seed", "must be an integer"),
     (("scenario: paper", "scenario: nowhere"), "distribution.scenario", "unknown scenario 'nowhere'"),
     (("weight: 2", "weight: 0"), "distribution.trajectories[1].weight", "must be a number > 0"),
@@ -189,8 +215,7 @@ def test_the_table_maps_every_key_to_a_plant_parameter_or_says_why_not():
     from quad_bringup.graph_config import NODE_BY_NAME
 
     for row in TABLE:
-        if row.pending:
-            assert row.param is None and "actuators" in row.pending
-        else:
-            assert row.param in NODE_BY_NAME[row.node].full_schema.names
-            assert len(row.axes) == len(row.elements)
+        assert row.param in NODE_BY_NAME[row.node].full_schema.names
+        assert len(row.axes) == len(row.elements)
+        if row.reseed:
+            assert row.reseed in NODE_BY_NAME[row.node].full_schema.names

@@ -16,12 +16,15 @@ Vehicle (:func:`vehicle_params`; ``params`` is the TRUE vehicle, the nominal one
   (0, -l, 0), 2 at (l, 0, 0), 3 at (0, l, 0), 4 at (-l, 0, 0), drag-torque directions (+1, -1, +1, -1).
   RotorPy's allocation then equals eq 7: l u2 = l Kp (w3^2 - w1^2), l u3 = l Kp (w4^2 - w2^2),
   u4 = Cd (w1^2 - w2^2 + w3^2 - w4^2);
-* rotor speeds clipped to [0, rotor_speed_max] (RotorPy clips the commanded speeds; the paper plant clips
-  w_i^2 to [0, max^2]: the same set);
-* motors: RotorPy's first-order lag w_i' = (c_i - w_i) / tau_m with tau_m = ``motor_time_constant``; 0 means
-  instantaneous rotors, which RotorPy cannot take as tau_m (it divides by it): the rotor speeds are then set
-  to the clipped commanded ones at the start of every step and tau_m = inf (their derivative is 0). The
-  rotors start at the true vehicle's hover speed sqrt(m g / (4 Kp));
+* rotor speeds clipped to [0, model.rotor_speed_max] (``params.rotor_speed_max``; RotorPy clips the
+  commanded speeds, the paper plant clips w_i^2 to [0, max^2]: the same set);
+* motors: RotorPy's first-order lag w_i' = (c_i - w_i) / tau_m with tau_m = ``motor_time_constant``
+  (``plant.rotor.time_constant_s``: the paper plant's lag is the same equation, which it solves exactly
+  while RotorPy integrates it with the rigid body, to the integrator's tolerance); 0 means instantaneous
+  rotors, which RotorPy cannot take as tau_m (it divides by it): the rotor speeds are then set to the
+  clipped commanded ones at the start of every step and tau_m = inf (their derivative is 0), and they start
+  at 0 (no command applied yet), like the paper plant's. Lagging rotors start at the true vehicle's hover
+  speed sqrt(m g / (4 Kp)), like the paper plant's;
 * drag, with ``aero`` on: RotorPy's rotor drag H_i = -w_i diag(k_d, k_d, k_z) v_i (v_i the air velocity of
   hub i in the body frame, the body's velocity plus omega x r_i). k_d = K_ax / (4 w_h) and k_z =
   K_az / (4 w_h), with w_h the hover speed, so that at hover the four rotors drag the body by -K_a v like
@@ -99,7 +102,7 @@ def rotor_positions(arm_length: float) -> dict[str, np.ndarray]:
             "r3": np.array([0.0, l, 0.0]), "r4": np.array([-l, 0.0, 0.0])}
 
 
-def vehicle_params(params: QuadrotorParams, rotor_speed_max: float, motor_time_constant: float) -> dict:
+def vehicle_params(params: QuadrotorParams, motor_time_constant: float) -> dict:
     """RotorPy's ``quad_params`` dictionary of the vehicle ``params`` (see the module docstring)."""
     if params.drag_x != params.drag_y:
         raise ValueError(f"RotorPy's rotor drag k_d acts alike on body x and y: drag_x ({params.drag_x!r}) "
@@ -121,7 +124,7 @@ def vehicle_params(params: QuadrotorParams, rotor_speed_max: float, motor_time_c
         "k_flap": 0.0,
         "tau_m": motor_time_constant if motor_time_constant > 0.0 else math.inf,
         "rotor_speed_min": 0.0,
-        "rotor_speed_max": rotor_speed_max,
+        "rotor_speed_max": params.rotor_speed_max,
         "motor_noise_std": 0.0,
     }
 
@@ -216,13 +219,15 @@ class RotorPyPlant:
     ``rotor_speeds_sq``, ``applied_inputs`` and ``omega_r`` (what those speeds give through RotorPy's
     allocation), ``saturated_rotors`` (the commanded speed of rotor i was outside [0, rotor_speed_max]),
     ``saturated`` and ``disturbance_value`` (D at t). ``rotorpy_state`` is RotorPy's own state dictionary.
+    ``params.rotor_speed_max`` is the rotor limit (model.rotor_speed_max, the one the allocation uses).
     """
 
-    def __init__(self, params: QuadrotorParams, disturbance=None, rotor_speed_max: float = 1000.0,
-                 motor_time_constant: float = 0.005, aero: bool = True, integrator: str = "RK45",
+    def __init__(self, params: QuadrotorParams, disturbance=None, motor_time_constant: float = 0.005,
+                 aero: bool = True, integrator: str = "RK45",
                  rtol: float = 1e-3, atol: float = 1e-6, substeps: int = 1, state0=None):
         if int(substeps) != substeps or substeps < 1:
             raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+        rotor_speed_max = params.rotor_speed_max
         if not (math.isfinite(rotor_speed_max) and rotor_speed_max > 0.0):
             raise ValueError(f"rotor_speed_max must be > 0, got {rotor_speed_max!r}")
         if not (motor_time_constant == 0.0 or MIN_MOTOR_TIME_CONSTANT_S <= motor_time_constant < math.inf):
@@ -242,23 +247,25 @@ class RotorPyPlant:
         self._evaluate = disturbance.evaluate if disturbance is not None and getattr(
             disturbance, "active", True) else (lambda t: _NO_DISTURBANCE)
         self.vehicle = _vehicle_class()(
-            vehicle_params(params, self.rotor_speed_max, self.motor_time_constant),
+            vehicle_params(params, self.motor_time_constant),
             params.gravity, params.rotor_inertia, self._evaluate, control_abstraction="cmd_ctbm",
             aero=bool(aero), integrator_kwargs={"method": integrator, "rtol": rtol, "atol": atol})
         self.reset([0.0] * 12 if state0 is None else state0)
 
     def reset(self, state0, t0: float = 0.0):
-        """Set the state (the paper's 12 values), the rotors at hover speed, and forget the last tick."""
+        """Set the state (the paper's 12 values) and forget the last tick; lagging rotors spin at hover
+        speed, instantaneous ones stand (nothing commanded yet), as in the paper plant."""
         state0 = list(state0)
         if len(state0) != 12:
             raise ValueError(f"state must have 12 values, got {len(state0)}")
-        self.rotorpy_state = to_rotorpy_state(state0, (self.hover_rotor_speed,) * 4)
+        start = self.hover_rotor_speed if self.motor_time_constant > 0.0 else 0.0
+        self.rotorpy_state = to_rotorpy_state(state0, (start,) * 4)
         self.state = from_rotorpy_state(self.rotorpy_state)
         self.time = t0
         self.integration_error = None
         self.vehicle.non_finite = False
         self.commanded_inputs = (0.0, 0.0, 0.0, 0.0)
-        self._cmd_rotor_speeds = np.full(4, self.hover_rotor_speed)
+        self._cmd_rotor_speeds = np.full(4, start)
         self._set_rotor_speeds(self.rotorpy_state["rotor_speeds"])
         self.saturated_rotors = (False,) * 4
         self.saturated = False

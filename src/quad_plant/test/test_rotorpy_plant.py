@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from quad_common.frames import body_rates_to_euler_rates, rotation_matrix
+from quad_common.frames import body_rates_to_euler_rates, rotation_matrix, world_to_body
 from quad_common.mathops import ARRAY
 from quad_common.model import QuadrotorParams, coefficients, mix, rotational_drift
 from quad_common.params import ParameterError, load_node_parameters
@@ -203,9 +203,56 @@ def test_motors_follow_their_first_order_lag():
     assert plant.commanded_inputs[0] == 1.2 * HOVER and plant.applied_inputs[0] < 1.2 * HOVER
 
 
+def test_one_time_constant_means_the_same_lag_on_both_plants():
+    """plant.rotor.time_constant_s is the paper plant's exact first-order lag and RotorPy's tau_m: under the
+    same commands (a step up, a roll torque, a saturating one) the rotor speeds agree to the integrator's
+    tolerance, and both start at hover speed."""
+    tau = 0.01
+    paper = QuadrotorPlant(P, None, time_constant=tau)
+    rotorpy = RotorPyPlant(P, None, motor_time_constant=tau, aero=False, rtol=1e-10, atol=1e-10)
+    assert rotorpy.rotor_speeds == pytest.approx(paper.rotor_speeds, rel=1e-14)
+    commands = [(1.3 * HOVER, 0.0, 0.0, 0.0)] * 10 + [(HOVER, 0.5, 0.0, 0.0)] * 10 + [(60 * HOVER, 0.0, 0.0, 0.0)] * 10
+    for k, command in enumerate(commands):
+        for plant in (paper, rotorpy):
+            plant.step(k * DT, DT, *command)
+        assert rotorpy.rotor_speeds == pytest.approx(paper.rotor_speeds, rel=1e-7), k
+        assert rotorpy.saturated_rotors == paper.saturated_rotors
+    assert paper.saturated and max(rotorpy.rotor_speeds) < P.rotor_speed_max  # lagging towards the limit
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.01])
+def test_the_imu_reads_the_same_specific_force_on_both_plants(tau):
+    """Without drag, an accelerometer reads the thrust of the rotor speeds the plant reports, over m, along
+    body z, plus the disturbance force in body axes: so do RotorPy's body wrench and the paper plant's
+    R^T (a + g e3), each at its own state, along a tilted, rotating flight, with and without motor lag."""
+    params = QuadrotorParams(drag_x=0.0, drag_y=0.0, drag_z=0.0)
+    dist = Disturbance(amplitude=(1.0, -2.0, 0.5, 0.0, 0.0, 0.0))
+    paper = QuadrotorPlant(params, dist, time_constant=tau)
+    rotorpy = RotorPyPlant(params, dist, motor_time_constant=tau, aero=False, rtol=1e-10, atol=1e-12)
+    for plant in (paper, rotorpy):
+        plant.reset([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.2, -0.1, 0.3, 0.5, 0.2, -0.4])
+    for k in range(20):
+        d = dist.evaluate((k + 1) * DT)
+        for plant in (paper, rotorpy):
+            plant.step(k * DT, DT, 1.1 * HOVER, 0.05, -0.03, 0.002)
+            thrust = params.thrust_factor * sum(plant.rotor_speeds_sq) / params.mass
+            expected = np.array(world_to_body(rotation_matrix(*plant.state[6:9]), *d[:3])) + [0.0, 0.0, thrust]
+            assert plant.specific_force(d) == pytest.approx(expected, rel=1e-12, abs=1e-12), (k, plant)
+        assert rotorpy.specific_force(d) == pytest.approx(paper.specific_force(d), rel=1e-3, abs=1e-3)
+
+
+def test_instantaneous_rotors_start_still_like_the_paper_plants():
+    paper, rotorpy = QuadrotorPlant(P, None), RotorPyPlant(P, None, motor_time_constant=0.0)
+    assert rotorpy.rotor_speeds == paper.rotor_speeds == (0.0,) * 4
+    for plant in (paper, rotorpy):
+        plant.step(0.0, DT, HOVER, 0.1, -0.1, 0.01)
+    assert rotorpy.rotor_speeds == pytest.approx(paper.rotor_speeds, rel=1e-12)
+    assert rotorpy.applied_inputs == pytest.approx(paper.applied_inputs, rel=1e-12, abs=1e-15)
+
+
 def test_saturated_rotors_are_flagged_and_clipped():
     wmax = 300.0
-    plant = RotorPyPlant(P, None, rotor_speed_max=wmax, motor_time_constant=0.0, aero=False)
+    plant = RotorPyPlant(QuadrotorParams(rotor_speed_max=wmax), None, motor_time_constant=0.0, aero=False)
     plant.step(0.0, DT, 10 * HOVER, 0.0, 0.0, 0.0)
     assert plant.saturated and all(plant.saturated_rotors)
     assert plant.rotor_speeds == pytest.approx((wmax,) * 4)
@@ -262,11 +309,11 @@ def _values(**changes):
 
 
 def test_the_factory_builds_the_plant_that_dynamics_names():
-    values = _values(**{"uncertainty.mass_scale": 1.2, "rotorpy.motor_time_constant_s": 0.01})
+    values = _values(**{"uncertainty.mass_scale": 1.2, "rotor.time_constant_s": 0.01, "model.rotor_speed_max": 900.0})
     plant = plant_from_params(values)
     assert isinstance(plant, RotorPyPlant) and plant.state == pytest.approx([0.001] * 12, abs=1e-15)
     assert plant.params.mass == pytest.approx(1.2 * P.mass) and plant.vehicle.mass == plant.params.mass
-    assert plant.vehicle.tau_m == 0.01 and plant.vehicle.aero
+    assert plant.vehicle.tau_m == 0.01 and plant.vehicle.aero and plant.vehicle.rotor_speed_max == 900.0
     assert plant.rotor_speeds == pytest.approx((hover_rotor_speed(plant.params),) * 4)
     four_hover = 4 * hover_rotor_speed(plant.params)
     assert plant.vehicle.k_d * four_hover == pytest.approx(P.drag_x) and plant.vehicle.k_z * four_hover == \
@@ -277,10 +324,10 @@ def test_the_factory_builds_the_plant_that_dynamics_names():
 
 
 @pytest.mark.parametrize("change, name, text", [
-    ({"rotorpy.motor_time_constant_s": 0.0005}, "rotorpy.motor_time_constant_s", ">= 0.001"),
+    ({"rotor.time_constant_s": 0.0005}, "rotor.time_constant_s", ">= 0.001"),
     ({"model.drag_y": 1e-3}, "dynamics", "model.drag_x == model.drag_y"),
     ({"rotorpy.integrator": "Euler"}, "rotorpy.integrator", "RK45"),
-    ({"rotorpy.rtol": 0.0}, "rotorpy.rtol", "(0.0, 1.0)"),
+    ({"rotorpy.rtol": 0.0}, "rotorpy.rtol", "1.0), got 0.0"),
     ({"dynamics": "gazebo"}, "dynamics", "rotorpy"),
 ])
 def test_bad_rotorpy_parameters_are_refused_by_name(change, name, text):
@@ -296,6 +343,6 @@ def test_the_paper_dynamics_ignores_the_rotorpy_rules():
 
 def test_shipped_defaults():
     values = _values()
-    assert values["rotorpy.motor_time_constant_s"] == 0.005 and values["rotorpy.aero"] is True
+    assert values["rotor.time_constant_s"] == 0.0 and values["rotorpy.aero"] is True
     assert values["rotorpy.integrator"] == "RK45" and (values["rotorpy.rtol"], values["rotorpy.atol"]) == (1e-3, 1e-6)
     assert (CONFIG.parent / "scenarios" / "rotorpy.yaml").is_file()

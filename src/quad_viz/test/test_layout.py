@@ -71,7 +71,7 @@ def test_every_plotted_path_is_a_number_of_its_topic():
             assert resolve(store, types[topic], path) in _NUMERIC, series["value"]
             plotted += 1
     assert plotted == 2 * 4 + 4 + 6
-    assert set(layout.PENDING_TOPICS) <= set(types)  # named although not in the table yet (issue 10)
+    assert types["/quad/rotor_speeds"] == "sensor_msgs/msg/JointState"
 
 
 @pytest.mark.parametrize("path", ["pose.pose.position.w", "pose.pose", "pose.covariance[0].x",
