@@ -59,7 +59,10 @@ seeded realisations: member m gets gust member m of ``gust.seed``.
 
 from __future__ import annotations
 
+import concurrent.futures
+import dataclasses
 import math
+import multiprocessing
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -330,15 +333,59 @@ _ESTIMATE = tuple(_SIG[f"d_hat_{a}"] for a in OBSERVER_AXES)
 _TRUE_D = tuple(_SIG[f"d_{a}"] for a in OBSERVER_AXES)
 
 
+def _member_slice(draws: MemberDraws, start: int, stop: int) -> MemberDraws:
+    """Members start .. stop - 1 of ``draws``."""
+    return MemberDraws(**{f.name: getattr(draws, f.name)[..., start:stop] for f in dataclasses.fields(draws)})
+
+
+def _joined(parts: list[BatchResult], draws: MemberDraws, wall: float) -> BatchResult:
+    """One result of consecutive member ranges flown apart (same config, spec, seed, duration)."""
+    first = parts[0]
+
+    def cat(name):
+        return np.concatenate([getattr(p, name) for p in parts])
+
+    def cat_axes(name):
+        return {a: np.concatenate([getattr(p, name)[a] for p in parts]) for a in getattr(first, name)}
+
+    return BatchResult(
+        spec=first.spec, seed=first.seed, first_member=first.first_member, draws=draws,
+        duration_s=first.duration_s, settle_s=first.settle_s, ticks=max(p.ticks for p in parts),
+        samples=max(p.samples for p in parts), wall_time_s=wall, status=cat("status"),
+        failure_time_s=cat("failure_time_s"), lost_axis=cat("lost_axis"), rmse=cat_axes("rmse"),
+        max_abs=cat_axes("max_abs"), observer_rmse=cat_axes("observer_rmse"),
+        observer_max_abs=cat_axes("observer_max_abs"))
+
+
+def _fly_part(args):
+    config, spec, seed, first_member, duration, settle_s, draws = args
+    return simulate_batch(config, spec, seed=seed, first_member=first_member, duration=duration,
+                          settle_s=settle_s, draws=draws)
+
+
 def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int = 1, seed: int = 0, *,
                    first_member: int = 0, duration: float | None = None, settle_s: float | None = None,
-                   draws: MemberDraws | None = None) -> BatchResult:
+                   draws: MemberDraws | None = None, processes: int = 1) -> BatchResult:
     """Fly members ``first_member .. first_member + size - 1`` of (config, spec, seed) as one batch.
 
     ``duration`` defaults to the plant's ``duration_s``; ``settle_s`` (default ``graph.tracking.settle_s``)
     is the settling window of :func:`quad_bringup.metrics.compute_metrics` and of the tracking verdict,
     whose bounds are the configured ``graph.tracking.*``. ``draws`` replaces the drawn values (then ``size``
-    is taken from it); the sensor noise still comes from (spec, seed) (members first_member, ...)."""
+    is taken from it); the sensor noise still comes from (spec, seed) (members first_member, ...).
+
+    ``processes`` > 1 splits the members into that many consecutive ranges, each flown as a batch of its
+    own in a forked worker process (the machine's cores; a member does not depend on the others, so the
+    result is the one batch's up to the round-off of another array length), and joins the results."""
+    if processes > 1:
+        if draws is None:
+            draws = draw_members(config, BatchSpec() if spec is None else spec, size, seed, first_member)
+        bounds = np.linspace(0, draws.size, min(processes, draws.size) + 1).round().astype(int)
+        jobs = [(config, spec, seed, first_member + int(lo), duration, settle_s, _member_slice(draws, lo, hi))
+                for lo, hi in zip(bounds[:-1], bounds[1:])]
+        start = time.perf_counter()
+        with concurrent.futures.ProcessPoolExecutor(len(jobs), mp_context=multiprocessing.get_context("fork")) as pool:
+            parts = list(pool.map(_fly_part, jobs))
+        return _joined(parts, draws, time.perf_counter() - start)
     spec = BatchSpec() if spec is None else spec
     bounds = TrackingBounds.from_params(config.node("plant"))
     if settle_s is not None:

@@ -220,3 +220,17 @@ def test_measurement_noise_is_added_to_the_measurement_not_the_plant(config):
 def test_invalid_specs_are_rejected(changes):
     with pytest.raises(ValueError):
         BatchSpec(**changes)
+
+
+def test_members_flown_on_worker_processes_equal_one_batch(config, random_batch):
+    """processes=2 splits the members into two batches flown in forked workers and joins them: the same
+    members, statuses and figures as the one batch (this split gives the same bits; in general equal up to
+    the round-off of another array length), draws included."""
+    split = simulate_batch(config, RANDOM, size=3, seed=11, processes=2)
+    assert split.size == 3 and split.first_member == 0
+    np.testing.assert_array_equal(split.draws.initial_state, random_batch.draws.initial_state)
+    assert list(split.status) == list(random_batch.status)
+    for axis in AXES:
+        np.testing.assert_allclose(split.rmse[axis], random_batch.rmse[axis], rtol=1e-12, atol=0.0)
+    for axis in OBSERVER_AXES:
+        np.testing.assert_allclose(split.observer_max_abs[axis], random_batch.observer_max_abs[axis], rtol=1e-12)

@@ -128,6 +128,7 @@ class Disturbance:
             isinstance(v, np.ndarray)
             for seq in (self.amplitude, self.frequency_rad_s, self.phase_rad, self.gust_rms) for v in seq)
 
+        self._last = (None, None)  # (t, D(t)) of the last evaluation: RK4's last stage is the next step's start
         if not self._vector:
             # One run: plain floats and the math module (this is called at every RK4 stage).
             self._sine_terms = [(i, float(self.amplitude[i]), float(self.frequency_rad_s[i]),
@@ -137,6 +138,13 @@ class Disturbance:
                                 for i in gusts]
             return
         self._sine_terms = [(i, self.amplitude[i], self.frequency_rad_s[i], self.phase_rad[i]) for i in sines]
+        # The sine axes as rows of (S, ...) arrays: one sin() call for all of them (the same elementwise
+        # arithmetic as one call per axis, a sixth of the calls).
+        self._sine_axes = sines
+        if sines:
+            rows = np.array(np.broadcast_arrays(*(np.asarray(term[j], dtype=float) for j in (1, 2, 3)
+                                                  for term in self._sine_terms)))  # (3 S, ...)
+            self._sine_a, self._sine_w, self._sine_p = np.split(rows, 3)
         self._gust_axes = gusts
         self._gust_c = [np.asarray(self.gust_rms[i], dtype=float) * scale for i in gusts]
         self._gust_w = self.gust_omega[gusts]  # (G, K)
@@ -165,6 +173,8 @@ class Disturbance:
         """(Dx, Dy, Dz, Dphi, Dtheta, Dpsi) at time ``t`` [s]."""
         if not self._active:
             return self._zero
+        if self._last[0] == t:  # the same t, the same D (exactly): the plant's last stage is the next start
+            return self._last[1]
         out = [0.0] * N_AXES
         if not self._vector:
             sin = math.sin
@@ -175,9 +185,13 @@ class Disturbance:
                 for w, p in comps:
                     g += sin(w * t + p)
                 out[i] += c * g
-            return tuple(out)
-        for i, a, w, p in self._sine_terms:
-            out[i] = a * np.sin(w * t + p)
+            out = tuple(out)
+            self._last = (t, out)
+            return out
+        if self._sine_axes:
+            values = self._sine_a * np.sin(self._sine_w * t + self._sine_p)
+            for row, i in enumerate(self._sine_axes):
+                out[i] = values[row]
         if self._gust_axes:
             wt = self._gust_w * t
             if self.batch_size is None:
@@ -188,7 +202,9 @@ class Disturbance:
                 g = np.matmul(self._gust_cs, v)[..., 0]  # (G, B)
             for row, i in enumerate(self._gust_axes):
                 out[i] = out[i] + self._gust_c[row] * g[row]
-        return tuple(out)
+        out = tuple(out)
+        self._last = (t, out)
+        return out
 
     def gust(self, t):
         """The gust part G(t) alone (six values), for plots and tests.

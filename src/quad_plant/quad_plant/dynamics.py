@@ -348,15 +348,15 @@ def check_limits(state, limits: PlantLimits, ops=SCALAR):
             return "speed_limit"
         return None
     with np.errstate(invalid="ignore", over="ignore"):
-        s = np.stack(np.broadcast_arrays(*state))
-        causes = (
-            ~np.all(np.isfinite(s), axis=0),
+        shapes = {np.shape(v) for v in state}
+        s = np.stack(state if len(shapes) == 1 else np.broadcast_arrays(*state))
+        a = np.abs(s)
+        causes = np.stack((
+            ~np.isfinite(s).all(axis=0),
             np.cos(phi) * np.cos(theta) < limits._cos_tilt,
-            np.max(np.abs(s[POSITION]), axis=0) > pos,
-            np.max(np.abs(s[RATES]), axis=0) > rate,
-            np.sum(s[VELOCITY] ** 2, axis=0) > limits._speed_sq,
-        )
-    codes = np.zeros(s.shape[1:], dtype=np.int8)
-    for code in range(len(causes), 0, -1):  # lowest code (highest priority) written last
-        codes[causes[code - 1]] = code
-    return codes
+            a[POSITION].max(axis=0) > pos,
+            a[RATES].max(axis=0) > rate,
+            vx * vx + vy * vy + vz * vz > limits._speed_sq,
+        ))
+    # The first broken cause in priority order (argmax finds the first True), 0 where none is.
+    return np.where(causes.any(axis=0), causes.argmax(axis=0) + 1, 0).astype(np.int8)
