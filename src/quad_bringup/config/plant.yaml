@@ -7,9 +7,18 @@ plant:
     duration_s: 15.0              # paper: Figs 3-7 run 0..15 s
     physics_substeps: 1           # chosen: one RK4 step per plant tick; notes sec. 9 found 1 step per 1 ms
                                   #   tick within ~1e-7 RMSE of a 1e-5 s step; to be confirmed by our study
+    dynamics: paper               # chosen: the paper's eqs 1-8 (quad_plant.dynamics); 'rotorpy' flies RotorPy's
+                                  #   Multirotor with this vehicle instead (docs/plant-models.md)
     rotor:                        # chosen: the paper's rotors are instantaneous (its speed limit is the shared
                                   #   model.rotor_speed_max in common.yaml, which the allocation needs too)
-      time_constant_s: 0.0        # first-order rotor-speed lag tau [s]; 0 = the paper's instantaneous rotors
+      time_constant_s: 0.0        # first-order rotor-speed lag tau [s]; 0 = the paper's instantaneous rotors;
+                                  #   with dynamics: rotorpy it is RotorPy's motor time constant (the same
+                                  #   equation; 0 or >= 1 ms there)
+    rotorpy:                      # only with dynamics: rotorpy
+      aero: true                  # chosen: RotorPy's rotor drag and inflow on (k_d, k_z matched to model.drag_* at hover)
+      integrator: RK45            # chosen: RotorPy's default solve_ivp method ...
+      rtol: 1.0e-3                #   ... and SciPy's default tolerances, which RotorPy keeps: one RK45 step per
+      atol: 1.0e-6                #   tick meets them; tighter ones cost more and change little (docs/plant-models.md)
     # paper: "the initial condition of each of the quadrotor states is 0.001" (all 12 states)
     # order: x, y, z, vx, vy, vz, phi, theta, psi, phi_dot, theta_dot, psi_dot
     initial_state: [0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001]

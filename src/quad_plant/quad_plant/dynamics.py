@@ -40,6 +40,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from quad_common.frames import rotation_matrix, world_to_body
 from quad_common.mathops import SCALAR
 from quad_common.model import (
     ModelCoefficients,
@@ -279,6 +280,14 @@ class QuadrotorPlant:
         self.time = t + dt
         return s
 
+    def specific_force(self, disturbance):
+        """What an accelerometer at the centre of mass reads now [m/s^2, body frame]: R^T (a + g e3) with the
+        inputs the rotors apply now (``applied_inputs``: the ones held over the last tick, or with motor lag
+        the lagging speeds' at this instant) and ``disturbance`` (D counts as a force). Scalar backend."""
+        p = self.params
+        d = derivatives(self.coeffs, p.mass, p.gravity, self.state, self.applied_inputs, disturbance, self.omega_r)
+        return world_to_body(rotation_matrix(*self.state[ANGLES]), d[3], d[4], d[5] + p.gravity)
+
 
 # Limits ----------------------------------------------------------------------------------------------
 
@@ -339,15 +348,15 @@ def check_limits(state, limits: PlantLimits, ops=SCALAR):
             return "speed_limit"
         return None
     with np.errstate(invalid="ignore", over="ignore"):
-        s = np.stack(np.broadcast_arrays(*state))
-        causes = (
-            ~np.all(np.isfinite(s), axis=0),
+        shapes = {np.shape(v) for v in state}
+        s = np.stack(state if len(shapes) == 1 else np.broadcast_arrays(*state))
+        a = np.abs(s)
+        causes = np.stack((
+            ~np.isfinite(s).all(axis=0),
             np.cos(phi) * np.cos(theta) < limits._cos_tilt,
-            np.max(np.abs(s[POSITION]), axis=0) > pos,
-            np.max(np.abs(s[RATES]), axis=0) > rate,
-            np.sum(s[VELOCITY] ** 2, axis=0) > limits._speed_sq,
-        )
-    codes = np.zeros(s.shape[1:], dtype=np.int8)
-    for code in range(len(causes), 0, -1):  # lowest code (highest priority) written last
-        codes[causes[code - 1]] = code
-    return codes
+            a[POSITION].max(axis=0) > pos,
+            a[RATES].max(axis=0) > rate,
+            vx * vx + vy * vy + vz * vz > limits._speed_sq,
+        ))
+    # The first broken cause in priority order (argmax finds the first True), 0 where none is.
+    return np.where(causes.any(axis=0), causes.argmax(axis=0) + 1, 0).astype(np.int8)

@@ -34,15 +34,7 @@ from __future__ import annotations
 import time
 
 from quad_common import messages
-from quad_common.frames import (
-    OdometryFields,
-    VehicleState,
-    rotation_matrix,
-    state_to_odometry,
-    world_to_body,
-    wrench_from_values,
-    wrench_to_inputs,
-)
+from quad_common.frames import OdometryFields, VehicleState, state_to_odometry, wrench_from_values, wrench_to_inputs
 from quad_common.node_support import EXIT_FAULT, STAND_IN_WAIT_S, QuadNode, main_for, suspect_node
 from quad_common.shared_params import STALL_REPORT_FRACTION
 from quad_common.topics import (
@@ -57,7 +49,7 @@ from quad_common.topics import (
     WRENCH,
 )
 from quad_common.validation import IMU_FIELDS, ODOMETRY_FIELDS, ROTOR_FIELDS, WRENCH_FIELDS
-from quad_plant.dynamics import check_limits, derivatives
+from quad_plant.dynamics import check_limits
 from quad_plant.params import PLANT_SCHEMA, limits_from_params, noise_from_params, plant_from_params
 
 
@@ -187,11 +179,7 @@ class PlantNode(QuadNode):
         self.publish(self.pub_rotors, self._rotors_raw.encode(ns, self.plant.rotor_speeds))
         disturbance = self.plant.disturbance.evaluate(t) if self.plant.disturbance is not None else (0.0,) * 6
         self.publish(self.pub_disturbance, self._disturbance_raw.encode(ns, disturbance))
-        p = self.plant.params
-        d = derivatives(self.plant.coeffs, p.mass, p.gravity, self.plant.state, self.plant.applied_inputs,
-                        disturbance, self.plant.omega_r)
-        rot = rotation_matrix(s.phi, s.theta, s.psi)
-        specific_force = world_to_body(rot, d[3], d[4], d[5] + p.gravity)
+        specific_force = self.plant.specific_force(disturbance)  # what the plant model (paper or rotorpy) says
         orientation, rates = fields.orientation, fields.angular_body
         if errors is not None:
             orientation, rates, specific_force = noise.imu(orientation, rates, specific_force, errors)
