@@ -67,7 +67,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quad_bringup.graph_config import RunConfig
-from quad_bringup.metrics import COMPLETED, SIGNALS, TRACKED_AXES, TRACKING_LOST, TrackingBounds, tracking_exceeded
+from quad_bringup.metrics import (
+    COMPLETED,
+    ROTOR_LIMIT_TOLERANCE,
+    ROTOR_SIGNALS,
+    SIGNALS,
+    TRACKED_AXES,
+    TRACKING_LOST,
+    TrackingBounds,
+    tracking_exceeded,
+)
 from quad_bringup.simulator import Cascade
 from quad_common.mathops import ARRAY
 from quad_plant.dynamics import PHI, PSI, THETA, QuadrotorPlant, X, Y, Z, status_name
@@ -254,6 +263,11 @@ class BatchResult:
     max_abs: dict[str, np.ndarray] = field(default_factory=dict)  # axis -> (B,)
     observer_rmse: dict[str, np.ndarray] = field(default_factory=dict)  # phi/theta/psi -> (B,)
     observer_max_abs: dict[str, np.ndarray] = field(default_factory=dict)
+    # Control figures of compute_metrics, over every tick flown (not only after settling): RMS and
+    # chattering (total variation per second) per input u1..u4, and the time with a rotor at a limit.
+    effort_rms: dict[str, np.ndarray] = field(default_factory=dict)  # input -> (B,)
+    chattering: dict[str, np.ndarray] = field(default_factory=dict)  # input -> (B,)
+    saturation_time_s: np.ndarray | None = None  # (B,)
 
     @property
     def size(self) -> int:
@@ -334,6 +348,9 @@ _DESIRED = tuple(_SIG[TRACKED_AXES[a][1]] for a in AXES)  # x_d, y_d, z_d, phi_d
 _ACTUAL = (X, Y, Z, PHI, THETA, PSI)  # state indices of the tracked axes
 _ESTIMATE = tuple(_SIG[f"d_hat_{a}"] for a in OBSERVER_AXES)
 _TRUE_D = tuple(_SIG[f"d_{a}"] for a in OBSERVER_AXES)
+INPUTS = ("u1", "u2", "u3", "u4")
+_INPUT = tuple(_SIG[u] for u in INPUTS)
+_ROTOR = tuple(_SIG[w] for w in ROTOR_SIGNALS)
 
 
 def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int = 1, seed: int = 0, *,
@@ -371,12 +388,25 @@ def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int =
     lost_axis = np.full(size, -1, dtype=np.int8)  # index into AXES of the first axis beyond its bound
     lost_time = np.full(size, math.nan)
     samples = 0
+    input_sum_sq = np.zeros((len(INPUTS), size))
+    input_variation = np.zeros((len(INPUTS), size))
+    previous_input = None
+    saturated_ticks = np.zeros(size)
+    rotor_max = config.node("plant")["model.rotor_speed_max"]
+    rotor_tol = ROTOR_LIMIT_TOLERANCE * rotor_max  # the rule of metrics.rotor_saturation
     two_pi = 2.0 * math.pi
     start = time.perf_counter()
     with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
         for k in range(ticks):
             true = cascade.plant.state  # at t_k; the plant replaces (never mutates) this list when it steps
             signals = cascade.step()
+            u = np.stack([np.broadcast_to(signals[i], (size,)) for i in _INPUT])  # (4, B)
+            input_sum_sq += u * u
+            if previous_input is not None:
+                input_variation += np.abs(u - previous_input)
+            previous_input = u
+            w = np.stack([np.broadcast_to(signals[i], (size,)) for i in _ROTOR])
+            saturated_ticks += ((w <= rotor_tol) | (w >= rotor_max - rotor_tol)).any(axis=0)
             if signals[0] >= settle_s:
                 e = np.stack([true[i] - signals[j] for i, j in zip(_ACTUAL, _DESIRED)])  # (6, B)
                 e[5] = np.remainder(e[5] + math.pi, two_pi) - math.pi  # psi wrapped, as in metrics
@@ -415,6 +445,13 @@ def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int =
         rmse = finish(np.sqrt(sum_sq / max(samples, 1)))
         obs_rmse = finish(np.sqrt(obs_sum_sq / max(samples, 1)))
     peak, obs_peak = finish(max_abs), finish(obs_max)
+    flown_ticks = cascade.tick
+    with np.errstate(invalid="ignore"):
+        effort = finish(np.sqrt(input_sum_sq / max(flown_ticks, 1)))
+        # compute_metrics divides the total variation by the logged span t[-1] - t[0] = (ticks - 1) dt.
+        span = (flown_ticks - 1) * timing.dt
+        chatter = finish(input_variation / span if span > 0 else np.full_like(input_variation, math.nan))
+    saturation = finish(saturated_ticks[None, :] * timing.dt)[0]
     return BatchResult(
         spec=spec, seed=int(seed), first_member=int(first_member), draws=draws, duration_s=float(duration),
         settle_s=float(settle_s), ticks=cascade.tick, samples=samples, wall_time_s=wall,
@@ -423,6 +460,9 @@ def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int =
         max_abs={a: peak[i] for i, a in enumerate(AXES)},
         observer_rmse={a: obs_rmse[i] for i, a in enumerate(OBSERVER_AXES)},
         observer_max_abs={a: obs_peak[i] for i, a in enumerate(OBSERVER_AXES)},
+        effort_rms={u: effort[i] for i, u in enumerate(INPUTS)},
+        chattering={u: chatter[i] for i, u in enumerate(INPUTS)},
+        saturation_time_s=saturation,
     )
 
 

@@ -1,6 +1,7 @@
 """``scripts/quad``: the user's entry point.
 
-    quad run [--in-process | --compose] [--scenario NAME|FILE] [--set NODE.PARAM=VALUE ...] [--run-id ID]
+    quad run [--in-process | --compose] [--scenario NAME|FILE] [--params FILE ...] [--set NODE.PARAM=VALUE ...]
+             [--run-id ID]
     quad bag info|export|recover RUN_OR_BAG ...      quad plot RUN_OR_BAG ...
     quad replay RUN_OR_BAG [--rate R] [--loop] ...   quad replay --check NODE RUN [--set ...]
     quad param list|get|set|describe NODE ... [--run RUN_DIR]
@@ -8,6 +9,7 @@
     quad faults [--only FAULT ...]                  (the fault-injection suite, a table of outcomes)
     quad distribution check|member DIST [N]         (scenario distributions; quad run --scenario DIST --member N)
     quad study run DIST --scheme S --members N [--scheduler ADDR]   (a study on Dask)
+    quad tune SCHEME --distribution DIST --budget N [--out DIR]    (tune gains; quad run --params DIR/SCHEME.yaml)
 
 A run writes ``runs/<run-id>/`` with ``params.yaml`` (the effective parameters of every node) and
 ``metrics.json``; a graph run adds the bag (see quad_bringup.graph_run).
@@ -27,7 +29,7 @@ from quad_bringup.compare import add_commands as add_compare_commands
 from quad_bringup.distribution import add_commands as add_distribution_commands
 from quad_bringup.errors import QuadError
 from quad_bringup.faults import add_commands as add_fault_commands
-from quad_bringup.graph_config import SCHEMES, active_controllers, load_run_config
+from quad_bringup.graph_config import SCHEMES, active_controllers, run_config_from_args
 from quad_bringup.live import add_live_options
 from quad_bringup.member_study import add_commands as add_study_commands
 from quad_bringup.metrics import (
@@ -39,6 +41,7 @@ from quad_bringup.metrics import (
 )
 from quad_bringup.param_tool import add_commands as add_param_commands
 from quad_bringup.run_files import SIGNALS_FILE, make_run_dir, release_reserve, write_json
+from quad_bringup.tune import add_commands as add_tune_commands
 from quad_common.params import ParameterError
 
 DEFAULT_RUNS_DIR = Path("runs")  # relative to the working directory, as `ros2 bag record` does
@@ -55,7 +58,7 @@ def run_in_process(args) -> int:
     from quad_bringup.run_status import judge
     from quad_bringup.simulator import simulate
 
-    config = load_run_config(args.scenario, args.set, scheme=args.scheme, member=getattr(args, "member", None))
+    config = run_config_from_args(args)
     run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
     (run_dir / "params.yaml").write_text(config.dump())
 
@@ -114,6 +117,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--scheme", default=None, choices=sorted(SCHEMES),
                      help="controller preset: which law runs in each loop (default: the parameter files', "
                           "i.e. proposed)")
+    run.add_argument("--params", action="append", default=[], metavar="FILE",
+                     help="a ROS parameter file applied on top of the scenario (e.g. the gains quad tune writes); "
+                          "repeatable, in order")
     run.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                      help="override one parameter (value parsed as YAML); repeatable")
     run.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
@@ -133,6 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_compare_commands(sub)
     add_distribution_commands(sub)
     add_study_commands(sub)
+    add_tune_commands(sub)
     add_fault_commands(sub)
     return parser
 

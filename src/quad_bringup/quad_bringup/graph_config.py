@@ -215,6 +215,19 @@ def load_run_config(scenario: str | None = "paper", overrides: list[str] = (),
     return RunConfig(values, files)
 
 
+def parameter_file_layer(path: str | Path) -> ParameterLayer:
+    """A ROS parameter file (``quad run --params``) as a layer; its nodes are checked when it is applied."""
+    return ParameterLayer(str(path), read_parameter_file(path))
+
+
+def run_config_from_args(args) -> RunConfig:
+    """The configuration ``quad run`` flies: scenario (or distribution member), ``--params`` files in
+    order, the scheme's preset, ``--set`` overrides."""
+    layers = tuple(parameter_file_layer(p) for p in getattr(args, "params", []))
+    return load_run_config(args.scenario, args.set, scheme=args.scheme, member=getattr(args, "member", None),
+                           layers=layers)
+
+
 def with_layer(config: RunConfig, layer: ParameterLayer) -> RunConfig:
     """``config`` with ``layer`` applied on top, validated as :func:`load_run_config` validates layers."""
     values = _apply_layer(config.values, layer)

@@ -47,7 +47,7 @@ from quad_bringup.dds import (
     shm_free_bytes,
 )
 from quad_bringup.errors import LaunchError
-from quad_bringup.graph_config import NODES, active_controllers, load_run_config
+from quad_bringup.graph_config import NODES, active_controllers, run_config_from_args
 from quad_bringup.launcher import ProcessGroup
 from quad_bringup.live import LiveRun
 from quad_bringup.metrics import TrackingBounds, compute_metrics, metrics_table, tracked_status, tracking_verdict
@@ -123,7 +123,7 @@ def write_node_parameters(config, run_dir: Path, mode: str) -> Path:
 def run_graph(args) -> int:
     """``quad run`` (graph mode): the exit code of run_status.judge, 2 (raised as LaunchError or
     ParameterError: nothing started) or 5 (the recorder did not start)."""
-    config = load_run_config(args.scenario, args.set, scheme=args.scheme, member=getattr(args, "member", None))
+    config = run_config_from_args(args)
     live = LiveRun.from_args(args)  # --live: the port is checked before anything starts
     network = getattr(args, "network", False)
     with _StopSignals():
