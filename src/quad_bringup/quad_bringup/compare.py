@@ -54,6 +54,8 @@ FIGURES_SUBDIR = "figures"
 GRAPH, IN_PROCESS = "graph", "in-process"
 BEGIN_MARKER = "<!-- quad compare: generated section, begin (scripts/quad compare --update-docs rewrites it) -->"
 END_MARKER = "<!-- quad compare: generated section, end -->"
+HELD_OUT_MARKERS = ("<!-- quad compare --distribution: generated section, begin (quad compare --distribution ... "
+                    "--update-docs rewrites it) -->", "<!-- quad compare --distribution: generated section, end -->")
 # The metric groups that must agree between a graph run and its oracle, and that the table shows.
 COMPARED_GROUPS = ("tracking", "control", "observer", "rotors")
 SCHEME_LABELS = {"proposed": "proposed (ADIFTSMC / RBFNNBC / FDO-NFTSMC)", "ab-abftsmc": "AB / ABFTSMC [40]",
@@ -67,21 +69,23 @@ class CompareError(ValueError):
 # --- the generated section of results.md ---------------------------------------------------------------
 
 
-def replace_section(text: str, body: str) -> str:
+def replace_section(text: str, body: str, markers: tuple[str, str] = (BEGIN_MARKER, END_MARKER)) -> str:
     """``text`` with the generated section replaced by ``body`` (markers kept), or appended after a blank
     line when ``text`` has neither marker. A marker that is missing its partner, repeated, or out of
-    order raises CompareError: the file is then left for a person to fix, never guessed at."""
-    begins, ends = text.count(BEGIN_MARKER), text.count(END_MARKER)
-    section = f"{BEGIN_MARKER}\n{body.strip()}\n{END_MARKER}"
+    order raises CompareError: the file is then left for a person to fix, never guessed at. ``markers``:
+    the paper comparison's (default) or the held-out comparison's (:data:`HELD_OUT_MARKERS`)."""
+    begin_marker, end_marker = markers
+    begins, ends = text.count(begin_marker), text.count(end_marker)
+    section = f"{begin_marker}\n{body.strip()}\n{end_marker}"
     if begins == ends == 0:
         return text.rstrip("\n") + "\n\n" + section + "\n"
     if begins != 1 or ends != 1:
         raise CompareError(f"the generated section's markers must appear once each; found {begins} begin and "
                            f"{ends} end marker(s)")
-    start, end = text.index(BEGIN_MARKER), text.index(END_MARKER)
+    start, end = text.index(begin_marker), text.index(end_marker)
     if end < start:
         raise CompareError("the generated section's end marker comes before its begin marker")
-    return text[:start] + section + text[end + len(END_MARKER):]
+    return text[:start] + section + text[end + len(end_marker):]
 
 
 def write_atomically(path: Path, text: str) -> None:
@@ -238,6 +242,13 @@ def _section(args, runs: list[dict], oracle_check: dict | None, figures: list[Pa
 
 
 def cmd_compare(args) -> int:
+    if args.distribution is not None:
+        from quad_bringup.held_out import cmd_held_out
+
+        return cmd_held_out(args)
+    if args.members is not None:
+        print("quad: error: --members needs --distribution", file=sys.stderr)
+        return 2
     from quad_bringup.bag_tools import BagError
     from quad_bringup.errors import RunDirectoryError
     from quad_bringup.plots import plot_overlay
@@ -347,5 +358,15 @@ def add_commands(subparsers) -> None:
                         "DOCS_DIR/results.md (only when every run reached its end and matched its oracle)")
     p.add_argument("--docs-dir", default=str(DOCS_DIR), help="where results.md and figures/ are")
     p.add_argument("--dpi", type=int, default=100, help="resolution of the PNG figures")
+    held = p.add_argument_group("held-out evaluation (quad_bringup.held_out): every scheme with its shipped and its "
+                                "distribution-tuned gains on the members of a test distribution")
+    held.add_argument("--distribution", default=None, metavar="FILE", help="the test distribution (YAML)")
+    held.add_argument("--members", type=int, default=None, help="members 0..N-1 of it (with --distribution)")
+    held.add_argument("--tuned", default=None, metavar="DIR",
+                      help="where the tuned gains files SCHEME.yaml are (default: the shipped src/quad_bringup/tuned)")
+    held.add_argument("--scheduler", default=None, metavar="ADDR",
+                      help="with --distribution: 'local' (a LocalCluster) or tcp://HOST:PORT; default: in this "
+                           "process (as --in-process)")
+    held.add_argument("--workers", type=int, default=None, help="LocalCluster workers")
     p.add_argument("--quiet", action="store_true", help="no per-run progress lines")
     p.set_defaults(handler=cmd_compare)

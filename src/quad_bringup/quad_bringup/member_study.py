@@ -103,6 +103,28 @@ def _finite_or_none(value):
     return value
 
 
+def map_for_command(command: str, scheduler, workers, evaluate, context, items, chunk_size, *, quiet: bool,
+                    connect_timeout: float = 10.0, progress=None, what: str = "jobs"):
+    """``engine.map`` for a command: (results, engine name, wall time [s], 0), or (None, name, wall, exit
+    code) after one line on stderr: 2 for an unreachable scheduler, 3 for a study that did not complete
+    (a task failed, no worker left, Ctrl-C): nothing of it is reported."""
+    started = time.monotonic()
+    name = "-"
+    try:
+        with open_engine(scheduler, workers, connect_timeout_s=connect_timeout) as engine:
+            name = engine.name
+            if not quiet:
+                print(f"{command}: {what} on {engine.name}", file=sys.stderr)
+            results = engine.map(evaluate, context, items, chunk_size, progress)
+    except StudyError as err:
+        print(f"\nquad: error: {err}", file=sys.stderr)
+        return None, name, time.monotonic() - started, 2 if "cannot reach the Dask scheduler" in str(err) else 3
+    except KeyboardInterrupt:
+        print(f"\n{command}: interrupted; nothing reported", file=sys.stderr)
+        return None, name, time.monotonic() - started, 3
+    return results, name, time.monotonic() - started, 0
+
+
 def cmd_study(args) -> int:
     from quad_bringup.compare import write_atomically
     from quad_bringup.distribution import load_distribution
@@ -127,29 +149,21 @@ def cmd_study(args) -> int:
             print(f"\r  {done}/{total} jobs", end="", file=sys.stderr, flush=True)
 
     scheduler = None if args.in_process else args.scheduler
-    started = time.monotonic()
-    try:
-        with open_engine(scheduler, args.workers, connect_timeout_s=args.connect_timeout) as engine:
-            if not args.quiet:
-                print(f"quad study: {len(items)} jobs on {engine.name}", file=sys.stderr)
-            results = engine.map(fly_members, context, items, args.chunk, progress)
-    except StudyError as err:
-        print(f"\nquad: error: {err}", file=sys.stderr)
-        return 2 if "cannot reach the Dask scheduler" in str(err) else 3
-    except KeyboardInterrupt:
-        print("\nquad study: interrupted; nothing reported", file=sys.stderr)
-        return 3
-    wall = time.monotonic() - started
+    results, engine_name, wall, code = map_for_command(
+        "quad study", scheduler, args.workers, fly_members, context, items, args.chunk, quiet=args.quiet,
+        connect_timeout=args.connect_timeout, progress=progress, what=f"{len(items)} jobs")
+    if results is None:
+        return code
     if not args.quiet:
         print(file=sys.stderr)
     summary = summarise(results, schemes, members)
     print(f"{dist.source}: members {members[0]}..{members[-1]}, seed {dist.seed}; {len(items)} jobs in {wall:.1f} s "
-          f"({len(items) / wall:.2f} jobs/s) on {engine.name}")
+          f"({len(items) / wall:.2f} jobs/s) on {engine_name}")
     print(summary_table(summary))
     if args.json:
         write_atomically(Path(args.json), json.dumps(_finite_or_none({
             "distribution": dist.source, "seed": dist.seed, "members": members, "schemes": schemes,
-            "duration_s": args.duration, "engine": engine.name, "wall_time_s": wall, "summary": summary,
+            "duration_s": args.duration, "engine": engine_name, "wall_time_s": wall, "summary": summary,
             "results": {f"{j.variant}/{j.member}": results[j] for j in sorted(results)}}), indent=2) + "\n")
     return 0
 

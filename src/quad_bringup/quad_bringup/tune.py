@@ -350,11 +350,12 @@ def open_study(settings: Settings, out: Path):
     return study
 
 
-def run_tuning(settings: Settings, dist, out: Path, engine, log=print):
-    """Trials until the budget is spent (resuming what ``out`` holds); returns the study."""
+def run_tuning(settings: Settings, dist, out: Path, engine, log=print, config: RunConfig | None = None):
+    """Trials until the budget is spent (resuming what ``out`` holds); returns the study. ``config``: the
+    base configuration (:func:`base_config`) when the caller has it (loading one costs a second here)."""
     from optuna.trial import TrialState
 
-    config = base_config(settings, dist.scenario)
+    config = base_config(settings, dist.scenario) if config is None else config
     start = check_space(config, settings)
     study = open_study(settings, out)
     members = list(range(settings.members_per_trial))
@@ -488,11 +489,11 @@ def report(settings: Settings, config: RunConfig, start: dict, trials: list[dict
     return data, "\n".join(lines)
 
 
-def write_outputs(settings: Settings, dist, out: Path, study, engine_name: str, wall_s: float) -> dict:
+def write_outputs(settings: Settings, dist, out: Path, study, engine_name: str, wall_s: float,
+                  config: RunConfig) -> dict:
     from quad_bringup.compare import write_atomically
     from quad_bringup.member_study import _finite_or_none
 
-    config = base_config(settings, dist.scenario)
     start = {d.name: d.start(config) for d in settings.space}
     trials = completed_trials(study)
     data, text = report(settings, config, start, trials, engine_name, wall_s)
@@ -542,7 +543,8 @@ def cmd_tune(args) -> int:
 
     try:
         settings, dist = settings_from_args(args)
-        check_space(base_config(settings, dist.scenario), settings)  # before anything is created
+        config = base_config(settings, dist.scenario)
+        check_space(config, settings)  # before anything is created
         if out.exists() and not out.is_dir():
             raise TuneError(f"--out {out} exists and is not a directory")
         out.mkdir(parents=True, exist_ok=True)
@@ -556,7 +558,7 @@ def cmd_tune(args) -> int:
         with open_engine(scheduler, args.workers, connect_timeout_s=args.connect_timeout) as engine:
             log(f"quad tune {settings.scheme}: {settings.trials} trials x {settings.members_per_trial} members on "
                 f"{engine.name}; study in {out / JOURNAL}")
-            study = run_tuning(settings, dist, out, engine, log)
+            study = run_tuning(settings, dist, out, engine, log, config)
             engine_name = engine.name
     except StudyError as err:
         print(f"quad: error: {err}; the finished trials are kept in {out / JOURNAL}: rerun to resume",
@@ -566,7 +568,7 @@ def cmd_tune(args) -> int:
         print(f"\nquad tune: interrupted; the finished trials are kept in {out / JOURNAL}: rerun the same command "
               "to resume", file=sys.stderr)
         return 3
-    data = write_outputs(settings, dist, out, study, engine_name, time.monotonic() - started)
+    data = write_outputs(settings, dist, out, study, engine_name, time.monotonic() - started, config)
     best = data["best"]
     print(f"quad tune {settings.scheme}: best trial {best['number']} of {data['trials']}, J {best['cost']:.4g} "
           f"(start {data['start']['cost']:.4g}); wrote {out / (settings.scheme + '.yaml')}, report.md, report.json, "

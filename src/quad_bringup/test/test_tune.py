@@ -148,3 +148,34 @@ def test_batch_and_scalar_paths_score_a_member_alike(dist_file):
             assert b[group][key] == pytest.approx(s[group][key], rel=1e-3), (group, key)
         assert b["saturation_time_s"] == pytest.approx(s["saturation_time_s"])
         assert tune.member_cost(b) == pytest.approx(tune.member_cost(s), rel=1e-5)
+
+
+HALVED_RATE_GAIN = """\
+attitude_controller:
+  ros__parameters:
+    controller: pid
+    pid: {rate_gain: [120.0, 120.0, 120.0]}
+"""
+
+
+def test_held_out_compare_flies_shipped_and_tuned_gains_and_updates_the_docs(dist_file, tmp_path, capsys):
+    tuned_dir = tmp_path / "tuned"
+    tuned_dir.mkdir()
+    (tuned_dir / "pid.yaml").write_text(HALVED_RATE_GAIN)
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    (docs / "results.md").write_text("# Results\n\nkept\n")
+    argv = ["compare", "--distribution", str(dist_file), "--members", "2", "--schemes", "pid", "--tuned",
+            str(tuned_dir), "--duration", "2.5", "--in-process", "--quiet", "--docs-dir", str(docs)]
+    assert cli.main([*argv, "--out", str(tmp_path / "a"), "--update-docs"]) == 0
+    report = json.loads((tmp_path / "a" / "held_out.json").read_text())
+    shipped, tuned = report["summary"]["pid/shipped"], report["summary"]["pid/tuned"]
+    assert shipped["members"] == tuned["members"] == 2
+    assert shipped["rmse"] != tuned["rmse"]  # the tuned file's gains flew
+    text = (docs / "results.md").read_text()
+    assert text.startswith("# Results\n\nkept\n") and "| pid | distribution-tuned |" in text
+    capsys.readouterr()
+    assert cli.main([*argv, "--out", str(tmp_path / "b"), "--schemes", "proposed"]) == 2  # no proposed.yaml there
+    assert "no tuned gains for proposed" in capsys.readouterr().err
+    assert cli.main(["compare", "--members", "3", "--in-process"]) == 2
+    assert "--members needs --distribution" in capsys.readouterr().err
