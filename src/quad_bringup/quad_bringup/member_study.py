@@ -8,8 +8,8 @@ Each job is one member flown with one scheme on the in-process oracle (quad_brin
 the run ``quad run --in-process --scenario DIST --member N --scheme S`` makes), its metrics those of
 quad_bringup.metrics.compute_metrics. Every member is built and validated here before any job starts
 (a member the vehicle cannot fly stops the study before it begins, naming the member); the workers
-rebuild each from the same layer. The robustness study and the tuner will run their own evaluation
-functions on the same engine.
+rebuild each from the same layer. The tuner and the held-out comparison run their own evaluation
+function (quad_bringup.member_eval.fly_and_measure) on the same engine.
 
 Exit codes: 0 the study completed; 2 bad input or an unreachable scheduler (nothing run); 3 the study did
 not complete (a task failed, no worker left, Ctrl-C): nothing is reported.
