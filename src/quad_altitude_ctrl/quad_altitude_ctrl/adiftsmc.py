@@ -37,33 +37,40 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from quad_common.axis_laws import taken_back
+from quad_common.gains import Gains, exponents, gain
+from quad_common.law_api import AltitudeInputs, LawSpec
 from quad_common.mathops import SCALAR
 
 SURFACE_READINGS = ("corrected", "printed")
 
 
 @dataclass(frozen=True)
-class ADIFTSMCGains:
-    lambda_z: float = 50.0  # Table 1
-    beta_z: float = 0.1  # Table 1
-    exponent_q: float = 3.0  # q/r = 3/5: not stated, 0 < q < r
-    exponent_r: float = 5.0
-    adaptation_rates: tuple[float, float, float] = (0.05, 0.02, 0.02)  # gamma_0..2, Table 1
-    leakage: float = 0.01  # tau: not stated
-    gain_limits: tuple[float, float, float] = (20.0, 20.0, 5.0)  # projection bounds: not in the paper
-    initial_gains: tuple[float, float, float] = (0.0, 0.0, 0.0)  # a_i(0): not stated
-    boundary_layer: float = 0.05  # phi of sat(S/phi): not in the paper (chattering)
-    surface_reading: str = "corrected"
+class ADIFTSMCGains(Gains):
+    lambda_z: float = gain(50.0, "surface gain lambda_z", source="Table 1", low=0.0, low_open=True)
+    beta_z: float = gain(0.1, "terminal gain beta_z", source="Table 1", low=0.0, low_open=True)
+    exponent_q: float = gain(3.0, "numerator q of the fractional power q/r (0 < q < r)",
+                             source="not stated: q/r = 3/5", low=0.0, low_open=True)
+    exponent_r: float = gain(5.0, "denominator r of the fractional power q/r", source="not stated", low=0.0,
+                             low_open=True)
+    adaptation_rates: tuple[float, float, float] = gain((0.05, 0.02, 0.02), "gamma_0, gamma_1, gamma_2 of eq (17)",
+                                                        source="Table 1", low=0.0)
+    leakage: float = gain(0.01, "leakage tau of eq (17)", source="not stated", low=0.0)
+    gain_limits: tuple[float, float, float] = gain((20.0, 20.0, 5.0), "upper bounds of the adaptive gains "
+                                                   "(projection; a2 winds up otherwise)", source="not in the paper",
+                                                   low=0.0)
+    initial_gains: tuple[float, float, float] = gain((0.0, 0.0, 0.0), "initial adaptive gains a_i(0)",
+                                                     source="not stated", low=0.0)
+    boundary_layer: float = gain(0.05, "boundary layer phi of sat(S/phi); 0 = pure sign", unit="m/s",
+                                 source="not in the paper (chattering)", low=0.0)
+    surface_reading: str = gain("corrected", "eq (12) reading: corrected (damped) or printed (undamped on the "
+                                "surface)", source="docs/paper-notes.md", choices=SURFACE_READINGS)
 
-    def __post_init__(self):
-        if not 0.0 < self.exponent_q < self.exponent_r:
-            raise ValueError(f"ADIFTSMC needs 0 < q < r, got q={self.exponent_q}, r={self.exponent_r}")
-        if self.surface_reading not in SURFACE_READINGS:
-            raise ValueError(f"surface_reading must be one of {SURFACE_READINGS}")
+    rules = (exponents("exponent_q", "exponent_r", lambda q, r: 0.0 < q < r, "ADIFTSMC needs 0 < q < r"),)
 
 
 class AltitudeADIFTSMC:
-    """The altitude law. ``update`` is called once per outer-loop sample and returns Vz [m/s^2]."""
+    """The altitude law. ``update`` is called once per outer-loop sample and returns Vz [m/s^2].
+    ``set_gains`` keeps sigma and the adaptive gains a_i (clipped to the new ``gain_limits``)."""
 
     def __init__(self, gains: ADIFTSMCGains, drag_coefficient_b3: float, ops=SCALAR):
         self.gains = gains
@@ -71,16 +78,23 @@ class AltitudeADIFTSMC:
         self.ops = ops
         self.reset()
 
+    def set_gains(self, gains: ADIFTSMCGains) -> None:
+        self.gains = gains
+        self.adaptive_gains = tuple(self.ops.clip(a, 0.0, limit)
+                                    for a, limit in zip(self.adaptive_gains, gains.gain_limits))
+        self._step = None
+
     def reset(self) -> None:
         self.sigma = 0.0
         self.adaptive_gains = tuple(self.gains.initial_gains)
         self.surface = 0.0
         self._step = None  # (sigma, gains, direction, regressors) of the last update: what anti_windup may take back
 
-    def update(self, z, z_dot, z_d, z_d_dot, z_d_ddot, dt):
-        g, ops = self.gains, self.ops
-        e = z - z_d
-        e_dot = z_dot - z_d_dot
+    def update(self, inputs: AltitudeInputs, dt):
+        g, ops, a = self.gains, self.ops, inputs.z
+        z_dot, z_d_ddot = a.velocity, a.reference_acceleration
+        e = a.position - a.reference
+        e_dot = z_dot - a.reference_velocity
         shaped = g.beta_z * ops.sig(e, g.exponent_q / g.exponent_r)
         sigma_rate = (e_dot if g.surface_reading == "corrected" else e) + shaped
         surface = e_dot + g.lambda_z * self.sigma  # eq (12)
@@ -112,12 +126,13 @@ class AltitudeADIFTSMC:
                                     for old, new, w in zip(gains, self.adaptive_gains, regressors))
         self._step = None
 
-    def align(self, previous_vz, z, z_dot, z_d, z_d_dot, z_d_ddot) -> None:
-        """Seed sigma (and, if needed, a0) so that the next ``update`` with these arguments returns
+    def align(self, previous_vz, inputs: AltitudeInputs) -> None:
+        """Seed sigma (and, if needed, a0) so that the next ``update`` with these inputs returns
         ``previous_vz`` (exact unless the needed a0 exceeds its bound: then the closest output)."""
-        g, ops = self.gains, self.ops
-        e = z - z_d
-        e_dot = z_dot - z_d_dot
+        g, ops, a = self.gains, self.ops, inputs.z
+        z_dot, z_d_ddot = a.velocity, a.reference_acceleration
+        e = a.position - a.reference
+        e_dot = z_dot - a.reference_velocity
         shaped = g.beta_z * ops.sig(e, g.exponent_q / g.exponent_r)
         sigma_rate = (e_dot if g.surface_reading == "corrected" else e) + shaped
         base = z_d_ddot - g.lambda_z * sigma_rate - self.b3 * z_dot
@@ -137,3 +152,7 @@ class AltitudeADIFTSMC:
         self.adaptive_gains = (a0, a1, a2)
         self.sigma = (surface - e_dot) / g.lambda_z
         self._step = None
+
+
+LAW = LawSpec("adiftsmc", "adaptive double-loop integral fast terminal SMC (proposed, eqs 12-17)", ADIFTSMCGains,
+              lambda gains, context: AltitudeADIFTSMC(gains, context.coefficients.b3, context.ops))

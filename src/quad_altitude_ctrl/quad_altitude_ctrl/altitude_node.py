@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from quad_altitude_ctrl.params import ALTITUDE_LAWS
 from quad_common import messages
+from quad_common.law_api import altitude_inputs
 from quad_common.node_support import OuterLoopNode, main_for
 from quad_common.topics import ACCEL_Z
 
@@ -15,7 +16,7 @@ class AltitudeNode(OuterLoopNode):
         super().__init__("altitude_controller", ALTITUDE_LAWS, ACCEL_Z)
 
     def law_inputs(self, state, ref):
-        return state.z, state.vz, ref.z, ref.z_dot, ref.z_ddot
+        return altitude_inputs(state, ref)
 
     def unallocated(self, accel):
         return accel[2]

@@ -5,6 +5,7 @@ import math
 import pytest
 
 from quad_altitude_ctrl.adiftsmc import ADIFTSMCGains, AltitudeADIFTSMC
+from quad_common.law_api import AltitudeInputs, AxisInputs
 from quad_common.model import QuadrotorParams, coefficients
 
 B3 = coefficients(QuadrotorParams()).b3
@@ -19,7 +20,7 @@ def fly(gains, duration=10.0, dt=0.01, z0=0.5, disturbance=lambda t: 0.0, z_d=la
     for k in range(int(round(duration / dt))):
         t = k * dt
         ref = z_d(t)
-        vz = law.update(z, zd, *ref, dt)
+        vz = law.update(AltitudeInputs(AxisInputs(z, zd, *ref)), dt)
         times.append(t)
         errors.append(z - ref[0])
         h = dt / substeps
@@ -86,5 +87,5 @@ def test_adaptive_gains_grow_only_while_the_surface_is_off_zero():
 
 @pytest.mark.parametrize("q,r", [(5.0, 3.0), (3.0, 3.0), (-1.0, 3.0)])
 def test_exponents_must_satisfy_zero_lt_q_lt_r(q, r):
-    with pytest.raises(ValueError, match="0 < q < r"):
+    with pytest.raises(ValueError, match="0 < q < r|'exponent_q': must be"):
         ADIFTSMCGains(exponent_q=q, exponent_r=r)

@@ -16,6 +16,7 @@ from quad_altitude_ctrl.baselines import (
     AltitudePIDGains,
 )
 from quad_altitude_ctrl.params import ALTITUDE_LAWS, ALTITUDE_SCHEMA
+from quad_common.law_api import AltitudeInputs, AxisInputs
 from quad_common.mathops import ARRAY, SCALAR
 from quad_common.model import QuadrotorParams, coefficients
 from quad_common.params import ParameterError
@@ -24,7 +25,14 @@ B3 = coefficients(QuadrotorParams()).b3
 DT = 0.01
 
 
+# The sourced start values before tuning (docs/tuning.md; the shipped defaults are the tuned ones): the
+# figures below were measured with them.
+START = {"ab": {"c1": 3.227, "c2_initial": 10.0}, "ismc": {"k1": 4.0},
+         "pid": {"position_gain": 1.0, "velocity_gain": 4.0, "velocity_integral_gain": 2.0}, "adiftsmc": {}}
+
+
 def make(name, ops=SCALAR, **changes):
+    changes = {**START[name], **changes}
     if name == "ab":
         return AltitudeAB(AltitudeABGains(**changes), B3, ops)
     if name == "ismc":
@@ -34,6 +42,11 @@ def make(name, ops=SCALAR, **changes):
     if name == "adiftsmc":
         return AltitudeADIFTSMC(ADIFTSMCGains(**changes), B3, ops)
     raise KeyError(name)
+
+
+def z_inputs(*values):
+    """AltitudeInputs from (z, z', z_d, z_d', z_d'')."""
+    return AltitudeInputs(AxisInputs(*values))
 
 
 def paper_reference(t):
@@ -53,13 +66,13 @@ class Loop:
         self.errors, self.last_output = [], None
 
     def args(self):
-        return (self.z, self.zd, *self.reference(self.t))
+        return z_inputs(self.z, self.zd, *self.reference(self.t))
 
     def step(self, law=None):
         law = self.law if law is None else law
         args = self.args()
-        vz = law.update(*args, DT)
-        self.errors.append((self.t, self.z - args[2]))
+        vz = law.update(args, DT)
+        self.errors.append((self.t, self.z - args.z.reference))
         h = DT / 10
         for j in range(10):
             self.zd += h * (B3 * self.zd + vz + self.disturbance(self.t + j * h))
@@ -77,7 +90,7 @@ class Loop:
         return max(abs(e) for t, e in self.errors if t >= after)
 
 
-# With the dataclass defaults (the sourced start values, before tuning): measured 0.058, 0.006, 0.38 m.
+# With the start values (START): measured 0.058, 0.006, 0.38 m.
 # The PX4 default gains are soft (position P = 1/s), hence PID's large tracking error on z_d = sin t.
 @pytest.mark.parametrize("name,bound", [("ab", 0.07), ("ismc", 0.01), ("pid", 0.45)])
 def test_each_baseline_tracks_sin_t_under_the_paper_disturbance(name, bound):
@@ -102,7 +115,7 @@ def test_ab_adaptive_gain_starts_at_its_start_value_grows_and_stays_bounded():
 def test_pid_integrator_is_clamped():
     law = make("pid", velocity_integral_gain=100.0, integral_limit=0.5)
     for _ in range(100):
-        law.update(-1.0, 0.0, 0.0, 0.0, 0.0, DT)  # a persistent error
+        law.update(z_inputs(-1.0, 0.0, 0.0, 0.0, 0.0), DT)  # a persistent error
     assert law.integral == pytest.approx(0.5)
 
 
@@ -115,7 +128,7 @@ def test_scalar_and_array_backends_agree_on_a_batch_of_three(name):
     for k in range(300):
         t = k * DT
         outputs = [loop.step() for loop in scalars]
-        vz = batch.update(z, zd, *paper_reference(t), DT)
+        vz = batch.update(z_inputs(z, zd, *paper_reference(t)), DT)
         np.testing.assert_allclose(vz, outputs, rtol=1e-12, atol=1e-12)
         # Advance the batch exactly as the scalar loops did, so the next inputs agree too.
         h = DT / 10
@@ -130,7 +143,7 @@ def switch_and_compare(old, new, warmup=3.0, **loop_kw):
     last output, the new law's first output and the loop (which then keeps flying ``new``)."""
     loop = Loop(old, **loop_kw).run(warmup)
     previous = loop.last_output
-    new.align(previous, *loop.args())
+    new.align(previous, loop.args())
     first = loop.step(new)
     loop.law = new
     return previous, first, loop
@@ -149,7 +162,7 @@ def test_align_makes_the_first_output_equal_the_previous_output(old_name, new_na
 def test_without_align_the_switch_bumps():
     """The test above can fail: a fresh ISMC (integral 0) does not reproduce the previous output."""
     loop = Loop(make("pid")).run(3.0)
-    assert abs(make("ismc").update(*loop.args(), DT) - loop.last_output) > 0.1
+    assert abs(make("ismc").update(loop.args(), DT) - loop.last_output) > 0.1
 
 
 def test_ab_align_seeds_its_adaptive_gain_when_the_needed_value_is_in_range():
@@ -160,56 +173,57 @@ def test_ab_align_seeds_its_adaptive_gain_when_the_needed_value_is_in_range():
 
 def test_ab_align_gives_the_closest_output_when_the_needed_gain_is_out_of_range():
     law = make("ab", c2_initial=5.0, c2_max=20.0)
-    args = (0.1, 0.0, 0.0, 0.0, 0.0)  # e1 = 0.1, e2 = c1 e1 > 0
+    args = z_inputs(0.1, 0.0, 0.0, 0.0, 0.0)  # e1 = 0.1, e2 = c1 e1 > 0
     e2 = law.gains.c1 * 0.1
     rest = -law.gains.c1 * (e2 - law.gains.c1 * 0.1) - 0.1
-    law.align(rest - 100.0 * e2, *args)  # would need c2hat = 100 > c2_max
+    law.align(rest - 100.0 * e2, args)  # would need c2hat = 100 > c2_max
     assert law.c2_hat == 20.0
-    law.align(rest + 1.0, *args)  # would need c2hat < 0 < c2_initial
+    law.align(rest + 1.0, args)  # would need c2hat < 0 < c2_initial
     assert law.c2_hat == 5.0
-    law.align(123.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # e2 = 0: c2hat cannot matter, left alone
+    law.align(123.0, z_inputs(0.0, 0.0, 0.0, 0.0, 0.0))  # e2 = 0: c2hat cannot matter, left alone
     assert law.c2_hat == 5.0
 
 
 def test_adiftsmc_align_raises_a0_only_when_the_switching_gain_is_too_small():
     law = make("adiftsmc")
     assert law.adaptive_gains == (0.0, 0.0, 0.0)
-    args = (0.05, 0.1, 0.0, 0.0, 0.0)
-    law.align(-3.0, *args)
+    args = z_inputs(0.05, 0.1, 0.0, 0.0, 0.0)
+    law.align(-3.0, args)
     assert law.adaptive_gains[0] > 0.0
-    assert law.update(*args, DT) == pytest.approx(-3.0)
+    assert law.update(args, DT) == pytest.approx(-3.0)
 
 
 def test_adiftsmc_align_with_a_pure_sign_sets_a0_to_the_needed_magnitude():
     law = make("adiftsmc", boundary_layer=0.0, initial_gains=(1.0, 0.5, 0.5))
-    args = (0.05, 0.1, 0.0, 0.0, 0.0)
-    law.align(-3.0, *args)
-    assert law.update(*args, DT) == pytest.approx(-3.0)
+    args = z_inputs(0.05, 0.1, 0.0, 0.0, 0.0)
+    law.align(-3.0, args)
+    assert law.update(args, DT) == pytest.approx(-3.0)
     too_far = make("adiftsmc", boundary_layer=0.0)
-    too_far.align(1e3, *args)  # would need a0 far above its bound: the closest output instead
+    too_far.align(1e3, args)  # would need a0 far above its bound: the closest output instead
     assert too_far.adaptive_gains[0] == too_far.gains.gain_limits[0]
 
 
 def test_array_align_matches_the_scalar_align():
-    prev, args = np.array([0.5, -2.0, 4.0]), (np.array([0.1, -0.2, 0.0]), np.array([0.3, 0.0, -0.1]), 0.0, 0.0, 0.0)
+    prev = np.array([0.5, -2.0, 4.0])
+    args = z_inputs(np.array([0.1, -0.2, 0.0]), np.array([0.3, 0.0, -0.1]), 0.0, 0.0, 0.0)
     for name in ("ab", "ismc", "pid", "adiftsmc"):
         batch = make(name, ARRAY)
-        batch.align(prev, *args)
-        out = batch.update(*args, DT)
+        batch.align(prev, args)
+        out = batch.update(args, DT)
         for m in range(3):
             scalar = make(name)
-            scalar.align(float(prev[m]), float(args[0][m]), float(args[1][m]), 0.0, 0.0, 0.0)
-            assert out[m] == pytest.approx(scalar.update(float(args[0][m]), float(args[1][m]), 0.0, 0.0, 0.0, DT),
-                                           rel=1e-12, abs=1e-12)
+            member = z_inputs(float(args.z.position[m]), float(args.z.velocity[m]), 0.0, 0.0, 0.0)
+            scalar.align(float(prev[m]), member)
+            assert out[m] == pytest.approx(scalar.update(member, DT), rel=1e-12, abs=1e-12)
 
 
 @pytest.mark.parametrize("name,changes,match", [
-    ("ab", {"c1": 0.0}, "c1 > 0"),
-    ("ab", {"c2_initial": 60.0, "c2_max": 50.0}, "c2_initial <= c2_max"),
-    ("ismc", {"k2": 0.0}, "k1, k2, k3, boundary_layer > 0"),
-    ("ismc", {"boundary_layer": 0.0}, "boundary_layer > 0"),
-    ("pid", {"velocity_derivative_gain": 1.0}, "velocity_derivative_gain < 1"),
-    ("pid", {"position_gain": -1.0}, "position_gain > 0"),
+    ("ab", {"c1": 0.0}, r"'c1': must be float in \[1e-12"),
+    ("ab", {"c2_initial": 60.0, "c2_max": 50.0}, "'c2_initial': must not exceed 'c2_max'"),
+    ("ismc", {"k2": 0.0}, "'k2': must be"),
+    ("ismc", {"boundary_layer": 0.0}, "'boundary_layer': must be"),
+    ("pid", {"velocity_derivative_gain": 1.0}, r"'velocity_derivative_gain': must be float in \[0.0, 1.0\)"),
+    ("pid", {"position_gain": -1.0}, "'position_gain': must be"),
 ])
 def test_gains_outside_their_rules_are_refused(name, changes, match):
     with pytest.raises(ValueError, match=match):
@@ -230,11 +244,11 @@ def test_every_law_is_registered_and_the_proposed_law_stays_the_default():
     assert isinstance(laws["ab"], AltitudeAB) and isinstance(laws["ismc"], AltitudeISMC)
     assert isinstance(laws["pid"], AltitudePID)
     for law in laws.values():  # every law offers the bumpless-switch interface
-        law.align(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        law.align(0.0, z_inputs(0.0, 0.0, 0.0, 0.0, 0.0))
 
 
 @pytest.mark.parametrize("param,value,rule", [
-    ("ab.c2_initial", 1e3, "must not exceed 'ab.c2_max'"),
+    ("ab.c2_initial", 1e3, "'ab.c2_initial': must not exceed 'c2_max'"),
     ("ab.c1", 0.0, r"in \[1e-12, 1e\+06\]"),
     ("ismc.k3", -1.0, r"in \[1e-12, 1e\+06\]"),
     ("pid.velocity_derivative_gain", 1.0, r"in \[0.0, 1.0\)"),

@@ -41,8 +41,7 @@ class AttitudeNode(QuadNode):
     def __init__(self):
         super().__init__("attitude_controller", ATTITUDE_SCHEMA, ATTITUDE_LAWS, mutable_extra=("use_observer",))
         self.enable_switching()
-        self.loop = inner_loop_from_params(self.params)
-        self.loop.law = self.switcher.active
+        self.loop = inner_loop_from_params(self.params, self.switcher.active)
         self.arm_length = self.loop.model.arm_length
         self.pub_wrench = self.publisher(WRENCH)
         self.pub_setpoint = self.publisher(ATTITUDE_SETPOINT)

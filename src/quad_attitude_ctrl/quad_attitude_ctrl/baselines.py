@@ -1,16 +1,17 @@
 """Baseline attitude laws the paper compares against, in their standard forms (implementation notes,
 section 7; docs/tuning.md for the gains). Every gain is a triple (phi, theta, psi).
 
-Interface (as the proposed NFTSMC): ``reset()``, ``update(eta, omega, eta_d, eta_d_dot, eta_d_ddot,
-disturbance_estimate, rotor_relative_speed, dt) -> (u2, u3, u4)``. Per axis, e = eta - eta_d (yaw wrapped
-to [-pi, pi]), e' = omega - eta_d'; the model-based laws use the nominal f(Omega) of eq (38)
-(quad_common.model.rotational_drift) and u_i = a_i^-1 (desired angular acceleration), a = (l/Ix, l/Iy,
-1/Iz). No baseline uses an observer: ``disturbance_estimate`` is ignored (their papers use none).
+Interface (the attitude loop's, quad_common.law_api, as the proposed NFTSMC): ``reset()``,
+``update(inputs, dt) -> (u2, u3, u4)`` (inputs: a quad_common.law_api.AttitudeInputs), ``set_gains``
+(state kept: khat clipped to the new bounds, the PID's I terms clamped to the new limits). Per axis,
+e = eta - eta_d (yaw wrapped to [-pi, pi]), e' = omega - eta_d'; the model-based laws use the nominal
+f(Omega) of eq (38) (quad_common.model.rotational_drift) and u_i = a_i^-1 (desired angular
+acceleration), a = (l/Ix, l/Iy, 1/Iz). No baseline uses an observer: ``disturbance_estimate`` is
+ignored (their papers use none).
 
-Bumpless switch: ``align((u2, u3, u4)_prev, eta, omega, eta_d, eta_d_dot, eta_d_ddot,
-disturbance_estimate, rotor_relative_speed)`` is called with the arguments the first ``update`` after the
-switch will get; it seeds the law's integrator or adaptive state so that this first output equals the
-previous one (or comes as close as the state allows). States advance after use.
+Bumpless switch: ``align((u2, u3, u4)_prev, inputs)`` is called with the inputs the first ``update``
+after the switch will get; it seeds the law's integrator or adaptive state so that this first output
+equals the previous one (or comes as close as the state allows). States advance after use.
 
 Anti-windup (not in [40] or [45]; docs/paper-notes.md T14): ``anti_windup((u2, u3, u4) commanded -
 delivered)`` is called after the tick's allocation and takes back the tick's state step where it pushed
@@ -51,22 +52,27 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from quad_common.axis_laws import seeded_gain, taken_back
+from quad_common.gains import Gains, at_most, exponents, gain
+from quad_common.law_api import AttitudeInputs, LawSpec
 from quad_common.mathops import SCALAR
 from quad_common.model import ModelCoefficients, rotational_drift
 
 
-def _triples(gains, names):
-    for name in names:
-        value = getattr(gains, name)
-        if len(value) != 3:
-            raise ValueError(f"{name} needs 3 values (phi, theta, psi), got {value!r}")
+def _triple(default, description, **kw):
+    """A gain per attitude axis (phi, theta, psi)."""
+    return gain(default, description + " (phi, theta, psi)", low=kw.pop("low", 0.0), **kw)
 
 
-def _errors(ops, eta, omega, eta_d, eta_d_dot, i):
-    e = eta[i] - eta_d[i]
+def _errors(ops, inputs: AttitudeInputs, i):
+    e = inputs.eta[i] - inputs.eta_d[i]
     if i == 2:  # yaw: wrapped (a fixed axis index, not a value test)
         e = ops.wrap(e)
-    return e, omega[i] - eta_d_dot[i]
+    return e, inputs.omega[i] - inputs.eta_d_dot[i]
+
+
+def _drift(coeffs, inputs: AttitudeInputs):
+    omega = inputs.omega
+    return rotational_drift(coeffs, omega[0], omega[1], omega[2], inputs.rotor_relative_speed)
 
 
 class _ModelBased:
@@ -77,31 +83,40 @@ class _ModelBased:
         self.inv_input_gain = (1.0 / coeffs.a1, 1.0 / coeffs.a2, 1.0 / coeffs.a3)
         self.ops = ops
 
+    def set_gains(self, gains) -> None:
+        self.gains = gains
+        self._keep_state_within(gains)
+
+    def _keep_state_within(self, gains) -> None:
+        """Bring the kept state within the new gains' bounds (stateless laws: nothing)."""
+
 
 # --- Adaptive backstepping fast terminal SMC [40] -----------------------------------------------------
 
 
 @dataclass(frozen=True)
-class ABFTSMCGains:
-    alpha: tuple[float, float, float] = (9.34, 9.34, 9.34)  # notes sec. 7 (public re-implementation)
-    beta: tuple[float, float, float] = (0.2146, 0.2146, 0.2146)  # notes sec. 7
-    exponent_p: float = 0.557  # p/q = 0.557, notes sec. 7 (q = 1)
-    exponent_q: float = 1.0
-    linear_zone: float = 0.01  # mu: Phi is linear for |e| <= mu, notes sec. 7
-    adaptation_rate: tuple[float, float, float] = (17.45, 17.45, 17.45)  # gamma_eta, notes sec. 7
-    initial_gain: tuple[float, float, float] = (2.5, 2.5, 2.5)  # khat(0): not stated; above |D| = 2
-    gain_limit: tuple[float, float, float] = (50.0, 50.0, 50.0)  # khat bound: not stated (khat only grows)
+class ABFTSMCGains(Gains):
+    alpha: tuple[float, float, float] = _triple((37.36, 37.36, 37.36), "linear surface gain alpha of s = e' + "
+                                                "alpha e + beta Phi(e)", source="tuned (docs/tuning.md); start "
+                                                "9.34, notes sec. 7 (public re-implementation of [40])",
+                                                low_open=True)
+    beta: tuple[float, float, float] = _triple((0.2146, 0.2146, 0.2146), "terminal surface gain beta",
+                                               source="notes sec. 7")
+    exponent_p: float = gain(0.557, "p of the fractional power p/q (0 < p/q < 1)", source="notes sec. 7", low=0.0,
+                             low_open=True)
+    exponent_q: float = gain(1.0, "q of the fractional power p/q", source="notes sec. 7", low=0.0, low_open=True)
+    linear_zone: float = gain(0.01, "mu: Phi(e) = e for |e| <= mu (no singular power near 0)", unit="rad",
+                              source="notes sec. 7", low=0.0, low_open=True)
+    adaptation_rate: tuple[float, float, float] = _triple((69.8, 69.8, 69.8), "gamma_eta of khat' = gamma_eta |s|",
+                                                          source="tuned (docs/tuning.md); start 17.45, notes sec. 7")
+    initial_gain: tuple[float, float, float] = _triple((5.0, 5.0, 5.0), "khat(0), start of the adaptive switching "
+                                                       "gain", unit="rad/s^2", source="tuned (docs/tuning.md); start "
+                                                       "2.5 (not stated; above the disturbance bound 2)")
+    gain_limit: tuple[float, float, float] = _triple((50.0, 50.0, 50.0), "upper bound of khat (it only grows)",
+                                                     unit="rad/s^2", source="ours, not stated")
 
-    def __post_init__(self):
-        _triples(self, ("alpha", "beta", "adaptation_rate", "initial_gain", "gain_limit"))
-        if not (self.exponent_p > 0.0 and self.exponent_q > 0.0 and self.exponent_p / self.exponent_q < 1.0):
-            raise ValueError(f"ABFTSMC needs 0 < p/q < 1, got p={self.exponent_p}, q={self.exponent_q}")
-        if min(self.alpha) <= 0.0 or min(self.beta) < 0.0 or self.linear_zone <= 0.0:
-            raise ValueError("ABFTSMC needs alpha > 0, beta >= 0 and linear_zone (mu) > 0")
-        if min(self.adaptation_rate) < 0.0 or min(self.initial_gain) < 0.0:
-            raise ValueError("ABFTSMC needs adaptation_rate >= 0 and initial_gain >= 0")
-        if any(a > b for a, b in zip(self.initial_gain, self.gain_limit)):
-            raise ValueError(f"ABFTSMC needs initial_gain <= gain_limit, got {self.initial_gain} > {self.gain_limit}")
+    rules = (exponents("exponent_p", "exponent_q", lambda p, q: 0.0 < p / q < 1.0, "ABFTSMC needs 0 < p/q < 1"),
+             at_most("initial_gain", "gain_limit"))
 
 
 class AttitudeABFTSMC(_ModelBased):
@@ -116,14 +131,20 @@ class AttitudeABFTSMC(_ModelBased):
         self.surface = (0.0, 0.0, 0.0)
         self._step = None  # (khat, tanh(s)) of the last update: what anti_windup may take back
 
-    def _terms(self, eta, omega, eta_d, eta_d_dot, eta_d_ddot, rotor_relative_speed):
+    def _keep_state_within(self, gains) -> None:
+        self.switching_gain = tuple(self.ops.clip(k, low, high) for k, low, high in
+                                    zip(self.switching_gain, gains.initial_gain, gains.gain_limit))
+        self._step = None
+
+    def _terms(self, inputs: AttitudeInputs):
         """Per axis (s, rest): u_i = a_i^-1 (rest_i - khat_i tanh(s_i))."""
         g, ops = self.gains, self.ops
         ratio, mu = g.exponent_p / g.exponent_q, g.linear_zone
-        drift = rotational_drift(self.coeffs, omega[0], omega[1], omega[2], rotor_relative_speed)
+        drift = _drift(self.coeffs, inputs)
+        eta_d_ddot = inputs.eta_d_ddot
         out = []
         for i in range(3):
-            e, e_dot = _errors(ops, eta, omega, eta_d, eta_d_dot, i)
+            e, e_dot = _errors(ops, inputs, i)
             abs_e = abs(e)
             power = abs_e > mu
             floored = ops.maximum(abs_e, mu)  # the power branch is only used where |e| > mu
@@ -134,10 +155,10 @@ class AttitudeABFTSMC(_ModelBased):
             out.append((s, rest))
         return out
 
-    def update(self, eta, omega, eta_d, eta_d_dot, eta_d_ddot, disturbance_estimate, rotor_relative_speed, dt):
+    def update(self, inputs: AttitudeInputs, dt):
         g, ops = self.gains, self.ops
         outputs, gains, surfaces, slopes = [], [], [], []
-        for i, (s, rest) in enumerate(self._terms(eta, omega, eta_d, eta_d_dot, eta_d_ddot, rotor_relative_speed)):
+        for i, (s, rest) in enumerate(self._terms(inputs)):
             k = self.switching_gain[i]
             slope = ops.tanh(s)
             outputs.append(self.inv_input_gain[i] * (rest - k * slope))
@@ -158,11 +179,10 @@ class AttitudeABFTSMC(_ModelBased):
                                     for old, new, slope, e in zip(gains, self.switching_gain, slopes, excess))
         self._step = None
 
-    def align(self, previous_output, eta, omega, eta_d, eta_d_dot, eta_d_ddot, disturbance_estimate,
-              rotor_relative_speed) -> None:
+    def align(self, previous_output, inputs: AttitudeInputs) -> None:
         g, ops = self.gains, self.ops
         gains = []
-        for i, (s, rest) in enumerate(self._terms(eta, omega, eta_d, eta_d_dot, eta_d_ddot, rotor_relative_speed)):
+        for i, (s, rest) in enumerate(self._terms(inputs)):
             # output = inv_input_gain (rest - k tanh s): the k that reproduces the previous output
             gains.append(seeded_gain(ops, self.switching_gain[i], rest, self.input_gain[i] * previous_output[i],
                                      ops.tanh(s), g.initial_gain[i], g.gain_limit[i]))
@@ -174,16 +194,16 @@ class AttitudeABFTSMC(_ModelBased):
 
 
 @dataclass(frozen=True)
-class BSMCGains:
-    c1: tuple[float, float, float] = (10.0, 10.0, 10.0)  # notes sec. 7 starting gains
-    k: tuple[float, float, float] = (10.0, 10.0, 10.0)
-    eta_s: tuple[float, float, float] = (2.5, 2.5, 2.5)  # switching gain above |D| = 2
-    boundary_layer: float = 0.02  # phi of sat(s/phi) [rad/s]; notes 0.02-0.05
-
-    def __post_init__(self):
-        _triples(self, ("c1", "k", "eta_s"))
-        if min(self.c1) <= 0.0 or min(self.k) < 0.0 or min(self.eta_s) < 0.0 or self.boundary_layer <= 0.0:
-            raise ValueError("BSMC needs c1 > 0, k >= 0, eta_s >= 0 and boundary_layer > 0")
+class BSMCGains(Gains):
+    c1: tuple[float, float, float] = _triple((20.0, 20.0, 20.0), "c1 of s = e' + c1 e", unit="1/s",
+                                             source="tuned (docs/tuning.md); start 10, notes sec. 7", low_open=True)
+    k: tuple[float, float, float] = _triple((20.0, 20.0, 20.0), "k: linear reaching gain on s", unit="1/s",
+                                            source="tuned (docs/tuning.md); start 10, notes sec. 7")
+    eta_s: tuple[float, float, float] = _triple((1.768, 1.768, 1.768), "eta_s: switching gain on sat(s/phi) (k s "
+                                                "carries the rest of |D| = 2)", unit="rad/s^2",
+                                                source="tuned (docs/tuning.md); start 2.5, notes sec. 7")
+    boundary_layer: float = gain(0.02, "phi of sat(s/phi)", unit="rad/s", source="notes sec. 7 range 0.02-0.05",
+                                 low=0.0, low_open=True)
 
 
 class AttitudeBSMC(_ModelBased):
@@ -196,12 +216,13 @@ class AttitudeBSMC(_ModelBased):
     def reset(self) -> None:
         self.surface = (0.0, 0.0, 0.0)
 
-    def update(self, eta, omega, eta_d, eta_d_dot, eta_d_ddot, disturbance_estimate, rotor_relative_speed, dt):
+    def update(self, inputs: AttitudeInputs, dt):
         g, ops = self.gains, self.ops
-        drift = rotational_drift(self.coeffs, omega[0], omega[1], omega[2], rotor_relative_speed)
+        drift = _drift(self.coeffs, inputs)
+        eta_d_ddot = inputs.eta_d_ddot
         outputs, surfaces = [], []
         for i in range(3):
-            e, e_dot = _errors(ops, eta, omega, eta_d, eta_d_dot, i)
+            e, e_dot = _errors(ops, inputs, i)
             s = e_dot + g.c1[i] * e
             accel = (-drift[i] + eta_d_ddot[i] - g.c1[i] * e_dot - e - g.k[i] * s
                      - g.eta_s[i] * ops.sat(s / g.boundary_layer))
@@ -210,7 +231,7 @@ class AttitudeBSMC(_ModelBased):
         self.surface = tuple(surfaces)
         return tuple(outputs)
 
-    def align(self, previous_output, *args) -> None:
+    def align(self, previous_output, inputs: AttitudeInputs) -> None:
         """No integrator or adaptive state: nothing to seed."""
 
     def anti_windup(self, excess) -> None:
@@ -221,21 +242,22 @@ class AttitudeBSMC(_ModelBased):
 
 
 @dataclass(frozen=True)
-class AttitudePIDGains:
-    angle_gain: tuple[float, float, float] = (6.5, 6.5, 2.8)  # [1/s], PX4 MC_ROLL_P, MC_PITCH_P, MC_YAW_P
-    rate_gain: tuple[float, float, float] = (30.0, 30.0, 30.0)  # [1/s]: chosen (rate loop ~5x the angle loop)
-    rate_integral_gain: tuple[float, float, float] = (40.0, 40.0, 40.0)  # [1/s^2]: PX4's I/P ratio (0.2/0.15)
-    rate_derivative_gain: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [-]: no rotor dynamics to damp
-    integral_limit: tuple[float, float, float] = (10.0, 10.0, 10.0)  # |I| [rad/s^2]: above |D| = 2
-
-    def __post_init__(self):
-        _triples(self, ("angle_gain", "rate_gain", "rate_integral_gain", "rate_derivative_gain", "integral_limit"))
-        if min(self.angle_gain + self.rate_gain) <= 0.0:
-            raise ValueError("PID needs angle_gain > 0 and rate_gain > 0")
-        if min(self.rate_integral_gain + self.integral_limit) < 0.0:
-            raise ValueError("PID needs rate_integral_gain >= 0 and integral_limit >= 0")
-        if not all(0.0 <= kd < 1.0 for kd in self.rate_derivative_gain):
-            raise ValueError("PID needs 0 <= rate_derivative_gain < 1 (sampled D-term stability)")
+class AttitudePIDGains(Gains):
+    angle_gain: tuple[float, float, float] = _triple((52.0, 52.0, 22.4), "angle P -> rate setpoint", unit="1/s",
+                                                     source="tuned (docs/tuning.md); start PX4 MC_ROLL_P, MC_PITCH_P, "
+                                                     "MC_YAW_P (6.5, 6.5, 2.8)", low_open=True)
+    rate_gain: tuple[float, float, float] = _triple((240.0, 240.0, 240.0), "rate P -> angular acceleration",
+                                                    unit="1/s", source="tuned (docs/tuning.md); start 30 (ours: PX4's "
+                                                    "rate gains are in normalised torque)", low_open=True)
+    rate_integral_gain: tuple[float, float, float] = _triple((40.0, 40.0, 40.0), "rate I", unit="1/s^2",
+                                                             source="ours: PX4's rate I/P ratio x 30 (tuning kept it)")
+    rate_derivative_gain: tuple[float, float, float] = _triple((0.0, 0.0, 0.0), "rate D on the measured rate; < 1 "
+                                                               "for the sampled loop's stability", unit="-",
+                                                               source="ours: the model has no rotor dynamics for D "
+                                                               "to damp", high=1.0, high_open=True)
+    integral_limit: tuple[float, float, float] = _triple((10.0, 10.0, 10.0), "clamp of the I term (anti-windup), "
+                                                         "above the disturbance bound 2", unit="rad/s^2",
+                                                         source="ours")
 
 
 class AttitudePID(_ModelBased):
@@ -250,17 +272,22 @@ class AttitudePID(_ModelBased):
         self.previous_rate = None
         self._step = None  # the I terms before the last update
 
-    def _rate_errors(self, eta, omega, eta_d, eta_d_dot):
+    def _keep_state_within(self, gains) -> None:
+        self.integral = tuple(self.ops.clip(i, -limit, limit) for i, limit in zip(self.integral, gains.integral_limit))
+        self._step = None
+
+    def _rate_errors(self, inputs: AttitudeInputs):
         out = []
         for i in range(3):
-            e, _ = _errors(self.ops, eta, omega, eta_d, eta_d_dot, i)
-            out.append(eta_d_dot[i] - self.gains.angle_gain[i] * e - omega[i])
+            e, _ = _errors(self.ops, inputs, i)
+            out.append(inputs.eta_d_dot[i] - self.gains.angle_gain[i] * e - inputs.omega[i])
         return out
 
-    def update(self, eta, omega, eta_d, eta_d_dot, eta_d_ddot, disturbance_estimate, rotor_relative_speed, dt):
+    def update(self, inputs: AttitudeInputs, dt):
         g, ops = self.gains, self.ops
+        omega = inputs.omega
         outputs, integral = [], []
-        for i, er in enumerate(self._rate_errors(eta, omega, eta_d, eta_d_dot)):
+        for i, er in enumerate(self._rate_errors(inputs)):
             derivative = 0.0 if self.previous_rate is None else (omega[i] - self.previous_rate[i]) / dt
             accel = g.rate_gain[i] * er + self.integral[i] - g.rate_derivative_gain[i] * derivative
             outputs.append(self.inv_input_gain[i] * accel)
@@ -280,12 +307,19 @@ class AttitudePID(_ModelBased):
                               for old, new, e in zip(self._step, self.integral, excess))
         self._step = None
 
-    def align(self, previous_output, eta, omega, eta_d, eta_d_dot, eta_d_ddot, disturbance_estimate,
-              rotor_relative_speed) -> None:
+    def align(self, previous_output, inputs: AttitudeInputs) -> None:
         g, ops = self.gains, self.ops
         self.integral = tuple(
             ops.clip(self.input_gain[i] * previous_output[i] - g.rate_gain[i] * er, -g.integral_limit[i],
                      g.integral_limit[i])
-            for i, er in enumerate(self._rate_errors(eta, omega, eta_d, eta_d_dot)))
-        self.previous_rate = tuple(omega)
+            for i, er in enumerate(self._rate_errors(inputs)))
+        self.previous_rate = tuple(inputs.omega)
         self._step = None
+
+
+ABFTSMC = LawSpec("abftsmc", "adaptive backstepping fast terminal SMC after [40] (baseline, no observer)",
+                  ABFTSMCGains, lambda gains, context: AttitudeABFTSMC(gains, context.coefficients, context.ops))
+BSMC = LawSpec("bsmc", "backstepping SMC after [45] (baseline, no observer)", BSMCGains,
+               lambda gains, context: AttitudeBSMC(gains, context.coefficients, context.ops))
+PID = LawSpec("pid", "angle P / rate PID, PX4 style (baseline, no observer)", AttitudePIDGains,
+              lambda gains, context: AttitudePID(gains, context.coefficients, context.ops))

@@ -20,6 +20,7 @@ from typing import NamedTuple
 from quad_attitude_ctrl.allocation import unallocated_acceleration
 from quad_attitude_ctrl.command_filter import CommandFilter, CommandFilterGains
 from quad_attitude_ctrl.mapping import MappingLimits, thrust_and_attitude
+from quad_common.law_api import AttitudeInputs
 from quad_common.mathops import SCALAR
 from quad_common.model import QuadrotorParams, commanded_rotor_relative_speed
 
@@ -53,6 +54,7 @@ class InnerLoop:
         self.setpoint = None
         self.next_law = None  # a law switched to, taking over at the next update
         self.last_output = None  # (u2, u3, u4) of the previous tick, as the law computed them
+        self.law_inputs = None  # the AttitudeInputs of the last tick
         self.applied_acceleration = (0.0, 0.0, 0.0)
         self.allocation = None  # the last tick's quad_attitude_ctrl.allocation.Allocation (with an allocator)
         self.infeasible_commands = 0  # ticks whose command the allocator had to replace or raise (scalar runs)
@@ -79,13 +81,14 @@ class InnerLoop:
         self.applied_acceleration = (vx, vy, vz)
         if not self.use_observer:
             disturbance_estimate = (0.0, 0.0, 0.0)
-        law_inputs = (eta, omega, self.setpoint.angles, self.setpoint.rates, self.setpoint.accelerations,
-                      disturbance_estimate, self.rotor_relative_speed)
+        law_inputs = self.law_inputs = AttitudeInputs(
+            tuple(eta), tuple(omega), self.setpoint.angles, self.setpoint.rates, self.setpoint.accelerations,
+            tuple(disturbance_estimate), self.rotor_relative_speed)
         if self.next_law is not None:
             if self.last_output is not None:
-                self.next_law.align(self.last_output, *law_inputs)
+                self.next_law.align(self.last_output, law_inputs)
             self.law, self.next_law = self.next_law, None
-        u2, u3, u4 = self.law.update(*law_inputs, self.dt)
+        u2, u3, u4 = self.law.update(law_inputs, self.dt)
         self.last_output = (u2, u3, u4)
         command = (u1, u2, u3, u4)
         if self.allocator is not None:

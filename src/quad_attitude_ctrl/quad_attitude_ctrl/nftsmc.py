@@ -22,6 +22,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from quad_common.gains import Gains, exponents, gain
+from quad_common.law_api import AttitudeInputs, LawSpec
 from quad_common.mathops import SCALAR
 from quad_common.model import ModelCoefficients, rotational_drift
 
@@ -29,21 +31,26 @@ COMPENSATIONS = ("corrected", "printed")
 
 
 @dataclass(frozen=True)
-class NFTSMCGains:
-    rho: tuple[float, float, float] = (5.0, 5.0, 8.0)  # Table 1
-    lam: tuple[float, float, float] = (1.0, 1.0, 1.0)  # Table 1 (Lambda)
-    exponent_q: float = 2.0  # Table 1
-    exponent_r: float = 5.0 / 3.0  # Table 1
-    reaching_gain: tuple[float, float, float] = (10.0, 10.0, 10.0)  # K: not stated
-    terminal_gain: tuple[float, float, float] = (10.0, 10.0, 10.0)  # Upsilon: not stated
-    compensation: str = "corrected"
-    singular_term_epsilon: float = 0.0
+class NFTSMCGains(Gains):
+    rho: tuple[float, float, float] = gain((5.0, 5.0, 8.0), "rho (phi, theta, psi)", source="Table 1", low=0.0,
+                                           low_open=True)
+    lam: tuple[float, float, float] = gain((1.0, 1.0, 1.0), "Lambda (phi, theta, psi)", source="Table 1", low=0.0,
+                                           low_open=True)
+    exponent_q: float = gain(2.0, "q of eq (43): q > r (at most 10: |e|^q of an angle error stays finite)",
+                             source="Table 1", low=0.0, high=10.0, low_open=True)
+    exponent_r: float = gain(5.0 / 3.0, "r of eq (43): 1 < r < 2", source="Table 1 (5/3)", low=1.0, high=2.0,
+                             low_open=True, high_open=True)
+    reaching_gain: tuple[float, float, float] = gain((10.0, 10.0, 10.0), "K of eq (47) (phi, theta, psi)",
+                                                     source="not stated", low=0.0, low_open=True)
+    terminal_gain: tuple[float, float, float] = gain((10.0, 10.0, 10.0), "Upsilon of eq (47) (phi, theta, psi)",
+                                                     source="not stated", low=0.0)
+    compensation: str = gain("corrected", "observer compensation: corrected (one -mu1) or printed (eqs 45 + 46: "
+                             "mu1 cancels)", source="docs/paper-notes.md", choices=COMPENSATIONS)
+    singular_term_epsilon: float = gain(0.0, "0 drops (45)'s |e'|^(1-r) e term, singular at e' = 0; > 0 "
+                                        "regularises it", source="docs/paper-notes.md", low=0.0)
 
-    def __post_init__(self):
-        if not (1.0 < self.exponent_r < 2.0 and self.exponent_q > self.exponent_r):
-            raise ValueError(f"NFTSM needs 1 < r < 2 and q > r, got q={self.exponent_q}, r={self.exponent_r}")
-        if self.compensation not in COMPENSATIONS:
-            raise ValueError(f"compensation must be one of {COMPENSATIONS}")
+    rules = (exponents("exponent_q", "exponent_r", lambda q, r: 1.0 < r < 2.0 and q > r,
+                       "NFTSM needs 1 < r < 2 and q > r"),)
 
 
 class AttitudeNFTSMC:
@@ -59,20 +66,26 @@ class AttitudeNFTSMC:
     def reset(self) -> None:
         self.surface = (0.0, 0.0, 0.0)
 
-    def align(self, previous_output, *args) -> None:
+    def set_gains(self, gains: NFTSMCGains) -> None:
+        """No state to keep: the next update uses the new gains."""
+        self.gains = gains
+
+    def align(self, previous_output, inputs: AttitudeInputs) -> None:
         """Bumpless switch: no integrator or adaptive state, so nothing to seed (the interface of every
-        attitude law: ``align(previous_output, *update_args_without_dt)``)."""
+        attitude law: ``align(previous_output, inputs)``)."""
 
     def anti_windup(self, excess) -> None:
         """No integrator or adaptive state, so nothing winds up (the interface of every attitude law:
         ``anti_windup((u2, u3, u4) commanded - delivered)``, called after the allocation of the tick)."""
 
-    def update(self, eta, omega, eta_d, eta_d_dot, eta_d_ddot, disturbance_estimate, rotor_relative_speed, dt):
+    def update(self, inputs: AttitudeInputs, dt):
         """One inner tick: returns (u2, u3, u4). ``dt`` is the interval the command is held for (this law
         has no internal state to integrate; the argument keeps one interface for every attitude law)."""
         g, ops = self.gains, self.ops
+        eta, omega, eta_d, eta_d_dot = inputs.eta, inputs.omega, inputs.eta_d, inputs.eta_d_dot
+        eta_d_ddot, disturbance_estimate = inputs.eta_d_ddot, inputs.disturbance_estimate
         q, r = g.exponent_q, g.exponent_r
-        drift = rotational_drift(self.coeffs, omega[0], omega[1], omega[2], rotor_relative_speed)
+        drift = rotational_drift(self.coeffs, omega[0], omega[1], omega[2], inputs.rotor_relative_speed)
         compensation = 0.0 if g.compensation == "printed" else 1.0
         outputs, surfaces = [], []
         for i in range(3):
@@ -92,3 +105,7 @@ class AttitudeNFTSMC:
             surfaces.append(surface)
         self.surface = tuple(surfaces)
         return tuple(outputs)
+
+
+LAW = LawSpec("nftsmc", "backstepping nonsingular fast terminal SMC with observer compensation (proposed, eqs 42-47)",
+              NFTSMCGains, lambda gains, context: AttitudeNFTSMC(gains, context.coefficients, context.ops))

@@ -5,6 +5,7 @@ import math
 import pytest
 
 from quad_attitude_ctrl.nftsmc import AttitudeNFTSMC, NFTSMCGains
+from quad_common.law_api import AttitudeInputs
 from quad_common.model import QuadrotorParams, coefficients, rotational_drift
 
 COEFFS = coefficients(QuadrotorParams())
@@ -14,14 +15,14 @@ ZERO3 = (0.0, 0.0, 0.0)
 def test_output_is_finite_where_the_printed_singular_term_would_blow_up():
     law = AttitudeNFTSMC(NFTSMCGains(), COEFFS)
     for eta, omega in [(ZERO3, ZERO3), ((0.1, -0.2, 0.3), ZERO3), (ZERO3, (0.5, -0.5, 0.0))]:
-        u = law.update(eta, omega, ZERO3, ZERO3, ZERO3, ZERO3, 0.0, 1e-3)
+        u = law.update(AttitudeInputs(eta, omega, ZERO3, ZERO3, ZERO3, ZERO3, 0.0), 1e-3)
         assert all(math.isfinite(v) for v in u)
-    assert law.update(ZERO3, ZERO3, ZERO3, ZERO3, ZERO3, ZERO3, 0.0, 1e-3) == (0.0, 0.0, 0.0)
+    assert law.update(AttitudeInputs(ZERO3, ZERO3, ZERO3, ZERO3, ZERO3, ZERO3, 0.0), 1e-3) == (0.0, 0.0, 0.0)
 
 
 def test_regularised_singular_term_stays_finite_at_zero_rate_error():
     law = AttitudeNFTSMC(NFTSMCGains(singular_term_epsilon=1e-3), COEFFS)
-    u = law.update((0.1, 0.1, 0.1), ZERO3, ZERO3, ZERO3, ZERO3, ZERO3, 0.0, 1e-3)
+    u = law.update(AttitudeInputs((0.1, 0.1, 0.1), ZERO3, ZERO3, ZERO3, ZERO3, ZERO3, 0.0), 1e-3)
     assert all(math.isfinite(v) for v in u)
 
 
@@ -36,7 +37,7 @@ def simulate_attitude(gains, use_estimate, duration=5.0, dt=1e-3):
         t = k * dt
         d = 2.0 * math.sin(0.8 * t)
         est = (d, d, d) if use_estimate else ZERO3
-        u = law.update(eta, omega, ZERO3, ZERO3, ZERO3, est, 0.0, 1e-3)
+        u = law.update(AttitudeInputs(eta, omega, ZERO3, ZERO3, ZERO3, est, 0.0), 1e-3)
         f = rotational_drift(COEFFS, *omega)
         acc = [f[i] + g[i] * u[i] + d for i in range(3)]
         omega = [w + dt * a for w, a in zip(omega, acc)]
@@ -64,12 +65,13 @@ def test_printed_compensation_cancels_the_estimate():
 
 def test_yaw_error_is_wrapped():
     law = AttitudeNFTSMC(NFTSMCGains(), COEFFS)
-    near = law.update((0, 0, math.pi - 0.01), ZERO3, (0, 0, -math.pi + 0.01), ZERO3, ZERO3, ZERO3, 0.0, 1e-3)
-    small = law.update((0, 0, -0.02), ZERO3, ZERO3, ZERO3, ZERO3, ZERO3, 0.0, 1e-3)
+    near = law.update(AttitudeInputs((0, 0, math.pi - 0.01), ZERO3, (0, 0, -math.pi + 0.01), ZERO3, ZERO3, ZERO3,
+                                     0.0), 1e-3)
+    small = law.update(AttitudeInputs((0, 0, -0.02), ZERO3, ZERO3, ZERO3, ZERO3, ZERO3, 0.0), 1e-3)
     assert near[2] == pytest.approx(small[2], rel=1e-6)
 
 
 @pytest.mark.parametrize("q,r", [(2.0, 1.0), (2.0, 2.0), (1.5, 1.7), (2.0, 0.5)])
 def test_exponent_rules_are_enforced(q, r):
-    with pytest.raises(ValueError, match="1 < r < 2 and q > r"):
+    with pytest.raises(ValueError, match="1 < r < 2 and q > r|'exponent_r': must be"):
         NFTSMCGains(exponent_q=q, exponent_r=r)

@@ -49,9 +49,10 @@ from quad_common.frames import (
     state_to_odometry,
     wrench_to_inputs,
 )
+from quad_common.law_api import altitude_inputs, observer_inputs, position_inputs
 from quad_common.laws import LawSwitcher
 from quad_common.mathops import SCALAR
-from quad_common.model import commanded_rotor_relative_speed, rotor_inputs
+from quad_common.model import rotor_inputs
 from quad_common.shared_params import model_from_params, timing_from_params
 from quad_observer.params import observer_from_params
 from quad_plant.dynamics import check_limits
@@ -81,8 +82,7 @@ class Cascade:
         self.position = self._switcher(POSITION_LAWS, "position_controller")
         self.attitude = self._switcher(ATTITUDE_LAWS, "attitude_controller")
         self.observer = observer_from_params(config.node("disturbance_observer"), ops)
-        self.inner = inner_loop_from_params(config.node("attitude_controller"), ops)
-        self.inner.law = self.attitude.active
+        self.inner = inner_loop_from_params(config.node("attitude_controller"), self.attitude.active, ops)
         self.last_outer_output = {"altitude": None, "position": None}
         self.switches: list[dict] = []
         self.controller_model = model_from_params(config.node("attitude_controller"))
@@ -102,9 +102,9 @@ class Cascade:
     def _switcher(self, registry, node: str) -> LawSwitcher:
         return LawSwitcher(registry, NODE_BY_NAME[node].full_schema, self.config.node(node), self.ops)
 
-    def _switch(self, switcher: LawSwitcher, node: str, k: int, t: float, previous=None, align_args=()):
+    def _switch(self, switcher: LawSwitcher, node: str, k: int, t: float, previous=None, inputs=None):
         switcher.due(t)
-        record = switcher.apply_pending(k, previous, align_args)
+        record = switcher.apply_pending(k, previous, inputs)
         if record is not None:
             self.switches.append({"node": node, "time": t, **record})
         return record
@@ -130,26 +130,22 @@ class Cascade:
             ref = reference_roundtrip(ref)
         if self.timing.is_outer_tick(k):
             vx, vy, vz = self.acceleration_command
-            altitude_inputs = (m.z, m.vz, ref.z, ref.z_dot, ref.z_ddot)
-            position_inputs = (m.x, m.vx, m.y, m.vy, ref.x, ref.x_dot, ref.x_ddot, ref.y, ref.y_dot, ref.y_ddot)
+            z_inputs, xy_inputs = altitude_inputs(m, ref), position_inputs(m, ref)
             if k > 0:  # the outer period that just ended, as /quad/cmd/accel_unallocated carries it
                 unallocated = self.inner.outer_feedback()
                 self.altitude.active.anti_windup(unallocated[2])
                 self.position.active.anti_windup(unallocated[:2])
-            self._switch(self.altitude, "altitude_controller", k, t, None if k == 0 else vz, altitude_inputs)
-            self._switch(self.position, "position_controller", k, t, None if k == 0 else (vx, vy), position_inputs)
-            vz = self.altitude.active.update(*altitude_inputs, self.outer_dt)
-            vx, vy = self.position.active.update(*position_inputs, self.outer_dt)
+            self._switch(self.altitude, "altitude_controller", k, t, None if k == 0 else vz, z_inputs)
+            self._switch(self.position, "position_controller", k, t, None if k == 0 else (vx, vy), xy_inputs)
+            vz = self.altitude.active.update(z_inputs, self.outer_dt)
+            vx, vy = self.position.active.update(xy_inputs, self.outer_dt)
             self.acceleration_command = (vx, vy, vz)
         if self.observer_telemetry:  # the rotor speeds at t_k, as /quad/rotor_speeds stamped t_k carries them
-            applied, omega_r = rotor_inputs(self.observer_model, self.ops, *self.plant.rotor_speeds)
-            held = applied[1:]
-        elif self.held_command is None:
-            held, omega_r = (0.0, 0.0, 0.0), 0.0
-        else:
-            held = self.held_command[1:]
-            omega_r = commanded_rotor_relative_speed(self.observer_model, *self.held_command, self.ops)
-        estimate = self.observer.update(m.phi_dot, m.theta_dot, m.psi_dot, held, omega_r, self.dt)
+            applied = rotor_inputs(self.observer_model, self.ops, *self.plant.rotor_speeds)
+            estimate_inputs = observer_inputs(m, self.observer_model, applied=applied, ops=self.ops)
+        else:  # the command held over [t_{k-1}, t_k] (none at tick 0)
+            estimate_inputs = observer_inputs(m, self.observer_model, command=self.held_command, ops=self.ops)
+        estimate = self.observer.update(estimate_inputs, self.dt)
         if self._switch(self.attitude, "attitude_controller", k, t) is not None:
             self.inner.switch_law(self.attitude.active)  # aligned inside, once the setpoint is known
             self.inner.use_observer = self.attitude.values["use_observer"]

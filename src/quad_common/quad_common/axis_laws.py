@@ -6,9 +6,10 @@ baselines the paper compares against act on one such channel, so each is written
 axis with scalar gains; quad_altitude_ctrl.baselines flies one axis, quad_position_ctrl.baselines two
 (implementation notes, section 7; docs/tuning.md for the gains).
 
-Interface of every axis law: ``reset()``, ``update(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot, dt) -> V``
-and, for a bumpless runtime switch, ``align(previous, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)``:
-called with the arguments the first ``update`` after the switch will get, it seeds the law's integrator
+Interface of every axis law (the loop protocol of quad_common.law_api on one channel): ``reset()``,
+``update(a, dt) -> V`` with ``a`` a quad_common.law_api.AxisInputs, ``configure(...)`` (new gains, the
+state kept: ``set_gains`` of the loop laws) and, for a bumpless runtime switch, ``align(previous, a)``:
+called with the inputs the first ``update`` after the switch will get, it seeds the law's integrator
 or adaptive state so that this first output equals ``previous`` (or comes as close as the state allows).
 States advance after use (forward Euler), so ``align`` followed by ``update`` returns the seeded output.
 ``anti_windup(excess)`` takes back the last state step where it pushed the output further into a
@@ -47,6 +48,7 @@ over batch members.
 
 from __future__ import annotations
 
+from quad_common.law_api import AxisInputs
 from quad_common.mathops import SCALAR
 
 # Below this |regressor| an adaptive gain has no effect on the output, so align leaves it alone.
@@ -83,23 +85,30 @@ class ABAxis:
     """Adaptive backstepping after [40], one axis."""
 
     def __init__(self, c1, adaptation_rate, c2_initial, c2_max, drag, ops=SCALAR):
-        self.c1, self.adaptation_rate, self.c2_initial, self.c2_max = c1, adaptation_rate, c2_initial, c2_max
-        self.drag, self.ops = drag, ops
+        self.ops = ops
+        self.configure(c1, adaptation_rate, c2_initial, c2_max, drag)
         self.reset()
+
+    def configure(self, c1, adaptation_rate, c2_initial, c2_max, drag) -> None:
+        """New gains; c2hat is kept, clipped to the new [c2_initial, c2_max] (after construction)."""
+        self.c1, self.adaptation_rate, self.c2_initial, self.c2_max = c1, adaptation_rate, c2_initial, c2_max
+        self.drag = drag
+        if hasattr(self, "c2_hat"):
+            self.c2_hat = self.ops.clip(self.c2_hat, c2_initial, c2_max)
 
     def reset(self) -> None:
         self.c2_hat = self.c2_initial
         self._step = None  # (c2hat before the last update, e2 then): what anti_windup may take back
 
-    def _terms(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot):
+    def _terms(self, a: AxisInputs):
         c1 = self.c1
-        e1 = chi - chi_d
-        e2 = chi_dot - (chi_d_dot - c1 * e1)
-        rest = chi_d_ddot - c1 * (e2 - c1 * e1) - self.drag * chi_dot - e1  # V without -c2hat e2
+        e1 = a.position - a.reference
+        e2 = a.velocity - (a.reference_velocity - c1 * e1)
+        rest = a.reference_acceleration - c1 * (e2 - c1 * e1) - self.drag * a.velocity - e1  # V without -c2hat e2
         return e2, rest
 
-    def update(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot, dt):
-        e2, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
+    def update(self, a: AxisInputs, dt):
+        e2, rest = self._terms(a)
         v = rest - self.c2_hat * e2
         self._step = (self.c2_hat, e2)
         self.c2_hat = self.ops.minimum(self.c2_hat + dt * self.adaptation_rate * e2 * e2, self.c2_max)
@@ -112,8 +121,8 @@ class ABAxis:
             self.c2_hat = taken_back(self.ops, previous, self.c2_hat, -(self.c2_hat - previous) * e2, excess)
             self._step = None
 
-    def align(self, previous, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot) -> None:
-        e2, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
+    def align(self, previous, a: AxisInputs) -> None:
+        e2, rest = self._terms(a)
         self.c2_hat = seeded_gain(self.ops, self.c2_hat, rest, previous, e2, self.c2_initial, self.c2_max)
         self._step = None
 
@@ -122,22 +131,28 @@ class ISMCAxis:
     """Integral sliding mode after [45], one axis."""
 
     def __init__(self, k1, k2, k3, k4, boundary_layer, drag, ops=SCALAR):
-        self.k1, self.k2, self.k3, self.k4, self.boundary_layer = k1, k2, k3, k4, boundary_layer
-        self.drag, self.ops = drag, ops
+        self.ops = ops
+        self.configure(k1, k2, k3, k4, boundary_layer, drag)
         self.reset()
+
+    def configure(self, k1, k2, k3, k4, boundary_layer, drag) -> None:
+        """New gains; int(e) is kept (s then moves with k1, k2: the output may step)."""
+        self.k1, self.k2, self.k3, self.k4, self.boundary_layer = k1, k2, k3, k4, boundary_layer
+        self.drag = drag
 
     def reset(self) -> None:
         self.integral = 0.0
         self.surface = 0.0
         self._step = None  # int(e) before the last update
 
-    def _terms(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot):
-        e, e_dot = chi - chi_d, chi_dot - chi_d_dot
-        rest = chi_d_ddot - self.drag * chi_dot - self.k1 * e_dot - self.k2 * e  # V without the s terms
+    def _terms(self, a: AxisInputs):
+        e, e_dot = a.position - a.reference, a.velocity - a.reference_velocity
+        # V without the s terms
+        rest = a.reference_acceleration - self.drag * a.velocity - self.k1 * e_dot - self.k2 * e
         return e, e_dot, rest
 
-    def update(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot, dt):
-        e, e_dot, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
+    def update(self, a: AxisInputs, dt):
+        e, e_dot, rest = self._terms(a)
         s = e_dot + self.k1 * e + self.k2 * self.integral
         v = rest - self.k3 * s - self.k4 * self.ops.sat(s / self.boundary_layer)
         self._step = self.integral
@@ -151,8 +166,8 @@ class ISMCAxis:
             self.integral = taken_back(self.ops, self._step, self.integral, -(self.integral - self._step), excess)
             self._step = None
 
-    def align(self, previous, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot) -> None:
-        e, e_dot, rest = self._terms(chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot)
+    def align(self, previous, a: AxisInputs) -> None:
+        e, e_dot, rest = self._terms(a)
         s = sliding_value_for(self.ops, rest - previous, self.k3, self.k4, self.boundary_layer)
         self.integral = (s - e_dot - self.k1 * e) / self.k2
         self._step = None
@@ -163,28 +178,37 @@ class PIDAxis:
 
     def __init__(self, position_gain, velocity_gain, velocity_integral_gain, velocity_derivative_gain,
                  integral_limit, ops=SCALAR):
+        self.ops = ops
+        self.configure(position_gain, velocity_gain, velocity_integral_gain, velocity_derivative_gain, integral_limit)
+        self.reset()
+
+    def configure(self, position_gain, velocity_gain, velocity_integral_gain, velocity_derivative_gain,
+                  integral_limit) -> None:
+        """New gains; the I term is kept, clamped to the new limit (after construction)."""
         self.position_gain, self.velocity_gain = position_gain, velocity_gain
         self.velocity_integral_gain, self.velocity_derivative_gain = velocity_integral_gain, velocity_derivative_gain
-        self.integral_limit, self.ops = integral_limit, ops
-        self.reset()
+        self.integral_limit = integral_limit
+        if hasattr(self, "integral"):
+            self.integral = self.ops.clip(self.integral, -integral_limit, integral_limit)
 
     def reset(self) -> None:
         self.integral = 0.0  # in acceleration units (the I term itself)
         self.previous_velocity = None
         self._step = None  # the I term before the last update
 
-    def _velocity_error(self, chi, chi_dot, chi_d, chi_d_dot):
-        velocity_setpoint = chi_d_dot - self.position_gain * (chi - chi_d)
-        return velocity_setpoint - chi_dot
+    def _velocity_error(self, a: AxisInputs):
+        velocity_setpoint = a.reference_velocity - self.position_gain * (a.position - a.reference)
+        return velocity_setpoint - a.velocity
 
-    def update(self, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot, dt):
-        ev = self._velocity_error(chi, chi_dot, chi_d, chi_d_dot)
-        derivative = 0.0 if self.previous_velocity is None else (chi_dot - self.previous_velocity) / dt
-        v = chi_d_ddot + self.velocity_gain * ev + self.integral - self.velocity_derivative_gain * derivative
+    def update(self, a: AxisInputs, dt):
+        ev = self._velocity_error(a)
+        derivative = 0.0 if self.previous_velocity is None else (a.velocity - self.previous_velocity) / dt
+        v = (a.reference_acceleration + self.velocity_gain * ev + self.integral
+             - self.velocity_derivative_gain * derivative)
         self._step = self.integral
         self.integral = self.ops.clip(self.integral + dt * self.velocity_integral_gain * ev, -self.integral_limit,
                                       self.integral_limit)
-        self.previous_velocity = chi_dot
+        self.previous_velocity = a.velocity
         return v
 
     def anti_windup(self, excess) -> None:
@@ -193,9 +217,9 @@ class PIDAxis:
             self.integral = taken_back(self.ops, self._step, self.integral, self.integral - self._step, excess)
             self._step = None
 
-    def align(self, previous, chi, chi_dot, chi_d, chi_d_dot, chi_d_ddot) -> None:
-        ev = self._velocity_error(chi, chi_dot, chi_d, chi_d_dot)
-        self.integral = self.ops.clip(previous - chi_d_ddot - self.velocity_gain * ev, -self.integral_limit,
-                                      self.integral_limit)
-        self.previous_velocity = chi_dot
+    def align(self, previous, a: AxisInputs) -> None:
+        ev = self._velocity_error(a)
+        self.integral = self.ops.clip(previous - a.reference_acceleration - self.velocity_gain * ev,
+                                      -self.integral_limit, self.integral_limit)
+        self.previous_velocity = a.velocity
         self._step = None

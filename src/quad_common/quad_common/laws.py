@@ -1,30 +1,26 @@
 """Law registries: every law a controller node offers, behind one interface per loop.
 
-A loop (altitude, position, attitude) has several laws with the same ``update`` signature and
-``reset()``. Each registers a :class:`LawSpec` (its parameter schema, under a prefix of its own name,
-and a builder), so choosing a law is a lookup, not a branch (RotorPy's style), and a node can preload
-every law of its loop and switch between them (ros2_control's semantics).
+A loop (altitude, position, attitude) has several laws with the loop's interface (quad_common.law_api:
+``reset()``, ``update(inputs, dt)``, ``align``, ``anti_windup``, ``set_gains``). Each is a
+quad_common.law_api.LawSpec (its name, which prefixes its parameters, its gains dataclass and a
+builder), so choosing a law is a lookup, not a branch (RotorPy's style), and a node can preload every
+law of its loop and switch between them (ros2_control's semantics).
 
-The node's parameters are the union of every law's schema plus ``controller``, the active law's name.
+The node's parameters are ``controller`` (the active law's name), ``schedule`` and every law's gains,
+generated from its gains dataclass (quad_common.gains).
 """
 
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping
 from typing import Any
 
+from quad_common.gains import gains_schema
+from quad_common.law_api import LawContext, LawSpec
 from quad_common.mathops import SCALAR
-from quad_common.params import Param, ParamSchema, load_yaml
-
-
-@dataclass(frozen=True)
-class LawSpec:
-    name: str  # also the prefix of its parameters
-    description: str
-    schema: ParamSchema
-    build: Callable[[Mapping[str, Any], Any], Any]  # (node parameters, ops) -> law object
+from quad_common.params import Param, ParamSchema, build, load_yaml
+from quad_common.shared_params import model_from_params
 
 
 class LawRegistry:
@@ -46,19 +42,23 @@ class LawRegistry:
                          "(T in s of simulation time)", item=str)
         schema = ParamSchema((choice, schedule), (_schedule_check,))
         for spec in self.specs.values():
-            schema = schema + spec.schema
+            schema = schema + gains_schema(spec.gains, spec.name)
         return schema
+
+    def gains(self, values: Mapping[str, Any], name: str):
+        """The gains dataclass of law ``name`` from the node's parameters ``name.<field>``."""
+        return build(self.specs[name].gains, values, name)
 
     def build(self, values: Mapping[str, Any], ops=SCALAR, name: str | None = None):
         """The law ``name`` (default: the ``controller`` parameter) built from the node's parameters."""
         name = values["controller"] if name is None else name
         if name not in self.specs:
             raise KeyError(f"unknown {self.loop} law {name!r} (known: {', '.join(self.names)})")
-        return self.specs[name].build(values, ops)
+        return self.specs[name].build(self.gains(values, name), LawContext(model_from_params(values), ops))
 
     def build_all(self, values: Mapping[str, Any], ops=SCALAR) -> dict[str, Any]:
         """Every law of the loop, preloaded (a switch then only changes which one runs)."""
-        return {name: spec.build(values, ops) for name, spec in self.specs.items()}
+        return {name: self.build(values, ops, name) for name in self.specs}
 
 
 def _schedule_check(values):
@@ -99,11 +99,12 @@ class LawSwitcher:
     Every law is preloaded. A change (``request``) is validated against the node's whole schema and
     refused with the rule it breaks, changing nothing; an accepted change waits for the next tick
     boundary (``apply_pending``), where it takes effect atomically: the parameters change, the laws
-    whose gains changed are rebuilt, and the law that runs next is aligned to the previous output
-    (bumpless). A switch is returned as a record the node publishes (and the bag keeps); it lists every
-    change accepted since the last boundary (``requests``), so changes merged between two ticks are all
-    recorded. ``request`` may come from another thread (the parameter services, quad_common.param_services):
-    a lock keeps it and ``apply_pending`` apart."""
+    whose gains changed get them through ``set_gains`` (which keeps their state where the law allows
+    it), and the law that runs next is aligned to the previous output (bumpless). A switch is returned
+    as a record the node publishes (and the bag keeps); it lists every change accepted since the last
+    boundary (``requests``), so changes merged between two ticks are all recorded. ``request`` may come
+    from another thread (the parameter services, quad_common.param_services): a lock keeps it and
+    ``apply_pending`` apart."""
 
     def __init__(self, registry: LawRegistry, schema: ParamSchema, values: Mapping[str, Any], ops=SCALAR):
         self._lock = threading.Lock()
@@ -136,7 +137,7 @@ class LawSwitcher:
         while self.schedule and self.schedule[0][0] <= t + 1e-12:
             self.request(self.schedule.pop(0)[1])
 
-    def apply_pending(self, tick: int, previous_output=None, align_args=()) -> dict | None:
+    def apply_pending(self, tick: int, previous_output=None, inputs=None) -> dict | None:
         """At a tick boundary: make the pending change effective. Returns the switch record, or None."""
         with self._lock:
             if self.pending is None:
@@ -148,11 +149,11 @@ class LawSwitcher:
         self.values = new
         for name in self.registry.names:
             if any(k.startswith(name + ".") for k in changed):
-                self.laws[name] = self.registry.build(new, self.ops, name)
+                self.laws[name].set_gains(self.registry.gains(new, name))
         self.active_name = new["controller"]
         if (self.active_name != old_name or any(k.startswith(self.active_name + ".") for k in changed)) \
                 and previous_output is not None:
-            self.active.align(previous_output, *align_args)
+            self.active.align(previous_output, inputs)
         record = {"tick": tick, "from": old_name, "to": self.active_name, "changed": changed, "requests": requested}
         self.history.append(record)
         return record

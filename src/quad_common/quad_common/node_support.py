@@ -536,10 +536,11 @@ class QuadNode(Node):
     def registry_schema(self) -> ParamSchema:
         raise NotImplementedError
 
-    def apply_switch(self, k: int, previous_output=None, align_args=()):
-        """At the tick boundary of tick k: scheduled changes, then any pending change; reports a switch."""
+    def apply_switch(self, k: int, previous_output=None, inputs=None):
+        """At the tick boundary of tick k: scheduled changes, then any pending change (the law switched to
+        is aligned to ``previous_output`` with this tick's ``inputs``); reports a switch."""
         self.switcher.due(self.timing.tick_time(k))
-        record = self.switcher.apply_pending(k, previous_output, align_args)
+        record = self.switcher.apply_pending(k, previous_output, inputs)
         if record is not None:
             self.params = self.switcher.values
             self.report("ok", "switch", time=self.timing.tick_time(k), **record)
@@ -902,7 +903,7 @@ class OuterLoopNode(QuadNode):
             if "unallocated" in inputs:  # about the law that produced the held output: before any switch
                 self.switcher.active.anti_windup(self.unallocated(inputs["unallocated"].values))
             self.apply_switch(k, self.last_output, law_inputs)
-            output = self.law_output(k, lambda: self.switcher.active.update(*law_inputs, self.outer_dt),
+            output = self.law_output(k, lambda: self.switcher.active.update(law_inputs, self.outer_dt),
                                      self.switcher.active_name)
         if output is None:  # hold the last output, or the safe one
             output = self.last_output if self.last_output is not None else self.safe_output
@@ -915,7 +916,8 @@ class OuterLoopNode(QuadNode):
         j = k - self.tick_of(msg)
         return reference_from_values(msg.values[min(max(j, 0), len(msg.values) - 1)])
 
-    def law_inputs(self, state, reference) -> tuple:
+    def law_inputs(self, state, reference):
+        """The loop's typed inputs (quad_common.law_api) from the state and the reference point."""
         raise NotImplementedError
 
     def unallocated(self, accel) -> object:

@@ -7,7 +7,8 @@ Every node's parameters are declared once, as a :class:`ParamSchema`. The same s
 
 A file is ROS's format: ``node_name: {ros__parameters: {...}}`` with nested mappings flattened to dotted
 names, and an optional ``/**`` section that applies to every node. Every declared parameter must be
-present: a missing value is an error, so a run's ``params.yaml`` always states every value it used.
+present, except those with a default (a law's gains, declared once in its gains dataclass:
+quad_common.gains): a missing value is an error, and a run's ``params.yaml`` states every value it used.
 """
 
 from __future__ import annotations
@@ -86,7 +87,9 @@ class Param:
 
     ``kind`` is float, int, bool, str, or list (a list of floats). ``low``/``high`` bound numbers (and
     each element of a list); ``low_open``/``high_open`` make a bound strict. ``choices`` restricts
-    strings. ``length`` fixes a list's length."""
+    strings. ``length`` fixes a list's length. ``default`` (None: none) stands in for a value a file
+    does not set: a law's gains have their shipped values there (quad_common.gains), every other
+    parameter must be set."""
 
     name: str
     kind: type
@@ -98,6 +101,7 @@ class Param:
     choices: tuple[str, ...] | None = None
     length: int | None = None
     item: type = float  # element kind of a list: float or str
+    default: Any = None
 
     @property
     def numeric(self) -> bool:
@@ -217,9 +221,12 @@ class ParamSchema:
         out: dict[str, Any] = {}
         try:
             for p in self.params:
-                if p.name not in values:
+                if p.name in values:
+                    out[p.name] = p.check(values[p.name])
+                elif p.default is not None:
+                    out[p.name] = p.check(p.default)
+                else:
                     raise ParameterError(p.name, f"is missing (expected {p.rule()}: {p.description})")
-                out[p.name] = p.check(values[p.name])
             unknown = sorted(set(values) - set(out) - allowed_extra)
             if unknown:
                 raise ParameterError(unknown[0], "is not a parameter of this node "
@@ -367,12 +374,3 @@ def build(cls, values: Mapping[str, Any], prefix: str):
         kwargs[f.name] = tuple(value) if isinstance(value, list) else value
     return cls(**kwargs)
 
-
-def exponent_rule(prefix: str, rule: Callable[[float, float], bool], text: str) -> CrossCheck:
-    """A rule on the pair (``prefix.exponent_q``, ``prefix.exponent_r``)."""
-    def check(v):
-        q, r = v[f"{prefix}.exponent_q"], v[f"{prefix}.exponent_r"]
-        if not rule(q, r):
-            return f"{prefix}.exponent_q", f"{text} (q={q!r}, r={r!r})"
-        return None
-    return check

@@ -14,19 +14,22 @@ import pytest
 from quad_altitude_ctrl.params import ALTITUDE_LAWS
 from quad_attitude_ctrl.params import ATTITUDE_LAWS
 from quad_bringup.graph_config import load_run_config
+from quad_common.law_api import AltitudeInputs, AttitudeInputs, AxisInputs, PositionInputs
 from quad_position_ctrl.params import POSITION_LAWS
 
 CONFIG = load_run_config("paper", ["position_controller.pid.velocity_derivative_gain=[0.0, 0.0]"])
-# Inputs of two consecutive samples, far enough from the reference that every state moves.
+# (inputs, dt) of two consecutive samples, far enough from the reference that every state moves.
 OUTER_ARGS = {
-    "altitude": [(1.01, 0.45, 1.0, 0.5, -0.2, 0.01), (1.012, 0.46, 1.0, 0.5, -0.2, 0.01)],
-    "position": [(0.2, 0.5, -0.3, -0.4, 1.0, 0.3, 0.1, 0.5, -0.2, 0.0, 0.01),
-                 (0.21, 0.45, -0.31, -0.38, 1.0, 0.3, 0.1, 0.5, -0.2, 0.0, 0.01)],
+    "altitude": [(AltitudeInputs(AxisInputs(1.01, 0.45, 1.0, 0.5, -0.2)), 0.01),
+                 (AltitudeInputs(AxisInputs(1.012, 0.46, 1.0, 0.5, -0.2)), 0.01)],
+    "position": [(PositionInputs(AxisInputs(0.2, 0.5, 1.0, 0.3, 0.1), AxisInputs(-0.3, -0.4, 0.5, -0.2, 0.0)), 0.01),
+                 (PositionInputs(AxisInputs(0.21, 0.45, 1.0, 0.3, 0.1), AxisInputs(-0.31, -0.38, 0.5, -0.2, 0.0)),
+                  0.01)],
 }
-ATTITUDE_ARGS = [((0.1, -0.2, 0.3), (0.5, -0.4, 0.2), (0.0, 0.1, 0.25), (0.1, 0.0, 0.2), (0.0, 0.0, 0.0),
-                  (0.3, -0.1, 0.05), 20.0, 0.002),
-                 ((0.102, -0.201, 0.3005), (0.45, -0.41, 0.21), (0.0, 0.1, 0.25), (0.1, 0.0, 0.2), (0.0, 0.0, 0.0),
-                  (0.3, -0.1, 0.05), 20.0, 0.002)]
+ATTITUDE_ARGS = [(AttitudeInputs((0.1, -0.2, 0.3), (0.5, -0.4, 0.2), (0.0, 0.1, 0.25), (0.1, 0.0, 0.2),
+                                 (0.0, 0.0, 0.0), (0.3, -0.1, 0.05), 20.0), 0.002),
+                 (AttitudeInputs((0.102, -0.201, 0.3005), (0.45, -0.41, 0.21), (0.0, 0.1, 0.25), (0.1, 0.0, 0.2),
+                                 (0.0, 0.0, 0.0), (0.3, -0.1, 0.05), 20.0), 0.002)]
 LAWS = ([("altitude", name) for name in ALTITUDE_LAWS.names] + [("position", name) for name in POSITION_LAWS.names]
         + [("attitude", name) for name in ATTITUDE_LAWS.names])
 REGISTRY = {"altitude": (ALTITUDE_LAWS, "altitude_controller"), "position": (POSITION_LAWS, "position_controller"),
@@ -117,7 +120,7 @@ def test_align_and_reset_forget_the_step(loop, name):
     law = build(loop, name)
     law.update(*first)
     previous = law.update(*first)
-    law.align(previous, *second[:-1])
+    law.align(previous, second[0])
     aligned = output_at(law, second)
     law.anti_windup(as_law_excess(loop, excess_like(loop, 1.0)))
     assert np.array_equal(output_at(law, second), aligned)  # nothing left to take back after a switch

@@ -12,6 +12,7 @@ import pytest
 from quad_altitude_ctrl.params import ALTITUDE_LAWS
 from quad_attitude_ctrl.params import ATTITUDE_LAWS, inner_loop_from_params
 from quad_bringup.graph_config import NODE_BY_NAME, load_run_config
+from quad_common.law_api import AltitudeInputs, AttitudeInputs, AxisInputs, ObserverInputs, PositionInputs
 from quad_common.params import MAX_MAGNITUDE, ParameterError
 from quad_observer.params import observer_from_params
 from quad_position_ctrl.params import POSITION_LAWS
@@ -56,6 +57,11 @@ def finite(values) -> bool:
     return all(math.isfinite(v) for v in flat)
 
 
+def extreme_axis(rng):
+    """AxisInputs at the plausibility bounds' scale (positions 1e4 m, rates 1e3 m/s)."""
+    return AxisInputs(extreme(rng, 1e4), extreme(rng, 1e3), extreme(rng, 1e4), extreme(rng, 1e3), extreme(rng, 1e4))
+
+
 @pytest.mark.parametrize("node", sorted(LOOPS))
 def test_every_law_stays_finite_at_the_corners_of_its_parameter_ranges(node):
     registry = LOOPS[node]
@@ -67,17 +73,13 @@ def test_every_law_stays_finite_at_the_corners_of_its_parameter_ranges(node):
             dt = 1.0 / values["timing.outer_rate_hz"]
             for _ in range(5):
                 if node == "attitude_controller":
-                    args = ([extreme(rng, math.pi) for _ in range(3)], [extreme(rng, 1e3) for _ in range(3)],
-                            [extreme(rng, 1.5) for _ in range(3)], [extreme(rng, 1e3) for _ in range(3)],
-                            [extreme(rng, 3e5) for _ in range(3)], [extreme(rng, 3e5) for _ in range(3)],
-                            extreme(rng, 4e3), 1.0 / values["timing.inner_rate_hz"])
+                    args = (AttitudeInputs(*(tuple(extreme(rng, bound) for _ in range(3))
+                                             for bound in (math.pi, 1e3, 1.5, 1e3, 3e5, 3e5)), extreme(rng, 4e3)),
+                            1.0 / values["timing.inner_rate_hz"])
                 elif node == "altitude_controller":
-                    args = (extreme(rng, 1e4), extreme(rng, 1e3), extreme(rng, 1e4), extreme(rng, 1e3),
-                            extreme(rng, 1e4), dt)
+                    args = (AltitudeInputs(extreme_axis(rng)), dt)
                 else:
-                    args = (extreme(rng, 1e4), extreme(rng, 1e3), extreme(rng, 1e4), extreme(rng, 1e3),
-                            extreme(rng, 1e4), extreme(rng, 1e3), extreme(rng, 1e4), extreme(rng, 1e4),
-                            extreme(rng, 1e3), extreme(rng, 1e4), dt)
+                    args = (PositionInputs(extreme_axis(rng), extreme_axis(rng)), dt)
                 out = law.update(*args)
                 assert finite(out), (law_name, args, out)
             checked += 1
@@ -89,7 +91,7 @@ def test_the_inner_loop_and_the_observer_stay_finite_at_the_corners():
     node = "attitude_controller"
     checked = 0
     for values in corner_values(node, ("mapping.", "command_filter.", "nftsmc."), rng):
-        loop = inner_loop_from_params(values)
+        loop = inner_loop_from_params(values, ATTITUDE_LAWS.build(values))
         for _ in range(5):
             out = loop.update([extreme(rng, math.pi) for _ in range(3)], [extreme(rng, 1e3) for _ in range(3)],
                               [extreme(rng, 1e4) for _ in range(3)], [extreme(rng, 1e4) for _ in range(3)],
@@ -99,8 +101,8 @@ def test_the_inner_loop_and_the_observer_stay_finite_at_the_corners():
     for values in corner_values("disturbance_observer", ("fdo.",), rng):
         observer = observer_from_params(values)
         for _ in range(5):
-            out = observer.update(extreme(rng, 1e3), extreme(rng, 1e3), extreme(rng, 1e3),
-                                  [extreme(rng, 1e4) for _ in range(3)], extreme(rng, 4e3), 0.002)
+            out = observer.update(ObserverInputs(tuple(extreme(rng, 1e3) for _ in range(3)),
+                                                 tuple(extreme(rng, 1e4) for _ in range(3)), extreme(rng, 4e3)), 0.002)
             assert finite(out), out
         checked += 1
     assert checked >= 6

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from quad_common.gains import Gains, gain
+from quad_common.law_api import ObserverInputs
 from quad_common.mathops import SCALAR
 from quad_common.model import ModelCoefficients, rotational_drift
 
@@ -29,16 +31,13 @@ GAIN_ORDERS = ("corrected", "printed")
 
 
 @dataclass(frozen=True)
-class ObserverGains:
-    table_gains: tuple[float, float, float] = (1.5, 1.4, 2.6)  # (h1, h2, h3) as printed in Table 1
-    lipschitz: float = 24.0  # R (Table 1's L), bound on the disturbance's second derivative
-    gain_order: str = "corrected"
-
-    def __post_init__(self):
-        if self.gain_order not in GAIN_ORDERS:
-            raise ValueError(f"gain_order must be one of {GAIN_ORDERS}")
-        if self.lipschitz <= 0.0 or min(self.table_gains) <= 0.0:
-            raise ValueError("observer gains and R must be positive")
+class ObserverGains(Gains):
+    table_gains: tuple[float, float, float] = gain((1.5, 1.4, 2.6), "(h1, h2, h3) as printed", source="Table 1",
+                                                   low=0.0, low_open=True)
+    lipschitz: float = gain(24.0, "R (Table 1's L): bound on the disturbance's second derivative",
+                            unit="rad/s^4", source="Table 1", low=0.0, low_open=True)
+    gain_order: str = gain("corrected", "corrected (h3, h2, h1 on the 2/3, 1/2, sign terms) or printed (as listed)",
+                           source="docs/paper-notes.md", choices=GAIN_ORDERS)
 
     def applied(self) -> tuple[float, float, float]:
         """Gains on the (2/3-power, 1/2-power, sign) terms."""
@@ -47,17 +46,21 @@ class ObserverGains:
 
 
 class FiniteTimeObserver:
-    """Three decoupled axes of eq (39). ``update`` returns (D_phi, D_theta, D_psi) estimates."""
+    """Three decoupled axes of eq (39). ``update`` returns (D_phi, D_theta, D_psi) estimates.
+    ``set_gains`` keeps the observer's state (mu0, mu1, mu2 per axis)."""
 
     def __init__(self, gains: ObserverGains, coeffs: ModelCoefficients, ops=SCALAR):
-        self.gains = gains
         self.coeffs = coeffs
         self.input_gain = (coeffs.a1, coeffs.a2, coeffs.a3)
+        self.ops = ops
+        self.set_gains(gains)
+        self.reset()
+
+    def set_gains(self, gains: ObserverGains) -> None:
+        self.gains = gains
         k1, k2, k3 = gains.applied()
         big_r = gains.lipschitz
         self.k = (k1 * big_r ** (1.0 / 3.0), k2 * big_r**0.5, k3 * big_r)
-        self.ops = ops
-        self.reset()
 
     def reset(self) -> None:
         self.mu = None  # (mu0, mu1, mu2) per axis, set from the first measurement
@@ -66,11 +69,11 @@ class FiniteTimeObserver:
         self.estimate = (0.0, 0.0, 0.0)
         self.estimate_rate = (0.0, 0.0, 0.0)
 
-    def update(self, phi_dot, theta_dot, psi_dot, held_input, rotor_relative_speed, dt):
-        """One sample. ``held_input`` is (u2, u3, u4) applied since the previous sample (ignored on the
-        first call); ``rotor_relative_speed`` is the Omega_r estimate for the same interval."""
+    def update(self, inputs: ObserverInputs, dt):
+        """One sample. ``inputs.held_input`` is (u2, u3, u4) applied since the previous sample (ignored on
+        the first call); ``inputs.rotor_relative_speed`` is the Omega_r estimate for the same interval."""
         ops = self.ops
-        omega = (phi_dot, theta_dot, psi_dot)
+        omega, held_input, rotor_relative_speed = tuple(inputs.rates), inputs.held_input, inputs.rotor_relative_speed
         if self.mu is None:
             self.mu = [[omega[i], 0.0, 0.0] for i in range(3)]
         else:

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 from quad_common import messages
 from quad_common.frames import odometry_from_values, odometry_to_state, wrench_from_values, wrench_to_inputs
+from quad_common.law_api import observer_inputs
 from quad_common.mathops import SCALAR
-from quad_common.model import commanded_rotor_relative_speed, rotor_inputs
+from quad_common.model import rotor_inputs
 from quad_common.node_support import QuadNode, any_unavailable, main_for
 from quad_common.shared_params import model_from_params
 from quad_common.topics import BODY_FRAME, DISTURBANCE_ESTIMATE, ODOM, ROTOR_SPEEDS, WRENCH
@@ -47,17 +48,10 @@ class ObserverNode(QuadNode):
             return
         state = odometry_to_state(odometry_from_values(inputs["odom"].values))
         wrench, rotors = inputs.get("wrench"), inputs.get("rotors")
-        if rotors is not None:
-            applied, omega_r = rotor_inputs(self.model, SCALAR, *rotors.values)
-            held = applied[1:]
-        elif wrench is None:
-            held, omega_r = (0.0, 0.0, 0.0), 0.0
-        else:
-            command = wrench_to_inputs(self.model.arm_length, wrench_from_values(wrench.values))
-            held = command[1:]
-            omega_r = commanded_rotor_relative_speed(self.model, *command, SCALAR)
-        estimate = self.law_output(k, lambda: self.observer.update(state.phi_dot, state.theta_dot, state.psi_dot,
-                                                                    held, omega_r, self.timing.dt), "fdo")
+        applied = rotor_inputs(self.model, SCALAR, *rotors.values) if rotors is not None else None
+        command = wrench_to_inputs(self.model.arm_length, wrench_from_values(wrench.values)) if wrench else None
+        law_inputs = observer_inputs(state, self.model, command=command, applied=applied)
+        estimate = self.law_output(k, lambda: self.observer.update(law_inputs, self.timing.dt), "fdo")
         if estimate is not None:  # else the last estimate is held (the failure is reported)
             self.estimate = estimate
         self.publish_estimate(k)

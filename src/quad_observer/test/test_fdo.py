@@ -4,6 +4,7 @@ import math
 
 import pytest
 
+from quad_common.law_api import ObserverInputs
 from quad_common.model import QuadrotorParams, coefficients, rotational_drift
 from quad_observer.fdo import FiniteTimeObserver, ObserverGains
 
@@ -23,7 +24,7 @@ def run_observer(gains: ObserverGains, dt: float, duration: float = 6.0, substep
     t = 0.0
     for k in range(int(round(duration / dt))):
         t = k * dt
-        est = obs.update(*rates, held, 0.0, dt)
+        est = obs.update(ObserverInputs(tuple(rates), held, 0.0), dt)
         errors.append((t, [e - d for e, d in zip(est, disturbance(t))]))
         held = (0.002 * math.sin(t), -0.001 * math.cos(2 * t), 0.0005)
         h = dt / substeps
@@ -62,7 +63,7 @@ def test_printed_gain_order_is_less_accurate_than_corrected():
 
 def test_first_sample_initialises_rate_estimate_and_outputs_zero():
     obs = FiniteTimeObserver(ObserverGains(), COEFFS)
-    assert obs.update(0.5, -0.5, 0.1, (0.0, 0.0, 0.0), 0.0, 1e-3) == (0.0, 0.0, 0.0)
+    assert obs.update(ObserverInputs((0.5, -0.5, 0.1), (0.0, 0.0, 0.0), 0.0), 1e-3) == (0.0, 0.0, 0.0)
     assert [mu[0] for mu in obs.mu] == [0.5, -0.5, 0.1]
 
 

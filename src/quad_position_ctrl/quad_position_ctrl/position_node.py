@@ -4,6 +4,7 @@ the outer rate, publishing Vx, Vy."""
 from __future__ import annotations
 
 from quad_common import messages
+from quad_common.law_api import position_inputs
 from quad_common.node_support import OuterLoopNode, main_for
 from quad_common.topics import ACCEL_XY
 from quad_position_ctrl.params import POSITION_LAWS
@@ -15,7 +16,7 @@ class PositionNode(OuterLoopNode):
         super().__init__("position_controller", POSITION_LAWS, ACCEL_XY)
 
     def law_inputs(self, state, ref):
-        return state.x, state.vx, state.y, state.vy, ref.x, ref.x_dot, ref.x_ddot, ref.y, ref.y_dot, ref.y_ddot
+        return position_inputs(state, ref)
 
     def unallocated(self, accel):
         return accel[0], accel[1]

@@ -30,41 +30,51 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from quad_common.axis_laws import taken_back
+from quad_common.gains import Gains, gain
+from quad_common.law_api import AxisInputs, LawSpec, PositionInputs
 from quad_common.mathops import SCALAR
 
 
-@dataclass(frozen=True)
-class RBFNNBCGains:
-    virtual_gain: tuple[float, float] = (8.0, 8.0)  # Lambda_chi, Table 1
-    error_gain: tuple[float, float] = (16.0, 16.0)  # K, Table 1
-    learning_rate: tuple[float, float] = (0.02, 0.02)  # gamma, Table 1
-    leakage: float = 0.01  # tau: not stated
-    centres: tuple[float, ...] = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5)  # c_i, Table 1
-    width: float = 2.0  # b_i, Table 1
+def _some_centres(g):
+    return None if len(g.centres) else ("centres", "needs at least one centre")
 
-    def __post_init__(self):
-        if self.width <= 0.0 or not self.centres:
-            raise ValueError("RBF network needs a positive width and at least one centre")
+
+@dataclass(frozen=True)
+class RBFNNBCGains(Gains):
+    virtual_gain: tuple[float, float] = gain((8.0, 8.0), "Lambda_chi (x, y)", unit="1/s", source="Table 1", low=0.0,
+                                             low_open=True)
+    error_gain: tuple[float, float] = gain((16.0, 16.0), "K (x, y)", source="Table 1", low=0.0, low_open=True)
+    learning_rate: tuple[float, float] = gain((0.02, 0.02), "gamma (x, y) of eq (34)", source="Table 1", low=0.0)
+    leakage: float = gain(0.01, "leakage tau of eq (34)", source="not stated", low=0.0)
+    centres: tuple[float, ...] = gain((0.0, 0.1, 0.2, 0.3, 0.4, 0.5), "RBF centres c_j (the network input (e, eps) "
+                                      "is our choice)", source="Table 1", any_length=True)
+    width: float = gain(2.0, "RBF width b", source="Table 1", low=0.0, low_open=True)
+
+    rules = (_some_centres,)
 
 
 class _AxisNetwork:
     """One axis of eqs (33)-(34)."""
 
     def __init__(self, gains: RBFNNBCGains, axis: int, ops):
+        self.ops = ops
+        self.configure(gains, axis)
+        self.weights = [0.0] * len(gains.centres)
+        self._step = None  # (weights, basis) of the last update
+
+    def configure(self, gains: RBFNNBCGains, axis: int) -> None:
         self.virtual_gain = gains.virtual_gain[axis]
         self.error_gain = gains.error_gain[axis]
         self.learning_rate = gains.learning_rate[axis]
         self.leakage = gains.leakage
         self.centres = gains.centres
         self.inv_two_b_sq = 1.0 / (2.0 * gains.width * gains.width)
-        self.ops = ops
-        self.weights = [0.0] * len(gains.centres)
-        self._step = None  # (weights, basis) of the last update
+        self._step = None
 
-    def update(self, chi, chi_dot, chi_d, chi_d_dot, dt):
-        e = chi - chi_d
-        alpha = chi_d_dot - self.virtual_gain * e
-        eps = chi_dot - alpha
+    def update(self, a: AxisInputs, dt):
+        e = a.position - a.reference
+        alpha = a.reference_velocity - self.virtual_gain * e
+        eps = a.velocity - alpha
         exp, k = self.ops.exp, self.inv_two_b_sq
         basis = [exp(-((e - c) * (e - c) + (eps - c) * (eps - c)) * k) for c in self.centres]
         network = 0.0
@@ -87,10 +97,10 @@ class _AxisNetwork:
         self.weights = [taken_back(self.ops, old, new, effect, excess) for old, new in zip(weights, self.weights)]
         self._step = None
 
-    def align(self, previous, chi, chi_dot, chi_d, chi_d_dot):
+    def align(self, previous, a: AxisInputs):
         ops = self.ops
-        e = chi - chi_d
-        eps = chi_dot - (chi_d_dot - self.virtual_gain * e)
+        e = a.position - a.reference
+        eps = a.velocity - (a.reference_velocity - self.virtual_gain * e)
         exp, k = ops.exp, self.inv_two_b_sq
         basis = [exp(-((e - c) * (e - c) + (eps - c) * (eps - c)) * k) for c in self.centres]
         network, norm_sq = 0.0, 0.0
@@ -105,7 +115,9 @@ class _AxisNetwork:
 
 
 class PositionRBFNNBC:
-    """The horizontal position law. ``update`` runs once per outer sample and returns (Vx, Vy)."""
+    """The horizontal position law. ``update`` runs once per outer sample and returns (Vx, Vy).
+    ``set_gains`` keeps the learned weights W, unless the number of centres changes: the weights of one
+    basis do not carry over to another, so they restart at zero then."""
 
     def __init__(self, gains: RBFNNBCGains, ops=SCALAR):
         self.gains = gains
@@ -115,16 +127,29 @@ class PositionRBFNNBC:
     def reset(self) -> None:
         self.axes = (_AxisNetwork(self.gains, 0, self.ops), _AxisNetwork(self.gains, 1, self.ops))
 
-    def update(self, x, x_dot, y, y_dot, x_d, x_d_dot, x_d_ddot, y_d, y_d_dot, y_d_ddot, dt):
-        # chi_d'' enters only through the network's target (eq 30), not the law itself.
-        return self.axes[0].update(x, x_dot, x_d, x_d_dot, dt), self.axes[1].update(y, y_dot, y_d, y_d_dot, dt)
+    def set_gains(self, gains: RBFNNBCGains) -> None:
+        keep = len(gains.centres) == len(self.gains.centres)
+        self.gains = gains
+        if not keep:
+            self.reset()
+            return
+        for i, axis in enumerate(self.axes):
+            axis.configure(gains, i)
 
-    def align(self, previous_output, x, x_dot, y, y_dot, x_d, x_d_dot, x_d_ddot, y_d, y_d_dot, y_d_ddot) -> None:
-        """Seed the weights so that the next ``update`` with these arguments returns ``previous_output``."""
-        self.axes[0].align(previous_output[0], x, x_dot, x_d, x_d_dot)
-        self.axes[1].align(previous_output[1], y, y_dot, y_d, y_d_dot)
+    def update(self, inputs: PositionInputs, dt):
+        # chi_d'' enters only through the network's target (eq 30), not the law itself.
+        return self.axes[0].update(inputs.x, dt), self.axes[1].update(inputs.y, dt)
+
+    def align(self, previous_output, inputs: PositionInputs) -> None:
+        """Seed the weights so that the next ``update`` with these inputs returns ``previous_output``."""
+        self.axes[0].align(previous_output[0], inputs.x)
+        self.axes[1].align(previous_output[1], inputs.y)
 
     def anti_windup(self, excess) -> None:
         """``excess`` = (Vx, Vy) commanded - delivered over the last outer period (module docstring)."""
         self.axes[0].anti_windup(excess[0])
         self.axes[1].anti_windup(excess[1])
+
+
+LAW = LawSpec("rbfnnbc", "RBF neural-network backstepping (proposed, eqs 26-34)", RBFNNBCGains,
+              lambda gains, context: PositionRBFNNBC(gains, context.ops))

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from quad_common.law_api import AxisInputs, PositionInputs
 from quad_common.mathops import ARRAY, SCALAR
 from quad_common.model import QuadrotorParams, coefficients
 from quad_common.params import ParameterError
@@ -26,7 +27,16 @@ DT = 0.01
 NAMES = ("ab", "ismc", "pid", "rbfnnbc")
 
 
+# The sourced start values before tuning (docs/tuning.md; the shipped defaults are the tuned ones): the
+# figures below were measured with them.
+START = {"ab": {"c1": (3.227, 3.227), "c2_initial": (10.0, 10.0)},
+         "ismc": {"k1": (4.0, 4.0), "k3": (8.0, 8.0), "k4": (2.5, 2.5)},
+         "pid": {"position_gain": (0.95, 0.95), "velocity_gain": (1.8, 1.8), "velocity_integral_gain": (0.4, 0.4)},
+         "rbfnnbc": {}}
+
+
 def make(name, ops=SCALAR, **changes):
+    changes = {**START[name], **changes}
     if name == "ab":
         return PositionAB(PositionABGains(**changes), DRAG, ops)
     if name == "ismc":
@@ -36,6 +46,11 @@ def make(name, ops=SCALAR, **changes):
     if name == "rbfnnbc":
         return PositionRBFNNBC(RBFNNBCGains(**changes), ops)
     raise KeyError(name)
+
+
+def xy(x, x_dot, y, y_dot, x_d, x_d_dot, x_d_ddot, y_d, y_d_dot, y_d_ddot):
+    """PositionInputs from the states and references of both axes."""
+    return PositionInputs(AxisInputs(x, x_dot, x_d, x_d_dot, x_d_ddot), AxisInputs(y, y_dot, y_d, y_d_dot, y_d_ddot))
 
 
 def prefiltered_step(t, amplitude, w=2.0):
@@ -61,13 +76,13 @@ class Loop:
 
     def args(self):
         (xd, xdd, xddd), (yd, ydd, yddd) = self.reference(self.t)
-        return (self.pos[0], self.vel[0], self.pos[1], self.vel[1], xd, xdd, xddd, yd, ydd, yddd)
+        return xy(self.pos[0], self.vel[0], self.pos[1], self.vel[1], xd, xdd, xddd, yd, ydd, yddd)
 
     def step(self, law=None):
         law = self.law if law is None else law
         args = self.args()
-        out = law.update(*args, DT)
-        self.errors.append((self.t, args[0] - args[4], args[2] - args[7]))
+        out = law.update(args, DT)
+        self.errors.append((self.t, args.x.position - args.x.reference, args.y.position - args.y.reference))
         h = DT / 10
         for j in range(10):
             d = self.disturbance(self.t + j * h)
@@ -87,7 +102,7 @@ class Loop:
         return max(max(abs(ex), abs(ey)) for t, ex, ey in self.errors if t >= after)
 
 
-# Dataclass defaults (the sourced start values, before tuning): measured 0.058, 0.006 m; PX4's default
+# The start values (START): measured 0.058, 0.006 m; PX4's default
 # horizontal gains are soft (velocity I = 0.4 1/s^2): 1.29 m against the 2 m/s^2 sinusoid.
 @pytest.mark.parametrize("name,bound", [("ab", 0.07), ("ismc", 0.01), ("pid", 1.5)])
 def test_each_baseline_tracks_the_prefiltered_steps_under_the_paper_disturbance(name, bound):
@@ -105,9 +120,9 @@ def test_each_baseline_regulates_an_offset_without_disturbance(name):
 
 def test_the_axes_are_independent_and_use_their_own_gains():
     law = make("ab", c1=(3.0, 6.0))
-    vx, vy = law.update(0.1, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, DT)
+    vx, vy = law.update(xy(0.1, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), DT)
     assert vx != vy
-    same = make("ab", c1=(3.0, 3.0)).update(0.1, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, DT)
+    same = make("ab", c1=(3.0, 3.0)).update(xy(0.1, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), DT)
     assert same[0] == pytest.approx(vx) and same[1] == pytest.approx(vx)
 
 
@@ -122,7 +137,7 @@ def test_scalar_and_array_backends_agree_on_a_batch_of_three(name):
         t = k * DT
         outputs = [loop.step() for loop in scalars]
         (xd, xdd, xddd), (yd, ydd, yddd) = paper_reference(t)
-        out = batch.update(pos[0], vel[0], pos[1], vel[1], xd, xdd, xddd, yd, ydd, yddd, DT)
+        out = batch.update(xy(pos[0], vel[0], pos[1], vel[1], xd, xdd, xddd, yd, ydd, yddd), DT)
         for i in range(2):
             np.testing.assert_allclose(out[i], [o[i] for o in outputs], rtol=1e-12, atol=1e-12)
         h = DT / 10
@@ -137,7 +152,7 @@ def test_scalar_and_array_backends_agree_on_a_batch_of_three(name):
 def switch_and_compare(old, new, warmup=3.0):
     loop = Loop(old).run(warmup)
     previous = loop.last_output
-    new.align(previous, *loop.args())
+    new.align(previous, loop.args())
     first = loop.step(new)
     loop.law = new
     return previous, first, loop
@@ -153,7 +168,7 @@ def test_align_makes_the_first_output_equal_the_previous_output(old_name, new_na
 
 def test_without_align_the_switch_bumps():
     loop = Loop(make("ab")).run(3.0)
-    fresh = make("pid").update(*loop.args(), DT)
+    fresh = make("pid").update(loop.args(), DT)
     assert max(abs(a - b) for a, b in zip(fresh, loop.last_output)) > 0.1
 
 
@@ -164,18 +179,18 @@ def test_ab_align_seeds_its_adaptive_gains_when_the_needed_values_are_in_range()
 
 def test_ab_align_clips_to_the_gain_range_and_ignores_a_zero_regressor():
     law = make("ab", c2_initial=(5.0, 5.0), c2_max=(20.0, 20.0))
-    law.align((-1e3, 1e3), 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # x: needs > c2_max; y: e2 = 0
+    law.align((-1e3, 1e3), xy(0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))  # x: needs > c2_max; y: e2 = 0
     assert law.axes[0].c2_hat == 20.0 and law.axes[1].c2_hat == 5.0
 
 
 def test_rbfnnbc_align_changes_the_weights_by_the_least_norm_step():
     law = make("rbfnnbc")
-    args = (0.2, -0.1, -0.3, 0.05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    before = make("rbfnnbc").update(*args, DT)
-    law.align((before[0] + 0.5, before[1] - 0.25), *args)
+    args = xy(0.2, -0.1, -0.3, 0.05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    before = make("rbfnnbc").update(args, DT)
+    law.align((before[0] + 0.5, before[1] - 0.25), args)
     w = np.array(law.axes[0].weights)
     assert np.all(w < 0.0) and np.ptp(w / w[0]) < 1.0  # every weight moved, along the basis vector
-    assert law.update(*args, DT) == pytest.approx((before[0] + 0.5, before[1] - 0.25), rel=1e-12)
+    assert law.update(args, DT) == pytest.approx((before[0] + 0.5, before[1] - 0.25), rel=1e-12)
 
 
 def test_array_align_matches_the_scalar_align():
@@ -183,22 +198,22 @@ def test_array_align_matches_the_scalar_align():
     x, vx = np.array([0.1, -0.2, 0.0]), np.array([0.3, 0.0, -0.1])
     for name in NAMES:
         batch = make(name, ARRAY)
-        batch.align(prev, x, vx, -x, vx, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        out = batch.update(x, vx, -x, vx, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, DT)
+        batch.align(prev, xy(x, vx, -x, vx, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+        out = batch.update(xy(x, vx, -x, vx, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), DT)
         for m in range(3):
             scalar = make(name)
-            a = (float(x[m]), float(vx[m]), float(-x[m]), float(vx[m]), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-            scalar.align((float(prev[0][m]), float(prev[1][m])), *a)
-            expected = scalar.update(*a, DT)
+            a = xy(float(x[m]), float(vx[m]), float(-x[m]), float(vx[m]), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            scalar.align((float(prev[0][m]), float(prev[1][m])), a)
+            expected = scalar.update(a, DT)
             assert (out[0][m], out[1][m]) == pytest.approx(expected, rel=1e-12, abs=1e-12)
 
 
 @pytest.mark.parametrize("name,changes,match", [
-    ("ab", {"c1": (0.0, 1.0)}, "c1 > 0"),
-    ("ab", {"c2_initial": (60.0, 1.0)}, "c2_initial <= c2_max"),
-    ("ab", {"c1": (1.0,)}, "needs 2 values"),
-    ("ismc", {"k3": (8.0, 0.0)}, "k1, k2, k3, boundary_layer > 0"),
-    ("pid", {"velocity_derivative_gain": (0.2, 1.5)}, "velocity_derivative_gain < 1"),
+    ("ab", {"c1": (0.0, 1.0)}, "'c1': must be"),
+    ("ab", {"c2_initial": (60.0, 1.0)}, "'c2_initial': must not exceed 'c2_max'"),
+    ("ab", {"c1": (1.0,)}, "'c1': must have 2 elements"),
+    ("ismc", {"k3": (8.0, 0.0)}, "'k3': must be"),
+    ("pid", {"velocity_derivative_gain": (0.2, 1.5)}, "'velocity_derivative_gain': must be"),
 ])
 def test_gains_outside_their_rules_are_refused(name, changes, match):
     with pytest.raises(ValueError, match=match):
@@ -219,11 +234,11 @@ def test_every_law_is_registered_and_the_proposed_law_stays_the_default():
     assert isinstance(laws["ab"], PositionAB) and isinstance(laws["ismc"], PositionISMC)
     assert isinstance(laws["pid"], PositionPID)
     for law in laws.values():
-        law.align((0.0, 0.0), *(0.0,) * 10)
+        law.align((0.0, 0.0), xy(*(0.0,) * 10))
 
 
 @pytest.mark.parametrize("param,value,rule", [
-    ("ab.c2_initial", [1e3, 1.0], "must not exceed 'ab.c2_max'"),
+    ("ab.c2_initial", [1e3, 1.0], "'ab.c2_initial': must not exceed 'c2_max'"),
     ("ab.c1", [1.0], "must have 2 elements"),
     ("ismc.boundary_layer", 0.0, r"in \[1e-12, 1e\+06\]"),
     ("pid.velocity_derivative_gain", [0.2, 1.0], r"in \[0.0, 1.0\)"),
