@@ -14,7 +14,13 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     zip_safe=True,
+    # The loop's laws are plugins like any other (quad_common.law_plugins): controller:=NAME picks one.
     entry_points={'console_scripts': [
         'altitude_node = quad_altitude_ctrl.altitude_node:main',
+    ], 'quad.laws.altitude': [
+        'adiftsmc = quad_altitude_ctrl.adiftsmc:LAW',
+        'ab = quad_altitude_ctrl.baselines:AB',
+        'ismc = quad_altitude_ctrl.baselines:ISMC',
+        'pid = quad_altitude_ctrl.baselines:PID',
     ]},
 )

@@ -14,7 +14,13 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     zip_safe=True,
+    # The loop's laws are plugins like any other (quad_common.law_plugins): controller:=NAME picks one.
     entry_points={'console_scripts': [
         'attitude_node = quad_attitude_ctrl.attitude_node:main',
+    ], 'quad.laws.attitude': [
+        'nftsmc = quad_attitude_ctrl.nftsmc:LAW',
+        'abftsmc = quad_attitude_ctrl.baselines:ABFTSMC',
+        'bsmc = quad_attitude_ctrl.baselines:BSMC',
+        'pid = quad_attitude_ctrl.baselines:PID',
     ]},
 )

@@ -14,7 +14,13 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     zip_safe=True,
+    # The loop's laws are plugins like any other (quad_common.law_plugins): controller:=NAME picks one.
     entry_points={'console_scripts': [
         'position_node = quad_position_ctrl.position_node:main',
+    ], 'quad.laws.position': [
+        'rbfnnbc = quad_position_ctrl.rbfnnbc:LAW',
+        'ab = quad_position_ctrl.baselines:AB',
+        'ismc = quad_position_ctrl.baselines:ISMC',
+        'pid = quad_position_ctrl.baselines:PID',
     ]},
 )

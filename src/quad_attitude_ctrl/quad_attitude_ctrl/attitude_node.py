@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from quad_attitude_ctrl.params import ATTITUDE_LAWS, ATTITUDE_SCHEMA, inner_loop_from_params
+from quad_attitude_ctrl.params import ATTITUDE_LAWS, attitude_schema, inner_loop_from_params
 from quad_common import messages
 from quad_common.frames import (
     Wrench,
@@ -39,8 +39,8 @@ OUTER_INPUTS = INNER_INPUTS + ("accel_z", "accel_xy", "reference")
 
 class AttitudeNode(QuadNode):
     def __init__(self):
-        super().__init__("attitude_controller", ATTITUDE_SCHEMA, ATTITUDE_LAWS, mutable_extra=("use_observer",))
-        self.enable_switching()
+        super().__init__("attitude_controller", attitude_schema(), ATTITUDE_LAWS, mutable_extra=("use_observer",))
+        self.enable_switching(self.timing.dt)
         self.loop = inner_loop_from_params(self.params, self.switcher.active)
         self.arm_length = self.loop.model.arm_length
         self.pub_wrench = self.publisher(WRENCH)
@@ -63,7 +63,7 @@ class AttitudeNode(QuadNode):
         self.command = (model.mass * model.gravity, 0.0, 0.0, 0.0)
 
     def registry_schema(self):
-        return ATTITUDE_SCHEMA
+        return attitude_schema()
 
     def on_tick(self, k: int, inputs: dict) -> None:
         if self.status is not None:
@@ -71,7 +71,8 @@ class AttitudeNode(QuadNode):
         if any_unavailable(inputs):  # an input rejected before any good one: hold the last command
             self.publish_command(k)
             return
-        if self.apply_switch(k) is not None:
+        # The trial of a law switched to runs on the last tick's inputs; the inner loop aligns it to this one's.
+        if self.apply_switch(k, self.loop.last_output, self.loop.law_inputs, align=False) is not None:
             self.loop.switch_law(self.switcher.active)  # aligned inside, once the setpoint is known
             self.loop.use_observer = self.switcher.values["use_observer"]
         if "accel_z" in inputs and "accel_xy" in inputs:

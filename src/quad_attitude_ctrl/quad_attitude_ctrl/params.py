@@ -4,7 +4,6 @@ law, prefix ``nftsmc.``, the baselines of quad_attitude_ctrl.baselines, ``abftsm
 psi) triples), the thrust and desired-angle mapping (``mapping.``), the command filter
 (``command_filter.``), ``use_observer`` and the control allocation (``allocation``)."""
 
-from quad_attitude_ctrl import baselines, nftsmc
 from quad_attitude_ctrl.allocation import ALLOCATIONS, RotorAllocator
 from quad_attitude_ctrl.command_filter import CommandFilterGains
 from quad_attitude_ctrl.inner_loop import InnerLoop
@@ -36,8 +35,12 @@ MAPPING_SCHEMA = ParamSchema(
     ),
 )
 
-ATTITUDE_LAWS = LawRegistry("attitude", (nftsmc.LAW, baselines.ABFTSMC, baselines.BSMC, baselines.PID))
-ATTITUDE_SCHEMA = ATTITUDE_LAWS.schema + MAPPING_SCHEMA
+# The laws of the entry-point group quad.laws.attitude (quad_common.law_plugins), found on first use.
+ATTITUDE_LAWS = LawRegistry("attitude")
+
+
+def attitude_schema() -> ParamSchema:
+    return ATTITUDE_LAWS.schema + MAPPING_SCHEMA
 
 
 def inner_loop_from_params(values, law, ops=SCALAR) -> InnerLoop:
@@ -49,3 +52,10 @@ def inner_loop_from_params(values, law, ops=SCALAR) -> InnerLoop:
     allocator = RotorAllocator(model, ops) if values["allocation"] == "prioritized" else None
     return InnerLoop(model, limits, filter_gains, law, timing_from_params(values).dt, ops,
                      use_observer=values["use_observer"], allocator=allocator)
+
+
+def __getattr__(name):
+    """``ATTITUDE_SCHEMA`` (the name other modules import), built on first use from the installed laws."""
+    if name == "ATTITUDE_SCHEMA":
+        return attitude_schema()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -6,6 +6,7 @@
     quad param list|get|set|describe NODE ... [--run RUN_DIR]
     quad compare [--schemes S ...] [--in-process] [--duration S] [--out DIR] [--update-docs]
     quad faults [--only FAULT ...]                  (the fault-injection suite, a table of outcomes)
+    quad laws [LOOP] [--law NAME]                   (the installed laws, plugins included, and their gains)
     quad distribution check|member DIST [N]         (scenario distributions; quad run --scenario DIST --member N)
     quad study run DIST --scheme S --members N [--scheduler ADDR]   (a study on Dask)
 
@@ -28,6 +29,7 @@ from quad_bringup.distribution import add_commands as add_distribution_commands
 from quad_bringup.errors import QuadError
 from quad_bringup.faults import add_commands as add_fault_commands
 from quad_bringup.graph_config import SCHEMES, active_controllers, load_run_config
+from quad_bringup.laws_cli import add_commands as add_laws_commands
 from quad_bringup.live import add_live_options
 from quad_bringup.member_study import add_commands as add_study_commands
 from quad_bringup.metrics import (
@@ -134,6 +136,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_distribution_commands(sub)
     add_study_commands(sub)
     add_fault_commands(sub)
+    add_laws_commands(sub)
     return parser
 
 

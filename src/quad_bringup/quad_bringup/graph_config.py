@@ -14,15 +14,15 @@ the base once and each member from it).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from quad_altitude_ctrl.params import ALTITUDE_SCHEMA
-from quad_attitude_ctrl.params import ATTITUDE_SCHEMA
+from quad_altitude_ctrl.params import altitude_schema
+from quad_attitude_ctrl.params import attitude_schema
 from quad_common.params import (
     ParameterError,
     ParamSchema,
@@ -35,7 +35,7 @@ from quad_common.params import (
 from quad_common.shared_params import SHARED_SCHEMA
 from quad_observer.params import FDO_SCHEMA
 from quad_plant.params import PLANT_SCHEMA, limits_from_params, true_params_from_params
-from quad_position_ctrl.params import POSITION_SCHEMA
+from quad_position_ctrl.params import position_schema
 from quad_reference.feasibility import Envelope, first_violation, tick_times
 from quad_reference.params import REFERENCE_SCHEMA, reference_from_params
 from quad_viz.params import SCENE_SCHEMA
@@ -51,10 +51,16 @@ class NodeSpec:
     name: str  # ROS node name
     executable: str  # console entry point
     config_file: str  # its own file in CONFIG_DIR (besides common.yaml)
-    schema: ParamSchema  # its own parameters (the shared model/timing come on top)
+    # Its own parameters (the shared model/timing come on top), built on first use: a controller's come
+    # from the laws installed (quad_common.law_plugins), and a broken plugin is then a parameter error.
+    schema_of: Callable[[], ParamSchema]
     # Another node whose own values this node also receives, copied after validation (the scene draws the
     # reference node's trajectory ahead); they are set on that node, never on this one.
     borrows: str | None = None
+
+    @property
+    def schema(self) -> ParamSchema:
+        return self.schema_of()
 
     @property
     def full_schema(self) -> ParamSchema:
@@ -62,13 +68,13 @@ class NodeSpec:
 
 
 NODES: tuple[NodeSpec, ...] = (
-    NodeSpec("plant", "plant_node", "plant.yaml", PLANT_SCHEMA),
-    NodeSpec("reference", "reference_node", "reference.yaml", REFERENCE_SCHEMA),
-    NodeSpec("altitude_controller", "altitude_node", "altitude.yaml", ALTITUDE_SCHEMA),
-    NodeSpec("position_controller", "position_node", "position.yaml", POSITION_SCHEMA),
-    NodeSpec("disturbance_observer", "observer_node", "observer.yaml", FDO_SCHEMA),
-    NodeSpec("attitude_controller", "attitude_node", "attitude.yaml", ATTITUDE_SCHEMA),
-    NodeSpec("scene", "scene_node", "scene.yaml", SCENE_SCHEMA, borrows="reference"),
+    NodeSpec("plant", "plant_node", "plant.yaml", lambda: PLANT_SCHEMA),
+    NodeSpec("reference", "reference_node", "reference.yaml", lambda: REFERENCE_SCHEMA),
+    NodeSpec("altitude_controller", "altitude_node", "altitude.yaml", altitude_schema),
+    NodeSpec("position_controller", "position_node", "position.yaml", position_schema),
+    NodeSpec("disturbance_observer", "observer_node", "observer.yaml", lambda: FDO_SCHEMA),
+    NodeSpec("attitude_controller", "attitude_node", "attitude.yaml", attitude_schema),
+    NodeSpec("scene", "scene_node", "scene.yaml", lambda: SCENE_SCHEMA, borrows="reference"),
 )
 NODE_BY_NAME = {n.name: n for n in NODES}
 

@@ -78,9 +78,9 @@ class Cascade:
         self.limits = limits_from_params(plant_values)
         self.reference = reference_from_params(config.node("reference"))
         # The controllers' laws, switchable like the nodes' (same LawSwitcher, same tick boundaries).
-        self.altitude = self._switcher(ALTITUDE_LAWS, "altitude_controller")
-        self.position = self._switcher(POSITION_LAWS, "position_controller")
-        self.attitude = self._switcher(ATTITUDE_LAWS, "attitude_controller")
+        self.altitude = self._switcher(ALTITUDE_LAWS, "altitude_controller", self.outer_dt)
+        self.position = self._switcher(POSITION_LAWS, "position_controller", self.outer_dt)
+        self.attitude = self._switcher(ATTITUDE_LAWS, "attitude_controller", self.dt)
         self.observer = observer_from_params(config.node("disturbance_observer"), ops)
         self.inner = inner_loop_from_params(config.node("attitude_controller"), self.attitude.active, ops)
         self.last_outer_output = {"altitude": None, "position": None}
@@ -99,15 +99,19 @@ class Cascade:
         self.held_command = None  # (u1, u2, u3, u4) as the plant and observer received it
         self.status = None
 
-    def _switcher(self, registry, node: str) -> LawSwitcher:
-        return LawSwitcher(registry, NODE_BY_NAME[node].full_schema, self.config.node(node), self.ops)
+    def _switcher(self, registry, node: str, dt: float) -> LawSwitcher:
+        return LawSwitcher(registry, NODE_BY_NAME[node].full_schema, self.config.node(node), self.ops, dt=dt)
 
-    def _switch(self, switcher: LawSwitcher, node: str, k: int, t: float, previous=None, inputs=None):
+    def _switch(self, switcher: LawSwitcher, node: str, k: int, t: float, previous=None, inputs=None,
+                align: bool = True):
+        """As the node's apply_switch: the record of a switch that took effect (a refused one is only kept
+        in ``switches``), else None."""
         switcher.due(t)
-        record = switcher.apply_pending(k, previous, inputs)
-        if record is not None:
-            self.switches.append({"node": node, "time": t, **record})
-        return record
+        record = switcher.apply_pending(k, previous, inputs, align)
+        if record is None:
+            return None
+        self.switches.append({"node": node, "time": t, **record})
+        return None if "refused" in record else record
 
     def measure(self) -> tuple[VehicleState, VehicleState]:
         """(what the controllers see, the true state as the log keeps it) at this tick."""
@@ -146,7 +150,8 @@ class Cascade:
         else:  # the command held over [t_{k-1}, t_k] (none at tick 0)
             estimate_inputs = observer_inputs(m, self.observer_model, command=self.held_command, ops=self.ops)
         estimate = self.observer.update(estimate_inputs, self.dt)
-        if self._switch(self.attitude, "attitude_controller", k, t) is not None:
+        if self._switch(self.attitude, "attitude_controller", k, t, self.inner.last_output, self.inner.law_inputs,
+                        align=False) is not None:
             self.inner.switch_law(self.attitude.active)  # aligned inside, once the setpoint is known
             self.inner.use_observer = self.attitude.values["use_observer"]
         command = self.inner.update((m.phi, m.theta, m.psi), (m.phi_dot, m.theta_dot, m.psi_dot),

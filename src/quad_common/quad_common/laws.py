@@ -12,23 +12,45 @@ generated from its gains dataclass (quad_common.gains).
 
 from __future__ import annotations
 
+import copy
 import threading
 from collections.abc import Mapping
 from typing import Any
 
 from quad_common.gains import gains_schema
 from quad_common.law_api import LawContext, LawSpec
+from quad_common.law_plugins import discover, trial
 from quad_common.mathops import SCALAR
 from quad_common.params import Param, ParamSchema, build, load_yaml
 from quad_common.shared_params import model_from_params
 
 
 class LawRegistry:
-    def __init__(self, loop: str, specs: tuple[LawSpec, ...]):
+    """The laws of one loop: those of the loop's entry-point group (quad_common.law_plugins.discover, on
+    first use, so that a broken plugin is reported where parameters are, not at import), or ``specs``."""
+
+    def __init__(self, loop: str, specs: tuple[LawSpec, ...] | None = None):
         self.loop = loop
-        self.specs = {s.name: s for s in specs}
-        if len(self.specs) != len(specs):
-            raise ValueError(f"duplicate law names in the {loop} registry")
+        self._fixed = None if specs is None else self._index(specs)
+        self._schema: tuple[Any, ParamSchema] | None = None
+
+    def _index(self, specs) -> dict[str, LawSpec]:
+        index = {s.name: s for s in specs}
+        if len(index) != len(specs):
+            raise ValueError(f"duplicate law names in the {self.loop} registry")
+        return index
+
+    @property
+    def specs(self) -> dict[str, LawSpec]:
+        if self._fixed is not None:
+            return self._fixed
+        return {p.spec.name: p.spec for p in discover(self.loop)}
+
+    def origins(self) -> dict[str, str]:
+        """Where each law comes from (its entry point and distribution)."""
+        if self._fixed is not None:
+            return {name: "given" for name in self._fixed}
+        return {p.spec.name: p.origin for p in discover(self.loop)}
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -36,6 +58,13 @@ class LawRegistry:
 
     @property
     def schema(self) -> ParamSchema:
+        """``controller``, ``schedule`` and every law's gains (built once per set of laws)."""
+        key = self._fixed if self._fixed is not None else discover(self.loop)
+        if self._schema is None or self._schema[0] is not key:
+            self._schema = (key, self._build_schema())
+        return self._schema[1]
+
+    def _build_schema(self) -> ParamSchema:
         choice = Param("controller", str, f"active {self.loop} law: " +
                        "; ".join(f"{s.name} = {s.description}" for s in self.specs.values()), choices=self.names)
         schedule = Param("schedule", list, "scheduled changes of this node's parameters, 'T:name=value[;...]' "
@@ -106,8 +135,10 @@ class LawSwitcher:
     from another thread (the parameter services, quad_common.param_services): a lock keeps it and
     ``apply_pending`` apart."""
 
-    def __init__(self, registry: LawRegistry, schema: ParamSchema, values: Mapping[str, Any], ops=SCALAR):
+    def __init__(self, registry: LawRegistry, schema: ParamSchema, values: Mapping[str, Any], ops=SCALAR,
+                 dt: float | None = None):
         self._lock = threading.Lock()
+        self.dt = dt  # the loop's sample interval: with it (and scalar ops), a switch is tried first
         self._requested: list[dict[str, Any]] = []
         self.registry = registry
         self.schema = schema
@@ -137,8 +168,14 @@ class LawSwitcher:
         while self.schedule and self.schedule[0][0] <= t + 1e-12:
             self.request(self.schedule.pop(0)[1])
 
-    def apply_pending(self, tick: int, previous_output=None, inputs=None) -> dict | None:
-        """At a tick boundary: make the pending change effective. Returns the switch record, or None."""
+    def apply_pending(self, tick: int, previous_output=None, inputs=None, align: bool = True) -> dict | None:
+        """At a tick boundary: make the pending change effective. Returns the switch record, or None.
+
+        The law that will run next, if it changes or gets new gains, is first tried on a copy (aligned to
+        ``previous_output``, one update with ``inputs``; with ``dt``, scalar ops and inputs): if that raises
+        or gives a non-finite output the change is refused as a whole (the record says ``refused`` and
+        why), and the old law keeps flying with the old values. ``align=False``: the caller aligns the law
+        itself (the inner loop does, once the tick's setpoint is known), ``inputs`` are only for the trial."""
         with self._lock:
             if self.pending is None:
                 return None
@@ -146,14 +183,34 @@ class LawSwitcher:
             self.pending, self._requested = None, []
         old_name = self.active_name
         changed = sorted(k for k in new if new[k] != self.values.get(k))
+        target = new["controller"]
+        touched = target != old_name or any(k.startswith(target + ".") for k in changed)
+        problem = self._trial(target, new, changed, previous_output, inputs) if touched else None
+        if problem is not None:
+            record = {"tick": tick, "from": old_name, "to": old_name, "changed": [], "requests": requested,
+                      "refused": target, "reason": problem}
+            self.history.append(record)
+            return record
         self.values = new
         for name in self.registry.names:
             if any(k.startswith(name + ".") for k in changed):
                 self.laws[name].set_gains(self.registry.gains(new, name))
-        self.active_name = new["controller"]
-        if (self.active_name != old_name or any(k.startswith(self.active_name + ".") for k in changed)) \
-                and previous_output is not None:
+        self.active_name = target
+        if touched and align and previous_output is not None:
             self.active.align(previous_output, inputs)
         record = {"tick": tick, "from": old_name, "to": self.active_name, "changed": changed, "requests": requested}
         self.history.append(record)
         return record
+
+    def _trial(self, name: str, values, changed, previous_output, inputs) -> str | None:
+        """What goes wrong when law ``name``, with the new values, takes over (None: nothing; no trial
+        without dt or inputs, nor with array ops, whose members may diverge by design)."""
+        if self.dt is None or inputs is None or self.ops is not SCALAR:
+            return None
+        law = copy.deepcopy(self.laws[name])
+        try:
+            if any(k.startswith(name + ".") for k in changed):
+                law.set_gains(self.registry.gains(values, name))
+        except Exception as err:  # noqa: BLE001 - a plugin's set_gains may raise anything
+            return f"set_gains raised {type(err).__name__}: {err}"
+        return trial(law, inputs, self.dt, previous_output)

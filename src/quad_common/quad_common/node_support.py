@@ -24,7 +24,6 @@ safe output). It never reaches a law.
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 from collections import Counter
@@ -41,6 +40,7 @@ from rclpy.task import Future
 
 from quad_common import cdr, messages
 from quad_common.frames import odometry_from_values, reference_from_values
+from quad_common.law_plugins import first_non_finite
 from quad_common.params import ParameterError, ParamSchema
 from quad_common.shared_params import SHARED_SCHEMA, STALL_REPORT_FRACTION, timing_from_params
 from quad_common.topics import DIAGNOSTICS, Topic, to_rclpy_qos
@@ -111,8 +111,11 @@ def declare_schema(node: Node, schema: ParamSchema, mutable=lambda name: False) 
         else:
             ptype = _PARAM_TYPES[p.kind]
         descriptor = _descriptor(p, read_only=not mutable(p.name))
+        # A parameter with a default (a law's gain, quad_common.gains) is declared with it: a file may leave
+        # it out, and the node then holds (and reports) the shipped value.
+        initial = ptype if p.default is None else (list(p.default) if p.kind is list else p.default)
         try:
-            node.declare_parameter(p.name, ptype, descriptor)
+            node.declare_parameter(p.name, initial, descriptor)
         except Exception as err:  # rclpy raises several types for a wrongly typed override
             raise ParameterError(p.name, f"has the wrong type: {err}", node=node.get_name()) from None
         try:
@@ -296,8 +299,8 @@ class QuadNode(Node):
         ``graph.rejection_limit`` failures in a row are reported as ``law_lost`` (the plant's failsafe)."""
         try:
             out = compute()
-            bad = _first_non_finite(out)
-        except (ArithmeticError, ValueError) as err:
+            bad = first_non_finite(out)
+        except Exception as err:  # noqa: BLE001 - a law (a plugin's too) failing in any way is a law failure
             out, bad = None, f"{type(err).__name__}: {err}"
         if bad is None:
             self._law_streak = 0
@@ -508,15 +511,19 @@ class QuadNode(Node):
         return name == "controller" or name in self.mutable_extra or \
             any(name.startswith(law + ".") for law in self.registry.names)
 
-    def enable_switching(self):
-        """Preload every law of the node's loop and accept validated runtime changes."""
+    def enable_switching(self, dt: float):
+        """Preload every law of the node's loop and accept validated runtime changes (``dt``: the loop's
+        sample interval, for the trial of a law before it takes over)."""
         from rcl_interfaces.msg import SetParametersResult
 
         from quad_common.laws import LawSwitcher
 
-        self.switcher = LawSwitcher(self.registry, SHARED_SCHEMA + self.registry_schema(), self.params)
+        self.switcher = LawSwitcher(self.registry, SHARED_SCHEMA + self.registry_schema(), self.params, dt=dt)
+        self._reverting = False
 
         def on_set(parameters):
+            if self._reverting:  # the node itself, putting a refused switch's parameters back
+                return SetParametersResult(successful=True)
             changes = {p.name: list(p.value) if isinstance(p.value, (list, tuple)) or hasattr(p.value, "typecode")
                        else p.value for p in parameters}
             refused = [n for n in changes if not self.is_mutable(n)]
@@ -536,15 +543,31 @@ class QuadNode(Node):
     def registry_schema(self) -> ParamSchema:
         raise NotImplementedError
 
-    def apply_switch(self, k: int, previous_output=None, inputs=None):
+    def apply_switch(self, k: int, previous_output=None, inputs=None, align: bool = True):
         """At the tick boundary of tick k: scheduled changes, then any pending change (the law switched to
-        is aligned to ``previous_output`` with this tick's ``inputs``); reports a switch."""
+        is tried, then aligned to ``previous_output`` with this tick's ``inputs``); reports a switch.
+        Returns the record of a switch that took effect, None otherwise. A refused switch (its law failed
+        the trial) is reported (``switch_refused``, level error) and its parameters are put back, so
+        that the node's parameters keep saying which law flies."""
         self.switcher.due(self.timing.tick_time(k))
-        record = self.switcher.apply_pending(k, previous_output, inputs)
-        if record is not None:
-            self.params = self.switcher.values
-            self.report("ok", "switch", time=self.timing.tick_time(k), **record)
+        record = self.switcher.apply_pending(k, previous_output, inputs, align)
+        if record is None:
+            return None
+        if "refused" in record:
+            self.get_logger().error(f"switch to {record['refused']} refused: {record['reason']}")
+            self.report("error", "switch_refused", time=self.timing.tick_time(k), **record)
+            self._revert(sorted({name for change in record["requests"] for name in change}))
+            return None
+        self.params = self.switcher.values
+        self.report("ok", "switch", time=self.timing.tick_time(k), **record)
         return record
+
+    def _revert(self, names) -> None:
+        self._reverting = True
+        try:
+            self.set_parameters([Parameter(name, value=self.switcher.values[name]) for name in names])
+        finally:
+            self._reverting = False
 
     def summary(self) -> dict:
         return {"node": self.get_name(), "status": self.status or "stopped", "detail": self.status_detail,
@@ -743,18 +766,6 @@ def suspect_node(topic_name: str, waiting: dict[str, list[str]], alive: str = "p
     return first
 
 
-def _first_non_finite(value, path: str = "output") -> str | None:
-    """Where a law's result holds a non-finite number ('output[1] = nan'), or None."""
-    if isinstance(value, float):
-        return None if math.isfinite(value) else f"{path} = {value!r}"
-    if isinstance(value, (tuple, list)):
-        for i, item in enumerate(value):
-            bad = _first_non_finite(item, f"{path}[{i}]")
-            if bad is not None:
-                return bad
-    return None
-
-
 def any_unavailable(inputs: dict) -> bool:
     """Whether a tick's inputs hold an UNAVAILABLE stand-in (a rejected first message)."""
     return any(v is UNAVAILABLE for v in inputs.values())
@@ -878,10 +889,10 @@ class OuterLoopNode(QuadNode):
 
         self._schema = registry.schema
         super().__init__(name, self._schema, registry)
-        self.enable_switching()
+        self.outer_dt = self.timing.dt * self.timing.outer_every
+        self.enable_switching(self.outer_dt)
         self.last_output = None
         self.pub = self.publisher(output)
-        self.outer_dt = self.timing.dt * self.timing.outer_every
         self.gate = self.tick_gate(lambda k: self._OUTER_INPUTS + (("unallocated",) if k > 0 else ()), self._on_tick,
                                    trigger="odom", step=self.timing.outer_every)
         self.gate_input("odom", ODOM_OUTER)
