@@ -179,3 +179,23 @@ def test_the_cli_names_a_broken_plugin_in_one_line_before_anything_starts(site, 
     assert err.count("\n") == 0 and "'mine = broken_cli_law:LAW' of broken 1.0 fails to import: RuntimeError: no" in err
     law_plugins._CACHE.clear()
     assert cli.main(["laws", "attitude"]) == 2
+
+
+def test_the_gains_are_declared_once_and_the_shipped_files_do_not_repeat_them():
+    """A gain's only declaration is its gains dataclass: no shipped parameter file sets one, so a run's
+    value of every gain is the declared default, and every gain of the project's laws says its source."""
+    from quad_bringup.graph_config import CONFIG_DIR, NODE_BY_NAME, load_run_config
+    from quad_common.gains import gain_params
+    from quad_common.params import read_parameter_file
+
+    law_plugins._CACHE.clear()
+    config = load_run_config("paper")
+    for node, loop in (("altitude_controller", "altitude"), ("position_controller", "position"),
+                       ("attitude_controller", "attitude")):
+        names = [p.spec.name for p in discover(loop)]
+        shipped = read_parameter_file(CONFIG_DIR / NODE_BY_NAME[node].config_file)[node]
+        assert not [k for k in shipped if k.split(".")[0] in names], node
+        for plugin in discover(loop):
+            for p in gain_params(plugin.spec.gains, plugin.spec.name):
+                assert config.node(node)[p.name] == p.check(p.default)
+                assert "; " in p.description, p.name  # "<what> [unit]; <source>"
