@@ -8,7 +8,7 @@ Schemes (implementation notes sec. 7; none uses the disturbance observer, as in 
 * ``pid``: PX4-style cascaded PID on x, y, z and on attitude.
 
 The proposed scheme (ADIFTSMC + RBFNNBC + FDO-NFTSMC) flies the gains of the paper's Table 1 as shipped
-(config/*.yaml, with the unstated values the notes chose) and is not tuned; it is run once, as the
+(the gains dataclasses' defaults, with the unstated values the notes chose) and is not tuned; it is run once, as the
 reference of the comparison and of the chattering penalty.
 
 Search. Each scheme tunes 9 coordinates: 3 key gains per law (altitude, position, attitude). A
@@ -35,8 +35,8 @@ infinity.
 Output: the chosen gains, before/after tables, the comparison of the four schemes and a robustness check
 of the chosen gains (the same scenario with mass/inertia mismatch: reported, not optimised), printed and
 written to docs/tuning.md (everything above its conclusions marker; the hand-written conclusions below
-it are kept). The tuned values must then be copied into config/*.yaml (the script checks and reports
-whether the files hold them).
+it are kept). The tuned values must then be copied into the laws' gains dataclasses (their defaults are the shipped
+values; the script checks and reports whether they hold them).
 
     .venv/bin/python scripts/tune_baselines.py             # tune, regenerate docs/tuning.md (~3-5 min)
     .venv/bin/python scripts/tune_baselines.py --jobs 2    # the three schemes in parallel processes
@@ -395,9 +395,9 @@ def report(outcomes: list[dict], proposed: dict, proposed_j: tuple, chatter_ref:
         "",
         "## Config files",
         "",
-        ("The shipped `src/quad_bringup/config/{altitude,position,attitude}.yaml` hold exactly these tuned "
-         "values." if not diffs else
-         "**The shipped config files do not hold the tuned values** (copy them in):\n\n"
+        ("The shipped gains (the defaults of the laws' gains dataclasses, quad_common.gains) are exactly these "
+         "tuned values." if not diffs else
+         "**The shipped gains do not hold the tuned values** (copy them into the gains dataclasses):\n\n"
          + "\n".join(f"- `{d}`" for d in diffs)),
         "",
         "## Search history",
