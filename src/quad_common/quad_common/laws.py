@@ -1,38 +1,56 @@
 """Law registries: every law a controller node offers, behind one interface per loop.
 
-A loop (altitude, position, attitude) has several laws with the same ``update`` signature and
-``reset()``. Each registers a :class:`LawSpec` (its parameter schema, under a prefix of its own name,
-and a builder), so choosing a law is a lookup, not a branch (RotorPy's style), and a node can preload
-every law of its loop and switch between them (ros2_control's semantics).
+A loop (altitude, position, attitude) has several laws with the loop's interface (quad_common.law_api:
+``reset()``, ``update(inputs, dt)``, ``align``, ``anti_windup``, ``set_gains``). Each is a
+quad_common.law_api.LawSpec (its name, which prefixes its parameters, its gains dataclass and a
+builder), so choosing a law is a lookup, not a branch (RotorPy's style), and a node can preload every
+law of its loop and switch between them (ros2_control's semantics).
 
-The node's parameters are the union of every law's schema plus ``controller``, the active law's name.
+The node's parameters are ``controller`` (the active law's name), ``schedule`` and every law's gains,
+generated from its gains dataclass (quad_common.gains).
 """
 
 from __future__ import annotations
 
+import copy
 import threading
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping
 from typing import Any
 
+from quad_common.gains import gains_schema
+from quad_common.law_api import LawContext, LawSpec
+from quad_common.law_plugins import discover, trial
 from quad_common.mathops import SCALAR
-from quad_common.params import Param, ParamSchema, load_yaml
-
-
-@dataclass(frozen=True)
-class LawSpec:
-    name: str  # also the prefix of its parameters
-    description: str
-    schema: ParamSchema
-    build: Callable[[Mapping[str, Any], Any], Any]  # (node parameters, ops) -> law object
+from quad_common.params import Param, ParamSchema, build, load_yaml
+from quad_common.shared_params import model_from_params
 
 
 class LawRegistry:
-    def __init__(self, loop: str, specs: tuple[LawSpec, ...]):
+    """The laws of one loop: those of the loop's entry-point group (quad_common.law_plugins.discover, on
+    first use, so that a broken plugin is reported where parameters are, not at import), or ``specs``."""
+
+    def __init__(self, loop: str, specs: tuple[LawSpec, ...] | None = None):
         self.loop = loop
-        self.specs = {s.name: s for s in specs}
-        if len(self.specs) != len(specs):
-            raise ValueError(f"duplicate law names in the {loop} registry")
+        self._fixed = None if specs is None else self._index(specs)
+        self._schema: tuple[Any, ParamSchema] | None = None
+
+    def _index(self, specs) -> dict[str, LawSpec]:
+        index = {s.name: s for s in specs}
+        if len(index) != len(specs):
+            raise ValueError(f"duplicate law names in the {self.loop} registry")
+        return index
+
+    @property
+    def specs(self) -> dict[str, LawSpec]:
+        if self._fixed is not None:
+            return self._fixed
+        return {p.spec.name: p.spec for p in discover(self.loop)}
+
+    def origins(self) -> dict[str, str]:
+        """Where each law comes from (its entry point and distribution)."""
+        if self._fixed is not None:
+            return {name: "given" for name in self._fixed}
+        return {p.spec.name: p.origin for p in discover(self.loop)}
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -40,25 +58,36 @@ class LawRegistry:
 
     @property
     def schema(self) -> ParamSchema:
+        """``controller``, ``schedule`` and every law's gains (built once per set of laws)."""
+        key = self._fixed if self._fixed is not None else discover(self.loop)
+        if self._schema is None or self._schema[0] is not key:
+            self._schema = (key, self._build_schema())
+        return self._schema[1]
+
+    def _build_schema(self) -> ParamSchema:
         choice = Param("controller", str, f"active {self.loop} law: " +
                        "; ".join(f"{s.name} = {s.description}" for s in self.specs.values()), choices=self.names)
         schedule = Param("schedule", list, "scheduled changes of this node's parameters, 'T:name=value[;...]' "
                          "(T in s of simulation time)", item=str)
         schema = ParamSchema((choice, schedule), (_schedule_check,))
         for spec in self.specs.values():
-            schema = schema + spec.schema
+            schema = schema + gains_schema(spec.gains, spec.name)
         return schema
+
+    def gains(self, values: Mapping[str, Any], name: str):
+        """The gains dataclass of law ``name`` from the node's parameters ``name.<field>``."""
+        return build(self.specs[name].gains, values, name)
 
     def build(self, values: Mapping[str, Any], ops=SCALAR, name: str | None = None):
         """The law ``name`` (default: the ``controller`` parameter) built from the node's parameters."""
         name = values["controller"] if name is None else name
         if name not in self.specs:
             raise KeyError(f"unknown {self.loop} law {name!r} (known: {', '.join(self.names)})")
-        return self.specs[name].build(values, ops)
+        return self.specs[name].build(self.gains(values, name), LawContext(model_from_params(values), ops))
 
     def build_all(self, values: Mapping[str, Any], ops=SCALAR) -> dict[str, Any]:
         """Every law of the loop, preloaded (a switch then only changes which one runs)."""
-        return {name: spec.build(values, ops) for name, spec in self.specs.items()}
+        return {name: self.build(values, ops, name) for name in self.specs}
 
 
 def _schedule_check(values):
@@ -99,14 +128,17 @@ class LawSwitcher:
     Every law is preloaded. A change (``request``) is validated against the node's whole schema and
     refused with the rule it breaks, changing nothing; an accepted change waits for the next tick
     boundary (``apply_pending``), where it takes effect atomically: the parameters change, the laws
-    whose gains changed are rebuilt, and the law that runs next is aligned to the previous output
-    (bumpless). A switch is returned as a record the node publishes (and the bag keeps); it lists every
-    change accepted since the last boundary (``requests``), so changes merged between two ticks are all
-    recorded. ``request`` may come from another thread (the parameter services, quad_common.param_services):
-    a lock keeps it and ``apply_pending`` apart."""
+    whose gains changed get them through ``set_gains`` (which keeps their state where the law allows
+    it), and the law that runs next is aligned to the previous output (bumpless). A switch is returned
+    as a record the node publishes (and the bag keeps); it lists every change accepted since the last
+    boundary (``requests``), so changes merged between two ticks are all recorded. ``request`` may come
+    from another thread (the parameter services, quad_common.param_services): a lock keeps it and
+    ``apply_pending`` apart."""
 
-    def __init__(self, registry: LawRegistry, schema: ParamSchema, values: Mapping[str, Any], ops=SCALAR):
+    def __init__(self, registry: LawRegistry, schema: ParamSchema, values: Mapping[str, Any], ops=SCALAR,
+                 dt: float | None = None):
         self._lock = threading.Lock()
+        self.dt = dt  # the loop's sample interval: with it (and scalar ops), a switch is tried first
         self._requested: list[dict[str, Any]] = []
         self.registry = registry
         self.schema = schema
@@ -136,8 +168,14 @@ class LawSwitcher:
         while self.schedule and self.schedule[0][0] <= t + 1e-12:
             self.request(self.schedule.pop(0)[1])
 
-    def apply_pending(self, tick: int, previous_output=None, align_args=()) -> dict | None:
-        """At a tick boundary: make the pending change effective. Returns the switch record, or None."""
+    def apply_pending(self, tick: int, previous_output=None, inputs=None, align: bool = True) -> dict | None:
+        """At a tick boundary: make the pending change effective. Returns the switch record, or None.
+
+        The law that will run next, if it changes or gets new gains, is first tried on a copy (aligned to
+        ``previous_output``, one update with ``inputs``; with ``dt``, scalar ops and inputs): if that raises
+        or gives a non-finite output the change is refused as a whole (the record says ``refused`` and
+        why), and the old law keeps flying with the old values. ``align=False``: the caller aligns the law
+        itself (the inner loop does, once the tick's setpoint is known), ``inputs`` are only for the trial."""
         with self._lock:
             if self.pending is None:
                 return None
@@ -145,14 +183,34 @@ class LawSwitcher:
             self.pending, self._requested = None, []
         old_name = self.active_name
         changed = sorted(k for k in new if new[k] != self.values.get(k))
+        target = new["controller"]
+        touched = target != old_name or any(k.startswith(target + ".") for k in changed)
+        problem = self._trial(target, new, changed, previous_output, inputs) if touched else None
+        if problem is not None:
+            record = {"tick": tick, "from": old_name, "to": old_name, "changed": [], "requests": requested,
+                      "refused": target, "reason": problem}
+            self.history.append(record)
+            return record
         self.values = new
         for name in self.registry.names:
             if any(k.startswith(name + ".") for k in changed):
-                self.laws[name] = self.registry.build(new, self.ops, name)
-        self.active_name = new["controller"]
-        if (self.active_name != old_name or any(k.startswith(self.active_name + ".") for k in changed)) \
-                and previous_output is not None:
-            self.active.align(previous_output, *align_args)
+                self.laws[name].set_gains(self.registry.gains(new, name))
+        self.active_name = target
+        if touched and align and previous_output is not None:
+            self.active.align(previous_output, inputs)
         record = {"tick": tick, "from": old_name, "to": self.active_name, "changed": changed, "requests": requested}
         self.history.append(record)
         return record
+
+    def _trial(self, name: str, values, changed, previous_output, inputs) -> str | None:
+        """What goes wrong when law ``name``, with the new values, takes over (None: nothing; no trial
+        without dt or inputs, nor with array ops, whose members may diverge by design)."""
+        if self.dt is None or inputs is None or self.ops is not SCALAR:
+            return None
+        law = copy.deepcopy(self.laws[name])
+        try:
+            if any(k.startswith(name + ".") for k in changed):
+                law.set_gains(self.registry.gains(values, name))
+        except Exception as err:  # noqa: BLE001 - a plugin's set_gains may raise anything
+            return f"set_gains raised {type(err).__name__}: {err}"
+        return trial(law, inputs, self.dt, previous_output)
