@@ -39,7 +39,7 @@ from quad_bringup.compare import (
     replace_section,
     write_atomically,
 )
-from quad_bringup.graph_config import PACKAGE_DIR, load_run_config, parameter_file_layer
+from quad_bringup.graph_config import PACKAGE_DIR, SCHEMES, load_run_config, parameter_file_layer
 from quad_bringup.metrics import COMPLETED
 from quad_bringup.study import Job
 from quad_common.params import ParameterError
@@ -168,6 +168,7 @@ def cmd_held_out(args) -> int:
         return code
     summary = {v: summarise([results[Job(m, v)] for m in members]) for v in context}
     command = (f"scripts/quad compare --distribution {args.distribution} --members {args.members}"
+               + (f" --schemes {' '.join(args.schemes)}" if list(args.schemes) != list(SCHEMES) else "")
                + (f" --duration {args.duration:g}" if args.duration is not None else "")
                + (f" --tuned {args.tuned}" if args.tuned else "") + " --update-docs")
     trajectories = {}
