@@ -375,7 +375,9 @@ def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int =
 
     ``processes`` > 1 splits the members into that many consecutive ranges, each flown as a batch of its
     own in a forked worker process (the machine's cores; a member does not depend on the others, so the
-    result is the one batch's up to the round-off of another array length), and joins the results."""
+    result is the one batch's up to the round-off of another array length), and joins the results. Forked,
+    not spawned, so that it works from any script (``python -c``, stdin) and starts at once; so call it from
+    a plain process (a script, the bench), not from inside one that runs threads of its own."""
     if processes > 1:
         if draws is None:
             draws = draw_members(config, BatchSpec() if spec is None else spec, size, seed, first_member)
