@@ -244,7 +244,7 @@ def plot_sweeps(data: dict, path: Path, dpi: int) -> None:
 
     fig = Figure(figsize=(10.0, 2.1 * len(SWEEPS) + 0.6), dpi=dpi, layout="constrained")
     axes = fig.subplots(len(SWEEPS), 2, squeeze=False)
-    for row, (factor, (label, levels)) in enumerate(SWEEPS.items()):
+    for row, (factor, (factor_label, levels)) in enumerate(SWEEPS.items()):
         for col, (name, which) in enumerate((("worst position RMSE [m]", 1), ("worst attitude RMSE [rad]", 2))):
             ax = axes[row, col]
             for key, cells in data[factor].items():
@@ -261,7 +261,7 @@ def plot_sweeps(data: dict, path: Path, dpi: int) -> None:
                     ax.plot(fails, [1.0] * len(fails), "x", color=f"C{i}", ms=7, mew=2,
                             transform=ax.get_xaxis_transform())
             ax.set_yscale("log")
-            ax.set_xlabel(label, fontsize="small")
+            ax.set_xlabel(factor_label, fontsize="small")
             ax.set_ylabel(name, fontsize="small")
             ax.grid(True, alpha=0.3, which="both")
             if row == 0 and col == 0:
