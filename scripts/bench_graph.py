@@ -178,6 +178,7 @@ def run_graph(label: str, runs_dir: Path, duration: float, extra: list[str]) -> 
         "processes": rss,
         "lost_topics": {t: v for t, v in metrics.get("messages", {}).items() if v["published"] != v["recorded"]},
         "recorder_wall_s": (metrics.get("recorder") or {}).get("wall_time_s"),
+        "deadlines": metrics.get("deadlines"), "command_gap_max_s": metrics.get("command_gap_max_s"),
     }
 
 
@@ -187,12 +188,35 @@ def run_graph(label: str, runs_dir: Path, duration: float, extra: list[str]) -> 
 CHAIN_ROLES = ("observer", "attitude", "reference", "altitude", "position", "plant")  # the plant last
 
 
-def chain_node_main(role: str, ticks: int, outer_every: int, sync_dir: Path) -> int:
+def chain_node_main(roles: list[str], ticks: int, outer_every: int, sync_dir: Path) -> int:
+    """One process of the chain: a node per role in ``roles``, under one EventsExecutor (the chain's
+    counterpart of a layout's container)."""
     import rclpy
-    from rclpy.clock import Clock, ClockType
     from rclpy.experimental import EventsExecutor
-    from rclpy.node import Node
     from rclpy.task import Future
+
+    rclpy.init(args=["chain"])
+    done = Future()
+    nodes = [chain_node(role, ticks, outer_every, sync_dir, done) for role in roles]
+    executor = EventsExecutor()
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        while rclpy.ok() and not done.done():
+            executor.spin_until_future_complete(done, timeout_sec=0.5)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def chain_node(role: str, ticks: int, outer_every: int, sync_dir: Path, done):
+    """The chain's node ``role``; the plant completes ``done`` after its last tick."""
+    from rclpy.clock import Clock, ClockType
+    from rclpy.node import Node
 
     from quad_common import messages
     from quad_common.frames import OdometryFields, ReferenceSample, Wrench
@@ -243,11 +267,9 @@ def chain_node_main(role: str, ticks: int, outer_every: int, sync_dir: Path) -> 
         ACCEL_XY.name: lambda: messages.accel_msg(0, 0.0, 0.0, 0.0),
     }
 
-    rclpy.init(args=["chain"])
     node = Node(f"chain_{role}")
     outputs, publishers = wiring[role]
     pubs = {t.name: (node.create_publisher(messages_type(t), t.name, qos), n, templates[t.name]()) for t, n in outputs}
-    done = Future()
     state = {"value": 0.0, "started": None}
 
     def send(topic, k: int, value: float = 0.0) -> None:
@@ -318,33 +340,34 @@ def chain_node_main(role: str, ticks: int, outer_every: int, sync_dir: Path) -> 
                 ready.write_text("")
 
         node.create_timer(0.02, announce_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
-
-    executor = EventsExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok() and not done.done():
-            executor.spin_until_future_complete(done, timeout_sec=0.5)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return node
 
 
-def run_chain(work_dir: Path, ticks: int, outer_every: int = OUTER_EVERY_DEFAULT, timeout_s: float = 600.0) -> dict:
+#: The chain's hop-nodes grouped as each layout groups the graph's nodes (the recorder and the scene have no
+#: hop-node: the chain is the critical path only).
+CHAIN_LAYOUTS = {
+    "per-node": [[r] for r in CHAIN_ROLES],
+    "loops": [["observer", "attitude"], ["reference", "altitude", "position"], ["plant"]],
+    "vehicle": [["observer", "attitude", "reference", "altitude", "position"], ["plant"]],
+    "composed": [list(CHAIN_ROLES)],
+}
+
+
+def run_chain(work_dir: Path, ticks: int, outer_every: int = OUTER_EVERY_DEFAULT, timeout_s: float = 600.0,
+              layout: str = "per-node") -> dict:
     from quad_bringup.dds import allocate_domain_id, graph_environment
     from quad_bringup.launcher import ProcessGroup
 
-    sync_dir = work_dir / "chain"
+    sync_dir = work_dir / f"chain-{layout}-{ticks}-{outer_every}"
     sync_dir.mkdir(parents=True)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.monotonic()
     with allocate_domain_id() as lease, ProcessGroup(sync_dir / "logs") as group:
         env = graph_environment(int(lease))
-        for role in CHAIN_ROLES:
-            group.start(role, [sys.executable, str(Path(__file__).resolve()), "--chain-node", role, "--ticks",
-                               str(ticks), "--outer-every", str(outer_every), "--sync-dir", str(sync_dir)], env=env)
+        for roles in CHAIN_LAYOUTS[layout]:
+            group.start(roles[-1], [sys.executable, str(Path(__file__).resolve()), "--chain-node", ",".join(roles),
+                                    "--ticks", str(ticks), "--outer-every", str(outer_every), "--sync-dir",
+                                    str(sync_dir)], env=env)
         try:
             group.wait("plant", timeout=timeout_s)
         except TimeoutError:
@@ -359,7 +382,8 @@ def run_chain(work_dir: Path, ticks: int, outer_every: int = OUTER_EVERY_DEFAULT
         print(f"chain: no result\n{failures}", file=sys.stderr)
         return {"ticks": 0, "tick_wall_s": None, "wall_s": wall, "cpu_s": 0.0}
     return {"ticks": result["ticks"], "tick_wall_s": result["elapsed_s"], "wall_s": wall,
-            "cpu_s": (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)}
+            "cpu_s": (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime),
+            "processes": len(CHAIN_LAYOUTS[layout])}
 
 
 # --------------------------------------------------------------------------------------------------
@@ -446,37 +470,78 @@ def _f(value, fmt: str) -> str:
     return "-" if value is None else format(value, fmt)
 
 
-def print_graph_table(runs: list[dict], chain: dict) -> None:
-    chain_tps = chain["ticks"] / chain["tick_wall_s"] if chain["tick_wall_s"] else None
+def _tps(ticks: int, wall: float | None) -> float | None:
+    return ticks / wall if wall else None
+
+
+def print_layout_table(runs: list[dict]) -> None:
     print()
-    print("| run | status | ticks | tick phase [s] | RTF | ticks/s | wall incl. start-up [s] | CPU/tick [ms] "
-          "| graph/chain ticks/s | RSS total [MiB] | Pss total [MiB] | processes |")
+    print("| rate | layout | processes | status | RTF | ticks/s | CPU/tick [ms] | RSS total [MiB] | chain processes "
+          "| chain ticks/s | chain CPU/tick [ms] | graph/chain |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in runs:
-        tps = r["ticks"] / r["tick_wall_s"] if r["tick_wall_s"] else None
-        ratio = tps / chain_tps if tps and chain_tps and "1 kHz" not in r["label"] else None
+        tps, chain = _tps(r["ticks"], r["tick_wall_s"]), r["chain"]
+        chain_tps = _tps(chain["ticks"], chain["tick_wall_s"])
         status = r["status"] + ("" if r["lost"] == 0 else f", {r['lost']} lost")
-        print(f"| {r['key']} {r['label']} | {status} | {r['ticks']} | {_f(r['tick_wall_s'], '.2f')} "
-              f"| {_f(r['rtf'], '.2f')} | {_f(tps, '.0f')} | {_f(r['wall_s'], '.1f')} "
-              f"| {_f(1e3 * r['cpu_s'] / r['ticks'] if r['ticks'] else None, '.2f')} | {_f(ratio, '.2f')} "
-              f"| {r['rss_kib'] / 1024:.0f} | {r['pss_kib'] / 1024:.0f} | {len(r['processes'])} |")
-    print(f"| (d) bare chain, 6 hop-nodes | {'completed' if chain_tps else 'failed'} | {chain['ticks']} "
-          f"| {_f(chain['tick_wall_s'], '.2f')} | {_f(chain_tps / 500.0 if chain_tps else None, '.2f')} "
-          f"| {_f(chain_tps, '.0f')} | {chain['wall_s']:.1f} "
-          f"| {_f(1e3 * chain['cpu_s'] / chain['ticks'] if chain['ticks'] else None, '.2f')} | 1.00 | - | - | 6 |")
+        print(f"| {r['rate']} Hz | {r['key']} | {len(r['processes'])} | {status} | {_f(r['rtf'], '.2f')} "
+              f"| {_f(tps, '.0f')} | {_f(1e3 * r['cpu_s'] / r['ticks'] if r['ticks'] else None, '.2f')} "
+              f"| {r['rss_kib'] / 1024:.0f} | {chain.get('processes', '-')} | {_f(chain_tps, '.0f')} "
+              f"| {_f(1e3 * chain['cpu_s'] / chain['ticks'] if chain['ticks'] else None, '.2f')} "
+              f"| {_f(tps / chain_tps if tps and chain_tps else None, '.2f')} |")
     print()
-    print("RTF: simulated time / tick-phase wall time (plant summary's run_wall_time_s); for the chain, at "
-          "500 ticks per simulated second. graph/chain: ticks/s of the run over the chain's (500 Hz runs "
-          "only: the chain has the 500 Hz/100 Hz hop pattern). RSS/Pss: sum over the run's processes, "
-          "sampled mid tick phase.")
-    for r in runs:
-        if r["processes"]:
-            parts = ", ".join(f"{name.split('[')[0]} {rss / 1024:.0f}"
-                              for name, (rss, _) in sorted(r["processes"].items()))
-            print(f"  {r['key']} VmRSS [MiB]: {parts}")
+    print("RTF: simulated time / tick-phase wall time (the plant summary's run_wall_time_s). chain: the bare DDS "
+          "chain (the critical path's hops, trivial math, no recorder) with its hop-nodes grouped as the layout "
+          "groups the graph (per-node: 6 processes), run right after the graph run it is compared with. "
+          "RSS: sum over the run's processes, sampled mid tick phase. CPU: the run's child processes.")
     for r in runs:
         if r["lost_topics"]:
-            print(f"  {r['key']} published != recorded: {r['lost_topics']} (recorder ran {r['recorder_wall_s']} s)")
+            print(f"  {r['key']} {r['rate']} Hz published != recorded: {r['lost_topics']}")
+
+
+def print_realtime_table(runs: list[dict]) -> None:
+    print()
+    print("| real time | rate | status | ticks | misses (> 1 ms late) | worst lateness [ms] | p99 lateness [ms] "
+          "| command gap max [ms] |")
+    print("|---|---|---|---|---|---|---|---|")
+    for r in runs:
+        d = r.get("deadlines") or {}
+        gap = r.get("command_gap_max_s")
+        print(f"| {r['key']} | {r['rate']} Hz | {r['status']} | {r['ticks']} | {d.get('misses', '-')} "
+              f"| {_f(d.get('max_lateness_s') and 1e3 * d['max_lateness_s'], '.2f')} "
+              f"| {_f(d.get('p99_lateness_s') is not None and 1e3 * d['p99_lateness_s'] or 0.0, '.3f')} "
+              f"| {_f(gap and 1e3 * gap, '.1f')} |")
+
+
+def run_hosts_pairs(work: Path, duration: float, pairs: int) -> list[dict]:
+    """Layout ``vehicle`` on one host and split over two network namespaces joined by a veth pair (plant and
+    recorder on one, the controllers on the other), alternating, the order flipped every other pair."""
+    from quad_bringup.hosts import hosts_layout_yaml, veth_namespaces
+    from quad_bringup.layouts import PRESETS
+
+    groups = {g: list(nodes) for g, nodes in PRESETS["vehicle"].items()}
+    out = []
+    with veth_namespaces(f"b{os.getpid() % 10000}", subnet=250) as hosts:
+        layout = work / "two-hosts.yaml"
+        layout.write_text(hosts_layout_yaml(hosts, groups, {"vehicle": ["vehicle"], "companion": ["controllers"]}))
+        for i in range(pairs):
+            pair = {}
+            for variant in (("one", "two") if i % 2 == 0 else ("two", "one")):
+                print(f"running hosts pair {i + 1}: {variant} host(s) ...", file=sys.stderr, flush=True)
+                pair[variant] = run_graph(f"hosts-{i + 1}-{variant}", work, duration,
+                                          ["--layout", "vehicle" if variant == "one" else str(layout)])
+            out.append(pair)
+    return out
+
+
+def print_hosts_table(pairs: list[dict]) -> None:
+    print()
+    print("| pair | one host: status, RTF | two namespaces over veth: status, RTF | two / one |")
+    print("|---|---|---|---|")
+    for i, p in enumerate(pairs, 1):
+        one, two = p["one"], p["two"]
+        ratio = two["rtf"] / one["rtf"] if one["rtf"] and two["rtf"] else None
+        print(f"| {i} | {one['status']}, {_f(one['rtf'], '.2f')} | {two['status']} ({two['lost']} lost), "
+              f"{_f(two['rtf'], '.2f')} | {_f(ratio, '.2f')} |")
 
 
 def print_live_table(pairs: list[dict]) -> None:
@@ -578,7 +643,18 @@ def ab_main(args) -> int:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=float, default=15.0, help="simulated seconds per graph run (default 15)")
-    parser.add_argument("--skip-1khz", action="store_true", help="skip (b), the 1 kHz inner-rate run")
+    parser.add_argument("--skip-1khz", action="store_true", help="skip the 1 kHz inner-rate runs")
+    parser.add_argument("--layouts", default="per-node,loops,vehicle,composed",
+                        help="process layouts to run, comma-separated (default: every shipped one)")
+    parser.add_argument("--realtime-s", type=float, default=0.0,
+                        help="also fly each layout in real time (500/100 Hz) for this long and report its deadline "
+                             "misses (default 0: skip)")
+    parser.add_argument("--realtime-1khz", action="store_true", help="the real-time runs at 1 kHz too")
+    parser.add_argument("--realtime-priority", type=int, default=0, metavar="N",
+                        help="each real-time run also with --priority N (SCHED_FIFO; root)")
+    parser.add_argument("--hosts-pairs", type=int, default=0,
+                        help="pairs of layout vehicle runs on one host and over two network namespaces joined by "
+                             "a veth pair (root; default 0: skip)")
     parser.add_argument("--keep", metavar="DIR", default=None,
                         help="keep the run directories in DIR (default: a temporary directory, removed)")
     parser.add_argument("--live-pairs", type=int, default=3,
@@ -599,7 +675,7 @@ def main(argv=None) -> int:
     parser.add_argument("--sync-dir", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.chain_node:
-        return chain_node_main(args.chain_node, args.ticks, args.outer_every, Path(args.sync_dir))
+        return chain_node_main(args.chain_node.split(","), args.ticks, args.outer_every, Path(args.sync_dir))
     if args.live_client:
         return live_client_main(args.live_client, Path(args.run_dir), Path(args.client_out))
     if args.baseline:
@@ -621,26 +697,41 @@ def main(argv=None) -> int:
                 pair[variant] = (run_live(label, work, args.duration) if variant == "with"
                                  else run_graph(label, work, args.duration, []))
             live_pairs.append(pair)
-        plan = [] if args.live_only else [("(a) multi-process 500 Hz", []),
-                ("(b) multi-process 1 kHz", ["--set", "/**.timing.inner_rate_hz=1000"]),
-                ("(c) composed 500 Hz", ["--compose"])]
-        for label, extra in plan:
-            if args.skip_1khz and "1 kHz" in label:
-                continue
-            print(f"running {label} ...", file=sys.stderr, flush=True)
-            runs.append(run_graph(label.split(" ", 1)[1], work, args.duration, extra) | {"key": label[:3]})
-        ticks = int(round(args.duration * 500.0))
-        chain = None
-        if not args.live_only:
-            print("running (d) bare chain ...", file=sys.stderr, flush=True)
-            chain = run_chain(work, ticks)
+        layouts = [] if args.live_only else args.layouts.split(",")
+        rates = [r for r in (500, 1000) if not (r == 1000 and args.skip_1khz)]
+        for rate in rates:
+            outer_every = rate // 100
+            for layout in layouts:
+                extra = ["--layout", layout] + ([] if rate == 500 else ["--set", f"/**.timing.inner_rate_hz={rate}"])
+                label = f"{layout} {rate} Hz"
+                print(f"running {label} and its chain ...", file=sys.stderr, flush=True)
+                run = run_graph(label, work, args.duration, extra)
+                chain = run_chain(work, int(round(args.duration * rate)), outer_every, layout=layout)
+                runs.append(run | {"key": layout, "rate": rate, "chain": chain})
+        realtime = []
+        priorities = [0] + ([args.realtime_priority] if args.realtime_priority else [])
+        for layout in ([] if args.realtime_s <= 0 else layouts):
+            for rate in ([500, 1000] if args.realtime_1khz else [500]):
+                for priority in priorities:
+                    extra = ["--realtime", "--layout", layout] + (
+                        [] if rate == 500 else ["--set", f"/**.timing.inner_rate_hz={rate}"]) + (
+                        ["--priority", str(priority)] if priority else [])
+                    label = f"rt {layout} {rate} Hz" + (f" fifo {priority}" if priority else "")
+                    print(f"running {label} for {args.realtime_s:g} s ...", file=sys.stderr, flush=True)
+                    realtime.append(run_graph(label, work, args.realtime_s, extra)
+                                    | {"key": layout + (f", SCHED_FIFO {priority}" if priority else ""), "rate": rate})
+        hosts_pairs = run_hosts_pairs(work, args.duration, args.hosts_pairs) if args.hosts_pairs > 0 else []
         load_end = os.getloadavg()[0]
     finally:
         if not args.keep:
             shutil.rmtree(work, ignore_errors=True)
 
-    if chain is not None:
-        print_graph_table(runs, chain)
+    if runs:
+        print_layout_table(runs)
+    if realtime:
+        print_realtime_table(realtime)
+    if hosts_pairs:
+        print_hosts_table(hosts_pairs)
     if live_pairs:
         print_live_table(live_pairs)
     print(f"load average {load_end:.2f} at the end")

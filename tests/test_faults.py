@@ -18,7 +18,7 @@ pytestmark = pytest.mark.graph
 
 SUBSET = ("bad_messages", "foreign_wrench_flood", "rejected_command_stream", "kill_altitude_controller",
           "kill_plant", "kill_recorder_quiet", "disk_full", "stop_plant", "term_launcher",
-          "kill_altitude_controller_realtime")
+          "kill_altitude_controller_realtime", "kill_inner_container")
 
 
 @pytest.fixture(scope="module")

@@ -32,11 +32,15 @@
       mode: lockstep            # deterministic; "realtime" paces the plant by the wall clock
       nodes: [plant, reference, altitude_controller, position_controller, disturbance_observer,
               attitude_controller, scene, recorder]
+      layout: per-node          # processes: per-node, composed, loops, vehicle or a layout file (quad run --layout)
+      priority: 0               # SCHED_FIFO priority of the run's processes (quad run --priority); 0 = normal
       startup_timeout_s: 30.0   # wall clock: the graph must connect within this
       input_timeout_s: 5.0      # wall clock: a running tick's inputs must arrive within this
       summary_dir: ""           # set by scripts/quad run to runs/<id>/nodes
       rejection_limit: 10       # ticks in a row with only rejected input (or non-finite law output): lost
       realtime_input_deadline_s: 0.25  # real time: an input this stale (simulation time) is lost
+      realtime_catch_up: false  # real time: run the ticks a late plant missed back to back (true) or skip them
+      deadline_miss_s: 0.001    # a plant tick this late against the wall clock is a deadline miss (metrics.json)
       tracking:                 # the tracking verdict (quad_bringup/metrics.py): completed but beyond a bound
         settle_s: 2.0           #   after the settling window = status tracking_lost (exit code 3)
         max_position_error_m: [0.25, 0.25, 0.25]    # x, y, z

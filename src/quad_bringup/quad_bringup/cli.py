@@ -1,6 +1,7 @@
 """``scripts/quad``: the user's entry point.
 
-    quad run [--in-process | --compose] [--scenario NAME|FILE] [--set NODE.PARAM=VALUE ...] [--run-id ID]
+    quad run [--in-process | --layout NAME|FILE | --compose] [--scenario NAME|FILE] [--set NODE.PARAM=VALUE ...]
+             [--run-id ID]
     quad bag info|export|recover RUN_OR_BAG ...      quad plot RUN_OR_BAG ...
     quad replay RUN_OR_BAG [--rate R] [--loop] ...   quad replay --check NODE RUN [--set ...]
     quad param list|get|set|describe NODE ... [--run RUN_DIR]
@@ -121,9 +122,15 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--runs-dir", default=str(DEFAULT_RUNS_DIR), help="where run directories go")
     run.add_argument("--realtime", action="store_true",
                      help="graph paced by the wall clock (nobody waits) instead of lockstep")
+    run.add_argument("--layout", default=None, metavar="NAME|FILE",
+                     help="which nodes share an OS process (graph.layout): per-node (default), composed, loops, "
+                          "vehicle, or a YAML file of groups (docs/architecture.md, 'Process layouts')")
     run.add_argument("--compose", action="store_true",
-                     help="every graph node and the recorder in one process under one executor (a component "
-                          "container), still over DDS; default: one process per node")
+                     help="layout composed: every graph node and the recorder in one process under one executor "
+                          "(a component container), still over DDS")
+    run.add_argument("--priority", type=int, default=None, metavar="N",
+                     help="run every process of the graph at SCHED_FIFO priority N (graph.priority; root or "
+                          "CAP_SYS_NICE): real time on a loaded machine")
     run.add_argument("--network", action="store_true",
                      help="let DDS discovery leave this machine (default: loopback only)")
     run.add_argument("--quiet", action="store_true", help="no progress line")

@@ -1,14 +1,15 @@
-"""A component container for the graph: every node of a run in ONE process, under ONE EventsExecutor.
+"""A component container for the graph: some (or all) nodes of a run in ONE process, under ONE EventsExecutor.
 
-    python -m quad_bringup.container --ros-args --params-file params.yaml -p recorder:output_dir:=BAG
+    python -m quad_bringup.container [--nodes plant,recorder] [--live] --ros-args --params-file params.yaml \
+        -p recorder:output_dir:=BAG
 
-What ``rclcpp_components``' container does for C++ nodes, for ours: the six graph nodes (plant,
-reference, altitude_controller, position_controller, disturbance_observer, attitude_controller) and the
-recorder are constructed in this process, in one rclpy context (hence one DDS participant), and spun
-by one single-threaded :func:`rclpy.experimental.EventsExecutor`. They still talk over the same DDS
-topics with the same QoS as the one-process-per-node graph (``quad run``), so the lockstep handshake,
-the deadlines, the bag and the results are the same; only the transport between them becomes
-in-process delivery.
+What ``rclcpp_components``' container does for C++ nodes, for ours. The nodes named by ``--nodes`` (default:
+every node of the graph and the recorder, ``quad run --compose``; a process layout's group otherwise,
+quad_bringup.layouts) are constructed in this process, in one rclpy context (hence one DDS participant),
+and spun by one single-threaded :func:`rclpy.experimental.EventsExecutor`. They still talk over the same
+DDS topics with the same QoS as in every other layout, so the lockstep handshake, the deadlines, the bag
+and the results are the same; only the transport between the nodes of this process becomes Fast DDS's
+intra-process delivery.
 
 Parameters come from the global ROS arguments, as for a node process: ``params.yaml`` (the run's
 file, one section per node plus ``/**``) and node-prefixed overrides such as
@@ -16,13 +17,16 @@ file, one section per node plus ``/**``) and node-prefixed overrides such as
 
 Run and shutdown:
 
-* the container spins until the plant finishes (completed, a limit, a timeout), another node ends
-  the run (a startup or input timeout), or SIGINT/SIGTERM arrives;
+* a node that ends (the plant completed or hit a limit, a node timed out) writes its exit summary at once,
+  as a node process would exit: quad run reads it there (quad_bringup.graph_run);
+* the container spins until SIGINT/SIGTERM arrives, or, without the recorder, until every node of it has
+  ended, or, holding every node of the graph (``composed``), until one has ended (nothing else can stop
+  it then);
 * the graph nodes are then taken off the executor (they only finish the events already queued; what
-  they publish lands in the recorder's reader queues at once), the recorder drains as it does on a
-  signal (``drain_quiet_s``, ``drain_max_s``; a second signal skips the drain), every node writes its
-  exit summary (:meth:`QuadNode.write_summary`), and the recorder closes its bag and writes
-  ``recorder.json``;
+  they publish lands in the recorder's reader queues at once), the recorder (if here) drains as it does
+  on a signal (``drain_quiet_s``, ``drain_max_s``; a second signal skips the drain), every node waits (2 s
+  in all) until its messages are acknowledged and writes its exit summary again (final counts), and the
+  recorder closes its bag and writes ``recorder.json``;
 * the exit code is the first non-zero exit code of a node (2: parameters, 4: a fault), 1 if a callback
   raised or the bag was not closed cleanly, else 0.
 """
@@ -32,28 +36,26 @@ from __future__ import annotations
 import importlib
 import signal
 import sys
+import time
 import traceback
 
 import rclpy
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
-from quad_bringup.recorder_node import Recorder, RecorderError, SpinUntilStopped, _drain, _StopRequest
+from quad_bringup.graph_config import NODES
+from quad_bringup.layouts import RECORDER
+from quad_bringup.recorder_node import SPIN_SLICE_S, Recorder, RecorderError, SpinUntilStopped, _drain, _StopRequest
 from quad_common.node_support import EXIT_OK, EXIT_PARAMETERS
 from quad_common.param_services import ParameterServer
 from quad_common.params import ParameterError
 
-# The graph's nodes as "module:class", in the order the bring-up starts their processes.
-COMPONENTS = {
-    "plant": "quad_plant.plant_node:PlantNode",
-    "reference": "quad_reference.reference_node:ReferenceNode",
-    "altitude_controller": "quad_altitude_ctrl.altitude_node:AltitudeNode",
-    "position_controller": "quad_position_ctrl.position_node:PositionNode",
-    "disturbance_observer": "quad_observer.observer_node:ObserverNode",
-    "attitude_controller": "quad_attitude_ctrl.attitude_node:AttitudeNode",
-    "scene": "quad_viz.scene_node:SceneNode",
-}
+# The graph's nodes as "module:class", in the order the bring-up starts their processes (graph_config.NODES).
+COMPONENTS = {spec.name: spec.component for spec in NODES}
 EXIT_CALLBACK_ERROR = 1
+#: How long the nodes of a container wait, in all, for their last messages to be acknowledged on stopping.
+DELIVERY_WAIT_S = 2.0
 
 
 def component_class(name: str):
@@ -61,14 +63,64 @@ def component_class(name: str):
     return getattr(importlib.import_module(module), cls)
 
 
+def parse_options(argv: list[str]) -> tuple[list[str], bool]:
+    """(node names, live) from the options before ``--ros-args``: ``--nodes a,b`` (default: every node and
+    the recorder) and ``--live``."""
+    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    names = [*COMPONENTS, RECORDER]
+    if "--nodes" in own:
+        at = own.index("--nodes")
+        if at + 1 >= len(own):
+            raise SystemExit("container: --nodes needs a comma-separated list of nodes")
+        names = [n for n in own[at + 1].split(",") if n]
+        unknown = [n for n in names if n not in COMPONENTS and n != RECORDER]
+        if unknown or not names:
+            raise SystemExit(f"container: unknown node(s) {unknown} (known: {', '.join([*COMPONENTS, RECORDER])})")
+    return names, "--live" in own
+
+
+class _EndOfSpin:
+    """The spin of a container without the recorder: ends on a signal or once every node has ended (the
+    recorder's container uses recorder_node.SpinUntilStopped, which also flushes the bag)."""
+
+    def __init__(self, stop: _StopRequest, ends=()):
+        self.future = Future()
+        self.stop = stop
+        self.pending = 0
+        self.wait_for(ends)
+
+    def wait_for(self, ends) -> None:
+        """Also end once every one of ``ends`` (futures) is done."""
+        self.pending += len(ends)
+        for end in ends:
+            end.add_done_callback(self._one_ended)
+
+    def on_signal(self, signum, frame) -> None:
+        """The handler of SIGINT/SIGTERM: the spin ends at once, even while the executor is busy (its timeout
+        only applies when idle; a completed future ends it)."""
+        self.stop(signum, frame)
+        if not self.future.done():
+            self.future.set_result("signal")
+
+    def _one_ended(self, _future) -> None:
+        self.pending -= 1
+        if self.pending <= 0 and not self.future.done():
+            self.future.set_result("ended")
+
+    def spin(self, executor) -> None:
+        while not self.stop.count and not self.future.done() and rclpy.ok():
+            executor.spin_until_future_complete(self.future, timeout_sec=SPIN_SLICE_S)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
-    # --live (before --ros-args): the live bridge as one more component (quad_viz.bridge, quad_bringup.live).
-    live = "--live" in argv[:argv.index("--ros-args")] if "--ros-args" in argv else "--live" in argv
+    names, live = parse_options(argv)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = _StopRequest()
-    signal.signal(signal.SIGINT, stop)
-    signal.signal(signal.SIGTERM, stop)
+    end_of_spin = None if RECORDER in names else _EndOfSpin(stop, ())
+    handler = stop if end_of_spin is None else end_of_spin.on_signal
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
     from rclpy.experimental import EventsExecutor
 
     recorder = bridge = server = None
@@ -78,11 +130,14 @@ def main(argv: list[str] | None = None) -> int:
     executor = None
     try:
         try:
-            recorder = Recorder(parameter_overrides=[Parameter("use_sim_time", value=False)])
+            if RECORDER in names:
+                recorder = Recorder(parameter_overrides=[Parameter("use_sim_time", value=False)])
         except RecorderError as err:
             print(f"container: recorder: {err}", file=sys.stderr, flush=True)
             return 2
         for name in COMPONENTS:
+            if name not in names:
+                continue
             cls = component_class(name)
             try:
                 nodes.append(cls())
@@ -92,10 +147,15 @@ def main(argv: list[str] | None = None) -> int:
         server = ParameterServer()  # every node's parameter services, on a thread of their own
         for node in nodes:
             server.serve(node)
+            # A node that ends says so at once, as its own process would by exiting (quad run reads it).
+            node.done.add_done_callback(lambda _f, node=node: node.write_summary())
         if live:
             from quad_viz.bridge import LiveBridge
 
-            plant = nodes[0]
+            plant = next((n for n in nodes if n.get_name() == "plant"), None)
+            if plant is None:
+                print("container: --live needs the plant in this container", file=sys.stderr, flush=True)
+                return EXIT_PARAMETERS
             try:  # never on sim time: its clock's /clock subscription would count in the handshake
                 bridge = LiveBridge(graph_started=lambda: plant.started,
                                     parameter_overrides=[Parameter("use_sim_time", value=False)])
@@ -103,29 +163,37 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"container: live bridge: {err}", file=sys.stderr, flush=True)
                 return EXIT_PARAMETERS
         executor = EventsExecutor()
-        executor.add_node(recorder)
-        for node in nodes + ([bridge] if bridge is not None else []):
+        hosts = ([recorder] if recorder is not None else []) + nodes + ([bridge] if bridge is not None else [])
+        for node in hosts:
             executor.add_node(node)
-        recorder.write_ready_file()
-        recorder.get_logger().info(f"composed {len(nodes) + 1} nodes: recorder, {', '.join(COMPONENTS)}")
+        if recorder is not None:
+            recorder.write_ready_file()
+        (recorder or nodes[0]).get_logger().info(f"composed {len(names)} nodes: {', '.join(names)}")
+        composed = set(names) == {*COMPONENTS, RECORDER}
         try:
-            SpinUntilStopped(recorder, stop, [node.done for node in nodes]).spin(executor)
+            if recorder is not None:  # the recorder ends when told, or (composed) when the run does
+                SpinUntilStopped(recorder, stop, [node.done for node in nodes] if composed else ()).spin(executor)
+            else:
+                end_of_spin.wait_for([node.done for node in nodes])
+                end_of_spin.spin(executor)
         except Exception:
             error = traceback.format_exc()
-            recorder.get_logger().error(f"a callback raised; stopping the run:\n{error}")
+            (recorder or nodes[0]).get_logger().error(f"a callback raised; stopping the run:\n{error}")
         # Stop the graph, as the bring-up stops the node processes before the recorder's. Removal takes
         # effect when the executor next runs: events queued before it still reach the nodes, so their
         # summaries (what they published) are written only after the drain.
         for node in nodes:
             executor.remove_node(node)
-        try:
-            _drain(recorder, executor, stop)
-        except Exception:
-            error = (error + "\n" if error else "") + traceback.format_exc()
-            recorder.get_logger().error(error)
+        if recorder is not None:
+            try:
+                _drain(recorder, executor, stop)
+            except Exception:
+                error = (error + "\n" if error else "") + traceback.format_exc()
+                recorder.get_logger().error(error)
         if bridge is not None:
             executor.remove_node(bridge)
             bridge.write_summary()
+        _wait_for_delivery(nodes)
         for node in nodes:
             if node.exit_code != EXIT_OK:
                 node.get_logger().error(f"{node.status}: {node.status_detail}")
@@ -148,6 +216,19 @@ def main(argv: list[str] | None = None) -> int:
             recorder.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def _wait_for_delivery(nodes, budget_s: float = DELIVERY_WAIT_S) -> None:
+    """Each node's last messages acknowledged by their subscribers in other processes (DDS acknowledges
+    without the executor), within ``budget_s`` in all: a dead subscriber must not hold the stop."""
+    deadline = time.monotonic() + budget_s
+    for node in nodes:
+        if not rclpy.ok():
+            return
+        try:
+            node.wait_for_delivery(max(deadline - time.monotonic(), 0.001))
+        except Exception as err:  # never fatal: the summary still gets written
+            node.get_logger().warning(f"could not wait for delivery: {err}")
 
 
 if __name__ == "__main__":

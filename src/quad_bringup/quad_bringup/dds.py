@@ -363,6 +363,32 @@ def run_profile_xml(network: bool = False, partition: str | None = None, shared_
     return text
 
 
+def host_profile_xml(address: str, peers: list[str], partition: str | None = None) -> str:
+    """The Fast DDS profile of one host of a run split over hosts (quad_bringup.hosts): UDPv4 only, bound to
+    ``address`` (the interface whitelist), unicast discovery on it and to every address of ``peers`` (the
+    run's hosts, this one included: its other processes), no multicast and no shared memory (which would
+    cross the hosts unseen where they share a machine). The writer and reader defaults are the loopback
+    profile's (heartbeat period, the run's partition)."""
+    # The loopback profile's comments describe loopback; this one is a host's (a comment of its own below).
+    text = re.sub(r"\s*<!--.*?-->", "", run_profile_xml(False, partition, shared_memory=False), flags=re.S)
+    text = text.replace("<address>127.0.0.1</address>\n        </interfaceWhiteList>",
+                        f"<address>{address}</address>\n        </interfaceWhiteList>")
+    metatraffic = re.search(r"<metatrafficUnicastLocatorList>.*?</metatrafficUnicastLocatorList>", text, flags=re.S)
+    peers_list = re.search(r"<initialPeersList>.*?</initialPeersList>", text, flags=re.S)
+    if metatraffic is None or peers_list is None or f"<address>{address}</address>" not in text:
+        raise LaunchError(f"{fastdds_profile_path()} lacks the transport, locator or peers list a host profile "
+                          "replaces")
+    locator = "<locator><udpv4><address>{}</address></udpv4></locator>"
+    text = (text[:peers_list.start()] + "<initialPeersList>" + "".join(locator.format(p) for p in peers)
+            + "</initialPeersList>" + text[peers_list.end():])
+    metatraffic = re.search(r"<metatrafficUnicastLocatorList>.*?</metatrafficUnicastLocatorList>", text, flags=re.S)
+    text = (text[:metatraffic.start()] + "<metatrafficUnicastLocatorList>" + locator.format(address)
+            + "</metatrafficUnicastLocatorList>" + text[metatraffic.end():])
+    note = (f"<!-- One host of a run split over hosts (quad_bringup.hosts): UDPv4 on {address} only, unicast "
+            f"discovery to {', '.join(peers)}, no multicast, no shared memory. -->\n")
+    return text.replace("<dds ", note + "<dds ", 1)
+
+
 def graph_environment(domain_id: int, network: bool = False, profile: str | Path | None = None) -> dict[str, str]:
     """Environment variables to overlay on ``os.environ`` for every process of one run.
 

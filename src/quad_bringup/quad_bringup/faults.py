@@ -80,6 +80,7 @@ class Fault:
     settings: tuple[str, ...] = FAST
     realtime: bool = False  # `quad run --realtime` (runs alone: it needs the CPU on time)
     compose: bool = False
+    layout: str | None = None  # `quad run --layout` (quad_bringup.layouts)
     action: Callable[[FaultRun], None] | None = None
     check: Callable[[FaultResult, dict, Path], list[str]] | None = None  # problems, [] if fine
     cli: Callable[[Fault, Path], FaultResult] | None = None  # a command-line fault (no graph of its own)
@@ -144,9 +145,9 @@ def _wait_for(condition, timeout_s: float, what: str, proc: subprocess.Popen | N
 def _plant_time(run_dir: Path) -> float:
     """The simulation time of the plant's last progress line (it logs one every 250 ticks, at most
     every 0.5 s of wall time); -1 before the first."""
-    for name in ("plant", "container"):
+    for log in sorted((run_dir / "logs").glob("*.log")):  # the plant's process: its own, or a container
         try:
-            text = (run_dir / "logs" / f"{name}.log").read_text(errors="replace")
+            text = log.read_text(errors="replace")
         except OSError:
             continue
         times = re.findall(r"progress t=([0-9.]+) s", text)
@@ -168,6 +169,8 @@ def run_argv(fault: Fault, runs_dir: Path, run_id: str) -> list[str]:
         argv.append("--realtime")
     if fault.compose:
         argv.append("--compose")
+    if fault.layout:
+        argv += ["--layout", fault.layout]
     return argv
 
 
@@ -480,6 +483,14 @@ def _death(process: str, how: str = "killed by SIGKILL"):
     return check
 
 
+def _took(nodes: list[str]):
+    """The one death took these nodes with it (a container of a layout)."""
+    def check(result, metrics, run_dir):
+        deaths = metrics.get("deaths") or []
+        return [] if deaths and deaths[0].get("nodes") == nodes else [f"deaths {deaths}, expected nodes {nodes}"]
+    return check
+
+
 def _failsafe_ran_both_phases(result, metrics, run_dir):
     fs = metrics.get("failsafe") or {}
     if not fs:
@@ -496,8 +507,11 @@ def _all_of(*checks):
     return check
 
 
-def _rejected_exactly(n: int):
+def _rejected_exactly():
+    """As many rejections as one injection causes (expected_rejections: it follows the topic table, which the
+    hard-coded 22 of before no longer did once the observer subscribed to the wrench)."""
     def check(result, metrics, run_dir):
+        n = expected_rejections()
         return [] if result.rejected == n else [f"{result.rejected} rejections, expected {n}"]
     return check
 
@@ -748,7 +762,7 @@ FAULTS: tuple[Fault, ...] = (
     Fault("bad_messages", "NaN, inf, absurd values, broken structure and undecodable bytes on every node input, "
           "from a writer inside the run's partition", "completed", "5", findings=INSIDER,
           action=injector(), injected=True,
-          check=_all_of(_rejected_exactly(22), _tracking_within(0.2)), **TOOL),
+          check=_all_of(_rejected_exactly(), _tracking_within(0.2)), **TOOL),
     Fault("rejected_command_stream", "an insider answers every state with a NaN command and the attitude "
           "controller hangs: nothing but rejected commands", "input_rejected", "3", suspect="attitude_controller",
           findings=INSIDER - {"undecodable_messages"},
@@ -785,6 +799,13 @@ FAULTS: tuple[Fault, ...] = (
           check=_recovered_loss(zero=True)),
     Fault("kill_container", "SIGKILL the container of a --compose run", "container_exit_-9",
           findings=frozenset({"deaths"}), compose=True, action=kill("container"), check=_death("container")),
+    Fault("kill_inner_container", "SIGKILL the inner-loop container (observer + attitude) of a --layout loops run",
+          "node_lost", findings=frozenset({"deaths"}), layout="loops", action=kill("inner"), at_s=AFTER_TRANSIENT_S,
+          check=_all_of(_death("inner"), _took(["disturbance_observer", "attitude_controller"]),
+                        _failsafe_ran_both_phases)),
+    Fault("kill_io_container", "SIGKILL the plant + recorder container of a --layout loops run", "plant_lost",
+          findings=frozenset({"deaths"}), layout="loops", action=kill("io"), at_s=AFTER_TRANSIENT_S,
+          check=_all_of(_death("io"), _took(["plant", "recorder"]))),
     # Processes that hang, and resume.
     Fault("stop_plant", "SIGSTOP the plant for 2.5 s (lockstep), then SIGCONT", "completed", "2",
           action=pause("plant", 2.5), check=_all_of(_stalled("plant", 2.0), _bag_counts_match)),

@@ -50,6 +50,7 @@ COMMON_FILE = "common.yaml"
 class NodeSpec:
     name: str  # ROS node name
     executable: str  # console entry point
+    component: str  # "module:Class": the node's process (python -m module) and its class (a container's component)
     config_file: str  # its own file in CONFIG_DIR (besides common.yaml)
     schema: ParamSchema  # its own parameters (the shared model/timing come on top)
     # Another node whose own values this node also receives, copied after validation (the scene draws the
@@ -60,15 +61,24 @@ class NodeSpec:
     def full_schema(self) -> ParamSchema:
         return SHARED_SCHEMA + self.schema
 
+    @property
+    def module(self) -> str:
+        return self.component.partition(":")[0]
+
 
 NODES: tuple[NodeSpec, ...] = (
-    NodeSpec("plant", "plant_node", "plant.yaml", PLANT_SCHEMA),
-    NodeSpec("reference", "reference_node", "reference.yaml", REFERENCE_SCHEMA),
-    NodeSpec("altitude_controller", "altitude_node", "altitude.yaml", ALTITUDE_SCHEMA),
-    NodeSpec("position_controller", "position_node", "position.yaml", POSITION_SCHEMA),
-    NodeSpec("disturbance_observer", "observer_node", "observer.yaml", FDO_SCHEMA),
-    NodeSpec("attitude_controller", "attitude_node", "attitude.yaml", ATTITUDE_SCHEMA),
-    NodeSpec("scene", "scene_node", "scene.yaml", SCENE_SCHEMA, borrows="reference"),
+    NodeSpec("plant", "plant_node", "quad_plant.plant_node:PlantNode", "plant.yaml", PLANT_SCHEMA),
+    NodeSpec("reference", "reference_node", "quad_reference.reference_node:ReferenceNode", "reference.yaml",
+             REFERENCE_SCHEMA),
+    NodeSpec("altitude_controller", "altitude_node", "quad_altitude_ctrl.altitude_node:AltitudeNode", "altitude.yaml",
+             ALTITUDE_SCHEMA),
+    NodeSpec("position_controller", "position_node", "quad_position_ctrl.position_node:PositionNode", "position.yaml",
+             POSITION_SCHEMA),
+    NodeSpec("disturbance_observer", "observer_node", "quad_observer.observer_node:ObserverNode", "observer.yaml",
+             FDO_SCHEMA),
+    NodeSpec("attitude_controller", "attitude_node", "quad_attitude_ctrl.attitude_node:AttitudeNode", "attitude.yaml",
+             ATTITUDE_SCHEMA),
+    NodeSpec("scene", "scene_node", "quad_viz.scene_node:SceneNode", "scene.yaml", SCENE_SCHEMA, borrows="reference"),
 )
 NODE_BY_NAME = {n.name: n for n in NODES}
 
@@ -239,6 +249,7 @@ def check_run(values: dict[str, dict[str, Any]], source: str | None = None) -> N
     nodes that borrow them (NodeSpec.borrows)."""
     _check_shared_agree(values)
     _check_across_nodes(values)
+    _check_layout(values, source)
     reference = values["reference"]
     if reference["trajectory.type"] == "csv":
         reference["csv.file"] = str(Path(reference["csv.file"]).resolve())
@@ -250,6 +261,18 @@ def check_run(values: dict[str, dict[str, Any]], source: str | None = None) -> N
         if spec.borrows:
             lender = NODE_BY_NAME[spec.borrows]
             values[spec.name] = {**values[spec.name], **{n: values[lender.name][n] for n in lender.schema.names}}
+
+
+def _check_layout(values: dict[str, dict[str, Any]], source: str | None) -> None:
+    """The process layout must place every node exactly once (quad_bringup.layouts); a layout file's path is
+    made absolute in every node (the shared values stay equal)."""
+    from quad_bringup.layouts import PRESETS, load_layout
+
+    value = values["plant"]["graph.layout"]
+    load_layout(value, source)
+    if value not in PRESETS:
+        for node in values.values():
+            node["graph.layout"] = str(Path(value).resolve())
 
 
 def _check_trajectory(values: dict[str, dict[str, Any]]) -> None:

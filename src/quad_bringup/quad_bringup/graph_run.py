@@ -19,9 +19,11 @@ The plant dying ends the run with ``plant_lost``; the recorder dying with ``reco
 left for ``quad bag recover``). ``metrics.json`` lists these under ``deaths``, with the simulation time
 the graph had reached.
 
-``--compose`` replaces steps 4 and 6's processes by one: quad_bringup.container runs the recorder and
-the six nodes under one executor (same topics, same handshake), stops them itself when the run ends,
-and is stopped like the recorder (SIGINT, then its drain) on Ctrl-C.
+Process layouts (``graph.layout``, ``--layout``, quad_bringup.layouts) group nodes into processes: a group
+of several nodes is a quad_bringup.container (same topics, same handshake). ``--compose`` (layout
+``composed``) runs the recorder and every node in one; it stops them itself when the run ends, and is
+stopped like the recorder (SIGINT, then its drain) on Ctrl-C. In every layout a process that dies takes
+all its nodes: ``deaths`` names them, and the failsafe runs as for one node.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from __future__ import annotations
 import os
 import shutil
 import signal
+import subprocess
 import sys
 import threading
 import time
@@ -42,13 +45,16 @@ from quad_bringup.dds import (
     SHM_NEEDED_BYTES,
     allocate_domain_id,
     graph_environment,
+    host_profile_xml,
     new_partition,
     run_profile_xml,
     shm_free_bytes,
 )
 from quad_bringup.errors import LaunchError
 from quad_bringup.graph_config import NODES, active_controllers, load_run_config
+from quad_bringup.hosts import check_hosts, explain_startup, netns_prefix
 from quad_bringup.launcher import ProcessGroup
+from quad_bringup.layouts import CONTAINER, RECORDER, Layout, load_layout
 from quad_bringup.live import LiveRun
 from quad_bringup.metrics import TrackingBounds, compute_metrics, metrics_table, tracked_status, tracking_verdict
 from quad_bringup.recorder_node import read_summary, wait_until_ready
@@ -59,17 +65,9 @@ from quad_common.shared_params import model_from_params, timing_from_params
 from quad_common.topics import ALL_TOPICS
 from quad_common.validation import Bounds
 
-MODULES = {
-    "plant": "quad_plant.plant_node",
-    "reference": "quad_reference.reference_node",
-    "altitude_controller": "quad_altitude_ctrl.altitude_node",
-    "position_controller": "quad_position_ctrl.position_node",
-    "disturbance_observer": "quad_observer.observer_node",
-    "attitude_controller": "quad_attitude_ctrl.attitude_node",
-    "scene": "quad_viz.scene_node",
-}
-GRAPH_NODES = [spec.name for spec in NODES] + ["recorder"]
-CONTAINER = "container"  # the process name of a composed run (``quad run --compose``)
+#: The module a node's own process runs (``python -m``), from the node table (graph_config.NODES).
+MODULES = {spec.name: spec.module for spec in NODES}
+GRAPH_NODES = [spec.name for spec in NODES] + [RECORDER]
 #: Exit codes a graph node or the container ends with on its own (quad_common.node_support: ok,
 #: parameter error, a fault); anything else (a signal, an uncaught exception) is a death.
 NORMAL_EXIT_CODES = (0, 2, 4)
@@ -123,9 +121,19 @@ def write_node_parameters(config, run_dir: Path, mode: str) -> Path:
 def run_graph(args) -> int:
     """``quad run`` (graph mode): the exit code of run_status.judge, 2 (raised as LaunchError or
     ParameterError: nothing started) or 5 (the recorder did not start)."""
-    config = load_run_config(args.scenario, args.set, scheme=args.scheme, member=getattr(args, "member", None))
-    live = LiveRun.from_args(args)  # --live: the port is checked before anything starts
+    config = load_run_config(args.scenario, [*args.set, *launch_overrides(args)], scheme=args.scheme,
+                             member=getattr(args, "member", None))
+    layout = load_layout(config.node("plant")["graph.layout"])
+    live = LiveRun.from_args(args, layout.composed)  # --live: the port is checked before anything starts
     network = getattr(args, "network", False)
+    if layout.hosts is not None:  # namespaces, addresses, ip and root: checked before anything starts
+        if live or network:
+            raise LaunchError(f"a layout with hosts ({layout.name}) makes its own DDS profiles; --live and --network "
+                              "do not go with it")
+        check_hosts(layout.hosts)
+    priority = config.node("plant")["graph.priority"]
+    if priority:
+        check_priority(priority)
     with _StopSignals():
         try:
             # The lease first: without a domain nothing is created (a failed start leaves no run directory).
@@ -133,37 +141,90 @@ def run_graph(args) -> int:
                 run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
                 try:
                     files = _write_start_files(config, run_dir, int(lease), network,
-                                               "realtime" if getattr(args, "realtime", False) else "lockstep")
+                                               "realtime" if getattr(args, "realtime", False) else "lockstep",
+                                               layout)
                 except OSError as err:
                     shutil.rmtree(run_dir, ignore_errors=True)
                     raise LaunchError(f"cannot write the run's files into {run_dir}: {err.strerror}") from None
-                return _fly(args, config, run_dir, int(lease), network, files, live)
+                files["priority"] = priority
+                return _fly(args, config, layout, run_dir, int(lease), network, files, live)
         except Interrupted as sig:  # before anything started
             print(f"quad: interrupted ({sig}) before the graph started", file=sys.stderr)
             return 130
 
 
-def _write_start_files(config, run_dir: Path, domain_id: int, network: bool, mode: str) -> dict:
-    """params.yaml and the run's DDS profile (its own partition; UDP only when /dev/shm is short)."""
+def check_priority(priority: int) -> None:
+    """``chrt -f PRIORITY`` must work here (util-linux, and root or CAP_SYS_NICE), else nothing starts."""
+    chrt = shutil.which("chrt")
+    if chrt is None:
+        raise LaunchError("graph.priority needs chrt (util-linux), which is not installed")
+    tried = subprocess.run([chrt, "-f", str(priority), "true"], capture_output=True, text=True, timeout=10)
+    if tried.returncode != 0:
+        raise LaunchError(f"graph.priority {priority}: chrt -f {priority} failed ({tried.stderr.strip()}); it needs "
+                          "root or CAP_SYS_NICE")
+
+
+def launch_overrides(args) -> list[str]:
+    """``--layout NAME|FILE``, ``--compose`` (layout ``composed``) and ``--priority N`` as the ``/**.graph.*``
+    overrides they are; ``--compose`` and another layout at once are refused."""
+    chosen = getattr(args, "layout", None)
+    if getattr(args, "compose", False):
+        if chosen not in (None, "composed"):
+            from quad_common.params import ParameterError
+
+            raise ParameterError("--compose", f"is layout 'composed'; --layout {chosen} asks for another",
+                                 source="the command line")
+        chosen = "composed"
+    priority = getattr(args, "priority", None)
+    return ([] if chosen is None else [f"/**.graph.layout={chosen}"]) + (
+        [] if priority is None else [f"/**.graph.priority={priority}"])
+
+
+def process_argv(layout: Layout, process: str, params_file: Path, bag_dir: Path, before=(), after=()) -> list[str]:
+    """The command line of one process of ``layout``: a node's own entry point, the recorder's, or a
+    container of the group's nodes (``before``/``after``: the live bridge's container options)."""
+    nodes = layout.groups[process]
+    if nodes == (RECORDER,):
+        return [sys.executable, "-m", "quad_bringup.recorder_node", "--ros-args", "-p", f"output_dir:={bag_dir}"]
+    if len(nodes) == 1 and not before and not after:
+        return [sys.executable, "-m", MODULES[nodes[0]], "--ros-args", "--params-file", str(params_file)]
+    recorder = ["-p", f"recorder:output_dir:={bag_dir}"] if RECORDER in nodes else []
+    return [sys.executable, "-m", "quad_bringup.container", "--nodes", ",".join(nodes), *before, "--ros-args",
+            "--params-file", str(params_file), *recorder, *after]
+
+
+def _write_start_files(config, run_dir: Path, domain_id: int, network: bool, mode: str, layout: Layout) -> dict:
+    """params.yaml and the run's DDS profile (its own partition; UDP only when /dev/shm is short); with hosts,
+    one profile per host (``fastdds-<host>.xml``, quad_bringup.hosts), the plant's host's as the run's."""
     params_file = write_node_parameters(config, run_dir, mode)
+    partition = new_partition(domain_id)
+    if layout.hosts is not None:
+        profiles = {}
+        for host in layout.hosts.by_name.values():
+            profiles[host.name] = run_dir / f"fastdds-{host.name}.xml"
+            profiles[host.name].write_text(host_profile_xml(host.address, layout.hosts.addresses, partition))
+        profile = run_dir / RUN_PROFILE_NAME
+        shutil.copyfile(profiles[layout.hosts.of_group(layout.process_of("plant")).name], profile)
+        return {"params": params_file, "profile": profile, "partition": partition, "shared_memory": False,
+                "mode": mode, "host_profiles": profiles}
     free = shm_free_bytes()
     shared_memory = free is None or free >= SHM_NEEDED_BYTES
     if not shared_memory:
         print(f"quad: warning: only {free >> 20} MiB free in /dev/shm (a run needs {SHM_NEEDED_BYTES >> 20} MiB for "
               "Fast DDS's shared memory); this run uses UDP on loopback only", file=sys.stderr)
-    partition = new_partition(domain_id)
     profile = run_dir / RUN_PROFILE_NAME
     profile.write_text(run_profile_xml(network, partition, shared_memory))
     return {"params": params_file, "profile": profile, "partition": partition, "shared_memory": shared_memory,
             "mode": mode}
 
 
-def _fly(args, config, run_dir: Path, domain_id: int, network: bool, files: dict, live: LiveRun | None) -> int:
-    compose = getattr(args, "compose", False)
+def _fly(args, config, layout: Layout, run_dir: Path, domain_id: int, network: bool, files: dict,
+         live: LiveRun | None) -> int:
     plant_values = config.node("plant")
     timing = timing_from_params(plant_values)
-    python = sys.executable
     params_file = files["params"]
+    bag_dir = run_dir / "bag"
+    first_name = layout.process_of(RECORDER)
     status, detail = "unknown", ""
     wall_start = time.monotonic()
     tick_start = None
@@ -176,23 +237,22 @@ def _fly(args, config, run_dir: Path, domain_id: int, network: bool, files: dict
                     "profile": RUN_PROFILE_NAME, "shared_memory": files["shared_memory"], "launcher_pid": os.getpid(),
                     "finished": False}
         write_json(run_dir / "run.json", run_info)
-        first_name = CONTAINER if compose else "recorder"
         try:
-            if compose:
-                # Every node and the recorder in one process (quad_bringup.container), same topics.
+            if layout.composed:
+                # Every node and the recorder in one process (quad_bringup.container), same topics; the live
+                # bridge is one more of its components.
                 before, after = live.container_args() if live else ([], [])
-                first = group.start(CONTAINER, [python, "-m", "quad_bringup.container", *before, "--ros-args",
-                                                "--params-file", str(params_file), "-p",
-                                                f"recorder:output_dir:={run_dir / 'bag'}", *after], env=env)
+                first = group.start(first_name, process_argv(layout, first_name, params_file, bag_dir, before,
+                                                             after), env=env)
                 if live:
-                    live.attach(group.log_path(CONTAINER), lambda: first.poll() is None)
+                    live.attach(group.log_path(first_name), lambda: first.poll() is None)
             else:
                 if live:
                     live.start(run_dir / "logs", env)
-                first = group.start("recorder", [python, "-m", "quad_bringup.recorder_node", "--ros-args",
-                                                 "-p", f"output_dir:={run_dir / 'bag'}"], env=env)
+                # The recorder's process first: the graph's publishers wait for its subscriptions.
+                first = _start(group, layout, first_name, params_file, bag_dir, domain_id, files, env)
             try:
-                wait_until_ready(run_dir / "bag", timeout=30.0, pid=first.pid, alive=lambda: first.poll() is None)
+                wait_until_ready(bag_dir, timeout=30.0, pid=first.pid, alive=lambda: first.poll() is None)
             except (TimeoutError, RuntimeError) as err:
                 group.stop()
                 if live:
@@ -205,13 +265,13 @@ def _fly(args, config, run_dir: Path, domain_id: int, network: bool, files: dict
                 live.finish(run_dir)
                 write_json(run_dir / "run.json", {**run_info, "finished": True})
                 return EXIT_BAD_INPUT
-            if not compose:
-                for spec in NODES:
-                    group.start(spec.name, [python, "-m", MODULES[spec.name], "--ros-args", "--params-file",
-                                            str(params_file)], env=env)
+            for process in layout.groups:
+                if process != first_name:
+                    _start(group, layout, process, params_file, bag_dir, domain_id, files, env)
             run_info["processes"] = {name: group.pid(name) for name in group.names}  # for tools (quad faults)
+            run_info["layout"] = layout.describe()
             write_json(run_dir / "run.json", run_info)
-            status, detail, tick_start = _supervise(group, run_dir, plant_values["duration_s"], args.quiet, deaths,
+            status, detail, tick_start = _supervise(group, run_dir, layout, args.quiet, deaths,
                                                     _failsafe_budget_s(plant_values),
                                                     on_started=live.release if live else None)
         except (KeyboardInterrupt, Interrupted) as sig:
@@ -222,7 +282,7 @@ def _fly(args, config, run_dir: Path, domain_id: int, network: bool, files: dict
         # their summaries (and the recorder its recorder.json).
         release_reserve(run_dir)
         try:
-            _stop_graph(group, compose)
+            _stop_graph(group, layout)
         except (KeyboardInterrupt, Interrupted):
             print("quad: stopping faster", file=sys.stderr)
             try:
@@ -234,10 +294,10 @@ def _fly(args, config, run_dir: Path, domain_id: int, network: bool, files: dict
         exit_codes = {name: group.returncode(name) for name in group.names}
     if not run_dir.exists():  # deleted while the graph ran: put the summary where the user looks for it
         run_dir.mkdir(parents=True, exist_ok=True)
-    status, detail = _final_status(status, detail, run_dir, exit_codes)
+    status, detail = _final_status(status, detail, run_dir, exit_codes, layout, plant_values)
     wall_total = time.monotonic() - wall_start
     try:
-        code = _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args, compose,
+        code = _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args, layout,
                        deaths)
     finally:
         try:
@@ -247,21 +307,40 @@ def _fly(args, config, run_dir: Path, domain_id: int, network: bool, files: dict
     return code
 
 
-def _stop_graph(group: ProcessGroup, compose: bool) -> None:
-    if compose:
-        group.stop(names=[CONTAINER], grace_s=10.0)  # it stops its nodes, then the recorder drains
-    else:
-        # Plant and controllers first; the recorder last, so it drains what is still in flight.
-        group.stop(names=[s.name for s in NODES])
-        group.stop(names=["recorder"], grace_s=10.0)
+def _start(group: ProcessGroup, layout: Layout, process: str, params_file: Path, bag_dir: Path, domain_id: int,
+           files: dict, env: dict):
+    """Start one process of the layout: on this host with the run's environment, or inside its host's network
+    namespace with that host's DDS profile."""
+    argv = process_argv(layout, process, params_file, bag_dir)
+    if files["priority"]:  # real-time scheduling for every process of the run
+        argv = [shutil.which("chrt") or "chrt", "-f", str(files["priority"]), *argv]
+    if layout.hosts is not None:
+        host = layout.hosts.of_group(process)
+        env = graph_environment(domain_id, profile=files["host_profiles"][host.name])
+        argv = [*netns_prefix(host), *argv]
+    return group.start(process, argv, env=env)
 
 
-def _final_status(status: str, detail: str, run_dir: Path, exit_codes: dict) -> tuple[str, str]:
+def _stop_graph(group: ProcessGroup, layout: Layout) -> None:
+    """Plant and controllers first; the recorder's process last (10 s grace), so it drains what is still in
+    flight (a container with the recorder stops its nodes, then the recorder drains)."""
+    group.stop(names=layout.graph_processes())
+    group.stop(names=[layout.process_of(RECORDER)], grace_s=10.0)
+
+
+def _final_status(status: str, detail: str, run_dir: Path, exit_codes: dict, layout: Layout,
+                  plant_values) -> tuple[str, str]:
     """The supervisor's status, corrected by what the plant wrote once everything stopped: a limit the
     plant reached while the supervisor waited for a dead node's failsafe is the run's end, not the death
-    (the death stays in ``deaths``)."""
+    (the death stays in ``deaths``); with hosts, a start that timed out names the host that did not answer
+    and the nodes that were to run there."""
+    plant = read_json(run_dir / "nodes" / "plant.json") or {}
+    if status == "startup_timeout" or (status.startswith("node_exited:") and not plant.get("ticks")):
+        summaries = {p.stem: read_json(p) for p in sorted((run_dir / "nodes").glob("*.json"))}
+        unanswered = explain_startup(layout, summaries, plant_values["graph.startup_timeout_s"])
+        if unanswered:
+            return "startup_timeout", unanswered
     if status.startswith("node_exited:"):
-        plant = read_json(run_dir / "nodes" / "plant.json") or {}
         if plant.get("status") not in (None, "stopped", "completed"):
             return plant["status"], f"{plant.get('detail', '')} (after {detail})"
     return status, detail
@@ -301,16 +380,17 @@ def _run_dir_identity(run_dir: Path):
         return None
 
 
-def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool, deaths: list[dict],
+def _supervise(group: ProcessGroup, run_dir: Path, layout: Layout, quiet: bool, deaths: list[dict],
                failsafe_budget_s: float = 0.0, on_started=None):
-    """Wait for the plant to end the run; watch for processes that die (recorded into ``deaths``) and for
-    the run directory to disappear. ``on_started()`` is called once the plant ticks. Returns (status,
-    detail, t_start)."""
+    """Wait for the plant to end the run; watch for processes that die (recorded into ``deaths``, with the
+    nodes each took) and for the run directory to disappear. A node ended when its own process exited or,
+    in a container of several, when it wrote its exit summary (the container writes it as the node ends).
+    ``on_started()`` is called once the plant ticks. Returns (status, detail, t_start)."""
     nodes_dir = run_dir / "nodes"
     last_print = 0.0
     tick_start = None
-    composed = CONTAINER in group.names
-    plant_log = group.log_path(CONTAINER if composed else "plant")
+    plant_process, recorder_process = layout.process_of("plant"), layout.process_of(RECORDER)
+    plant_log = group.log_path(plant_process)
     wall0 = time.monotonic()
     plant_ticking = False
     give_up_at = None  # set when a node died while the plant ticks: the plant's failsafe must end the run
@@ -320,25 +400,33 @@ def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool,
         now = time.monotonic()
         for name, code in exited.items():
             if is_death(name, code) and name not in {d["process"] for d in deaths}:
-                deaths.append({"process": name, "returncode": code, "how": describe_exit(code),
-                               "wall_s": round(now - wall0, 3)})
+                deaths.append({"process": name, "nodes": list(layout.groups[name]), "returncode": code,
+                               "how": describe_exit(code), "wall_s": round(now - wall0, 3)})
         if _run_dir_identity(run_dir) != identity:
             return ("run_dir_lost", f"{run_dir} was deleted or replaced {now - wall0:.1f} s after the start; the bag "
                     "and the nodes' files in it are gone", tick_start)
-        if composed and CONTAINER in exited:
+        if layout.composed and CONTAINER in exited:
             return (*_container_outcome(group, nodes_dir, exited[CONTAINER]), tick_start)
-        if "plant" in exited:
+        plant_summary = read_json(nodes_dir / "plant.json") if len(layout.groups[plant_process]) > 1 else None
+        if plant_process in exited or (plant_summary and plant_summary.get("status") not in (None, "stopped")):
             summary = read_json(nodes_dir / "plant.json") or {}
-            code = exited["plant"]
+            code = exited.get(plant_process)
+            how = f"plant {describe_exit(code)}" if code is not None else "plant"
+            if plant_process != "plant":
+                how += f" (process {plant_process}: {', '.join(layout.groups[plant_process])})"
             if summary.get("status") == "stopped":  # a signal quad run did not send
-                return "plant_stopped", summary.get("detail") or f"plant {describe_exit(code)}", tick_start
+                return "plant_stopped", summary.get("detail") or how, tick_start
             if summary:
                 return summary.get("status", f"plant_exit_{code}"), summary.get("detail", ""), tick_start
             status = "plant_lost" if code < 0 else f"plant_exit_{code}"
-            return status, f"plant {describe_exit(code)}", tick_start
-        if "recorder" in exited:
-            code = exited["recorder"]
+            if plant_process == recorder_process:  # the recorder went with it
+                how += f"; the bag's completed chunks survive: quad bag recover {run_dir / 'bag'}"
+            return status, how, tick_start
+        if recorder_process in exited:
+            code = exited[recorder_process]
             how = f"recorder {describe_exit(code)}"
+            if recorder_process != RECORDER:
+                how += f" (process {recorder_process}: {', '.join(layout.groups[recorder_process])})"
             recorder = read_json(run_dir / "recorder.json") or {}
             if recorder.get("error"):  # it failed and said why (a write error: a full disk)
                 reason = recorder["error"].strip().splitlines()[-1]
@@ -352,15 +440,13 @@ def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool,
             plant_ticking = bool(_log_lines(plant_log, "started:"))
             if plant_ticking and on_started is not None:
                 on_started()
-        others = {n: c for n, c in exited.items() if n != "plant"}
-        if others:
-            name, code = next(iter(others.items()))
+        ended = _ended_elsewhere(layout, exited, nodes_dir, plant_process)
+        if ended:
+            name, how, detail = ended
             if plant_ticking and give_up_at is None:
                 give_up_at = now + failsafe_budget_s  # the plant notices and runs its failsafe
             if not plant_ticking or now >= give_up_at:
-                summary = read_json(nodes_dir / f"{name}.json") or {}
-                detail = summary.get("detail") or group.tail(name, 5)
-                return f"node_exited:{name}", f"{name} {describe_exit(code)}: {detail}", tick_start
+                return f"node_exited:{name}", f"{name} {how}: {detail or group.tail(name, 5)}", tick_start
         if not quiet and now - last_print > 0.5:
             last_print = now
             line = _progress_line(plant_log)
@@ -369,6 +455,31 @@ def _supervise(group: ProcessGroup, run_dir: Path, duration: float, quiet: bool,
                     tick_start = now
                 print(f"\r  {line}", end="", file=sys.stderr, flush=True)
         time.sleep(0.05)
+
+
+def _ended_elsewhere(layout: Layout, exited: dict, nodes_dir: Path, plant_process: str):
+    """(name, how, detail) of the first process other than the plant's that exited (name: the node, or the
+    container, whose nodes the detail lists), or of a node of a still running container that ended by itself
+    (its summary says so), else None."""
+    for process, code in exited.items():
+        if process == plant_process:
+            continue
+        nodes = layout.groups[process]
+        summary = read_json(nodes_dir / f"{nodes[0]}.json") or {} if len(nodes) == 1 else {}
+        detail = summary.get("detail", "")
+        if len(nodes) > 1:
+            detail = f"its nodes {', '.join(nodes)} with it"
+        return process, describe_exit(code), detail
+    for process, nodes in layout.groups.items():
+        if len(nodes) == 1 or process in exited:
+            continue
+        for node in nodes:
+            if node == RECORDER:
+                continue
+            summary = read_json(nodes_dir / f"{node}.json") or {}
+            if summary.get("status", "stopped") != "stopped":
+                return node, f"ended with {summary['status']} (in process {process})", summary.get("detail", "")
+    return None
 
 
 def _container_outcome(group: ProcessGroup, nodes_dir: Path, code: int) -> tuple[str, str]:
@@ -383,16 +494,16 @@ def _container_outcome(group: ProcessGroup, nodes_dir: Path, code: int) -> tuple
     return f"container_exit_{code}", group.tail(CONTAINER, 5)
 
 
-def _death_sim_time(process: str, summaries: dict, timing) -> float | None:
-    """Simulation time the graph had reached when ``process`` died: for a node, the tick the plant's
-    failsafe started at (the first tick the graph could not complete), else the plant's end; for the
-    plant, the last tick any surviving node completed."""
+def _death_sim_time(nodes: list[str], summaries: dict, timing) -> float | None:
+    """Simulation time the graph had reached when the process of ``nodes`` died: for nodes other than the
+    plant, the tick the plant's failsafe started at (the first tick the graph could not complete), else the
+    plant's end; with the plant, the last tick any surviving node completed."""
     plant = summaries.get("plant") or {}
-    if process != "plant":
+    if "plant" not in nodes:
         if plant.get("failsafe"):
             return plant["failsafe"]["time_s"]
         return plant.get("end_time_s")
-    ticks = [s.get("last_tick", -1) for n, s in summaries.items() if s and n != "plant"]
+    ticks = [s.get("last_tick", -1) for n, s in summaries.items() if s and n not in nodes]
     return timing.tick_time(max(ticks)) if ticks and max(ticks) >= 0 else None
 
 
@@ -455,7 +566,7 @@ def _collected(summaries: dict, recorder: dict | None, key: str) -> list:
 
 
 def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args,
-            compose=False, deaths=()) -> int:
+            layout: Layout, deaths=()) -> int:
     nodes_dir = run_dir / "nodes"
     summaries = {p.stem: read_json(p) for p in sorted(nodes_dir.glob("*.json"))}
     recorder = None
@@ -464,16 +575,15 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
     except (OSError, ValueError):
         pass
     bag_dir = run_dir / "bag"
-    result = {"mode": "graph", "composed": compose, "scenario": args.scenario, "scheme": args.scheme,
-              "controllers": active_controllers(config), "exit_status": status,
+    result = {"mode": "graph", "composed": layout.composed, "layout": layout.describe(), "scenario": args.scenario,
+              "scheme": args.scheme, "controllers": active_controllers(config), "exit_status": status,
               "detail": detail, "wall_time_s": wall_total, "exit_codes": exit_codes}
     try:
         counts = topic_counts(bag_dir)
     except Exception as err:  # a bag that cannot be read is reported, not raised
         counts, result["bag_error"] = {}, f"{type(err).__name__}: {err}"
     # A process that died wrote no summary: what it published is unknown, so its topics are not in the count.
-    unaccounted = set(MODULES) if compose and not summaries else \
-        {n for n in exit_codes if n in MODULES and not summaries.get(n)}
+    unaccounted = {n for n in MODULES if not summaries.get(n)}
     result["messages"], result["messages_lost"], surplus = _message_accounts(summaries, counts, unaccounted)
     if surplus:
         result["messages_surplus"] = surplus
@@ -500,7 +610,8 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
     result["failsafe"] = plant.get("failsafe")
     if plant.get("command_gap_max_s") is not None:  # real time: how close the commands came to the deadline
         result["command_gap_max_s"] = plant["command_gap_max_s"]
-    result["deaths"] = [dict(d, sim_time_s=_death_sim_time(d["process"], summaries, timing)) for d in deaths]
+    result["deadlines"] = plant.get("deadlines")  # how late the plant's ticks ran (quad_common.deadlines)
+    result["deaths"] = [dict(d, sim_time_s=_death_sim_time(d["nodes"], summaries, timing)) for d in deaths]
     end_time = plant.get("end_time_s", 0.0)
     result["end_time_s"] = end_time
     result["ticks"] = plant.get("ticks", 0)
@@ -554,10 +665,17 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
     rtf = result.get("real_time_factor")
     print(f"status {verdict.status} at t = {end_time:.3f} s" + (f" ({detail})" if detail else "") +
           (f"; real-time factor {rtf:.2f}" if rtf else "") + f"; wall {wall_total:.1f} s including start-up")
+    deadlines = result["deadlines"]
+    if deadlines and deadlines["ticks"]:
+        print(f"deadline misses ({'real time' if deadlines['paced'] else 'lockstep round trips'}): "
+              f"{deadlines['misses']} of {deadlines['ticks']} ticks over {deadlines['threshold_s'] * 1e3:g} ms late; "
+              f"worst {deadlines['max_lateness_s'] * 1e3:.3f} ms, p99 {deadlines['p99_lateness_s'] * 1e3:.3f} ms")
     for death in result["deaths"]:
         t = death["sim_time_s"]
+        took = [n for n in death.get("nodes", ()) if n != death["process"]]
         print(f"process {death['process']} {death['how']} {death['wall_s']:.1f} s after start"
-              + (f", at simulation time {t:.3f} s" if t is not None else ""))
+              + (f", at simulation time {t:.3f} s" if t is not None else "")
+              + (f", taking {', '.join(took)} with it" if took else ""))
     print(f"messages lost: {result['messages_lost'] if result['messages_lost'] is not None else 'unknown'}"
           + (f" (not counted: {', '.join(result['unaccounted_publishers'])} died without a summary)"
              if result["unaccounted_publishers"] else "") + f"; wrote {run_dir}")

@@ -178,9 +178,9 @@ class LiveRun:
         self._alive = None
 
     @classmethod
-    def from_args(cls, args) -> LiveRun | None:
+    def from_args(cls, args, compose: bool = False) -> LiveRun | None:
         settings = settings_from_args(args, hold=True)
-        return None if settings is None else cls(settings, getattr(args, "compose", False))
+        return None if settings is None else cls(settings, compose)
 
     def container_args(self) -> tuple[list[str], list[str]]:
         return container_args(self.settings)

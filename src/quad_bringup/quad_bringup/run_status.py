@@ -67,7 +67,7 @@ STATUSES: tuple[Status, ...] = (
     Status("recorder_failed", "the recorder stopped on an error it wrote into recorder.json (a full disk)"),
     Status("recorder_stopped", "the recorder was stopped by a signal quad run did not send; the bag is "
            "closed but ends early"),
-    Status("container_exit_", "--compose: the container exited and no node reported a status"),
+    Status("container_exit_", "layout composed (--compose): the container exited and no node reported a status"),
     Status("interrupted", "quad run got SIGINT, SIGTERM or SIGHUP; the graph was stopped cleanly"),
     Status("run_dir_lost", "the run directory disappeared while the graph ran"),
 )
@@ -101,7 +101,19 @@ class Finding:
 
 def _deaths(result):
     deaths = result.get("deaths") or []
-    return ("died: " + ", ".join(f"{d['process']} ({d['how']})" for d in deaths)) if deaths else None
+    return ("died: " + ", ".join(f"{d['process']} ({d['how']}{_taken(d)})" for d in deaths)) if deaths else None
+
+
+def _taken(death) -> str:
+    """'; nodes plant, recorder' for a process that held other nodes than its name (a container)."""
+    nodes = [n for n in death.get("nodes") or () if n != death["process"]]
+    return f"; nodes {', '.join(nodes)}" if nodes else ""
+
+
+def _deadline_misses(result):
+    d = result.get("deadlines") or {}
+    return (f"{d['misses']} of {d['ticks']} ticks over {d['threshold_s'] * 1e3:g} ms late against the wall clock "
+            f"(worst {d['max_lateness_s'] * 1e3:.2f} ms)") if d.get("paced") and d.get("misses") else None
 
 
 def _lost(result):
@@ -150,6 +162,10 @@ FINDINGS: tuple[Finding, ...] = (
             lambda r: ("did not run for a while: " + ", ".join(
                 f"{name} ({s['max_s']:g} s)" for name, s in (r.get("stalls") or {}).items())) if r.get("stalls")
             else None, fails=False),
+    # A note: real time only (a lockstep tick that overran its period says how the layout would do paced);
+    # a miss is a fact about the machine's load, not a wrong result.
+    Finding("deadlines", "real time: plant ticks later than graph.deadline_miss_s against the wall clock (a note)",
+            _deadline_misses, fails=False),
     Finding("law_failures", "ticks on which a law returned a non-finite value or raised",
             _counted("law_failures", "law outputs that were not finite")),
     Finding("undecodable_messages", "recorded messages whose bytes do not decode (left out of the metrics)",

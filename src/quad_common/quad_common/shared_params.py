@@ -64,6 +64,10 @@ GRAPH_SCHEMA = ParamSchema(
               "paced, nobody waits", choices=GRAPH_MODES),
         Param("graph.nodes", list, "the nodes of this run (sets whom each publisher waits for at start-up)",
               item=str),
+        Param("graph.layout", str, "which nodes share an OS process: per-node, composed, loops, vehicle, or a "
+              "YAML file of groups (quad_bringup.layouts)"),
+        Param("graph.priority", int, "SCHED_FIFO priority of every process of the run (chrt -f; root or "
+              "CAP_SYS_NICE), for real time on a loaded machine; 0 = the normal scheduler", low=0, high=99),
         Param("graph.startup_timeout_s", float, "wall-clock limit for the graph to connect [s]", low=0.0,
               low_open=True),
         Param("graph.input_timeout_s", float, "wall-clock limit for a tick's inputs once running [s]", low=0.0,
@@ -75,6 +79,10 @@ GRAPH_SCHEMA = ParamSchema(
         Param("graph.realtime_input_deadline_s", float, "real-time mode: an input without a new message for this "
               "much simulation time, while the node's own trigger keeps arriving, is lost (a dead outer loop) [s]",
               low=0.0, low_open=True),
+        Param("graph.realtime_catch_up", bool, "real time: a plant behind the wall clock runs the due ticks back to "
+              "back (the vehicle's world does not wait); false: it skips them and simulated time falls behind"),
+        Param("graph.deadline_miss_s", float, "a plant tick that runs later than this after its real-time due "
+              "time (lockstep: whose round trip exceeds one period by this) is a deadline miss [s]", low=0.0),
         Param("graph.tracking.settle_s", float, "settling window of the metrics and the tracking verdict: errors "
               "count from this time on [s]", low=0.0),
         Param("graph.tracking.max_position_error_m", list, "tracking verdict: a run that ends with |x - x_d|, "

@@ -34,6 +34,7 @@ from __future__ import annotations
 import time
 
 from quad_common import messages
+from quad_common.deadlines import DeadlineMonitor
 from quad_common.frames import (
     OdometryFields,
     VehicleState,
@@ -59,6 +60,10 @@ from quad_common.topics import (
 from quad_common.validation import IMU_FIELDS, ODOMETRY_FIELDS, ROTOR_FIELDS, WRENCH_FIELDS
 from quad_plant.dynamics import check_limits, derivatives
 from quad_plant.params import PLANT_SCHEMA, limits_from_params, noise_from_params, plant_from_params
+
+#: Real time: at most this many ticks run back to back in one timer call when the plant is behind (the rest
+#: on the next calls), so the executor still serves the commands in between.
+REALTIME_CATCH_UP_MAX = 5
 
 
 class PlantNode(QuadNode):
@@ -107,6 +112,10 @@ class PlantNode(QuadNode):
         self._rejected_in_row = 0  # commands rejected in a row (lockstep: ticks flown on a stand-in)
         self._own_stall_ns = 0  # how long the plant itself did not run since its last tick
         self.command_gap_max_s = 0.0  # real time: the longest wall time between two good commands
+        # How late each tick ran against the wall clock (quad_common.deadlines): in real time against its due
+        # time, in lockstep against one period per round trip.
+        self.deadlines = DeadlineMonitor(self.timing.tick_time_ns(1), round(v["graph.deadline_miss_s"] * 1e9),
+                                         paced=not self.lockstep)
 
     # Start-up ----------------------------------------------------------------------------------------
 
@@ -169,6 +178,7 @@ class PlantNode(QuadNode):
     # Ticks -------------------------------------------------------------------------------------------
 
     def publish_state(self, k: int) -> None:
+        self.deadlines.tick(k, time.monotonic_ns())
         ns = self.timing.tick_time_ns(k)
         t = self.timing.tick_time(k)
         s = VehicleState(*self.plant.state)
@@ -252,12 +262,18 @@ class PlantNode(QuadNode):
         return True
 
     def realtime_tick(self) -> None:
-        if self.status is not None:
-            return
-        if self.failsafe is not None:
-            self.failsafe_step()
-        else:
-            self.advance(self.latest_inputs)
+        """One tick, and then, with graph.realtime_catch_up, if the plant is behind the wall clock (the timer came
+        late), the ticks that are due already, back to back: the vehicle's world does not wait
+        (quad_common.deadlines). Without it the timer skips the periods it missed (rcl's timers do)."""
+        for _ in range(REALTIME_CATCH_UP_MAX if self.params["graph.realtime_catch_up"] else 1):
+            if self.status is not None:
+                return
+            if self.failsafe is not None:
+                self.failsafe_step()
+            else:
+                self.advance(self.latest_inputs)
+            if not self.deadlines.is_due(self.tick, time.monotonic_ns()):
+                return
 
     # Failsafe ----------------------------------------------------------------------------------------
 
@@ -358,16 +374,22 @@ class PlantNode(QuadNode):
             return
         self.last_progress_print_ns = now
         t, wall = self.timing.tick_time(self.tick), self.run_wall_time_s()
-        self.get_logger().info(f"progress t={t:.2f} s rtf={t / wall if wall else 0.0:.2f}")
+        self.get_logger().info(f"progress t={t:.2f} s rtf={t / wall if wall else 0.0:.2f} "
+                               f"late={self.deadlines.misses}")
 
     def finish(self, status, detail="", exit_code=0) -> None:
         self.final_wall_time_s = self.run_wall_time_s()
+        if self.status is None and self.started:
+            stats = self.deadlines.stats()
+            self.report("warn" if stats["misses"] else "ok", "deadlines", **stats)  # before the final status
         super().finish(status, detail, exit_code)
 
     def summary(self) -> dict:
         return {**super().summary(), "ticks": self.tick, "end_time_s": self.timing.tick_time(self.tick),
                 "failsafe": self.failsafe,
                 "command_gap_max_s": None if self.lockstep else round(self.command_gap_max_s, 4),
+                "deadlines": self.deadlines.stats(),
+                "not_ready": [] if self.started else sorted(self.others - self.ready_nodes),
                 "run_wall_time_s": getattr(self, "final_wall_time_s", None) or self.run_wall_time_s()}
 
 

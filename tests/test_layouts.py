@@ -1,5 +1,6 @@
-"""``quad run --compose``: every node in one process (quad_bringup.container), still over DDS, gives
-the in-process oracle's signal log bit for bit, with nothing lost."""
+"""Process layouts over DDS (quad_bringup.layouts): whatever shares a process, a lockstep run gives the
+in-process oracle's signal log bit for bit, with nothing lost and every node's summary written. Short runs:
+the per-node layout is tests/test_graph.py's."""
 
 from __future__ import annotations
 
@@ -12,27 +13,46 @@ from quad_bringup.bag_signals import signal_log
 from quad_bringup.cli import main
 from quad_bringup.container import COMPONENTS
 from quad_bringup.graph_config import load_run_config
+from quad_bringup.layouts import PRESETS
 from quad_bringup.simulator import simulate
 from quad_common.shared_params import model_from_params, timing_from_params
 
+pytestmark = pytest.mark.graph
 DURATION = 0.4
+#: Any grouping is allowed: the plant with the attitude node, the recorder with the reference.
+ODD_LAYOUT = """groups:
+  fast: [plant, attitude_controller]
+  slow: [recorder, reference]
+  rest: [altitude_controller, position_controller, disturbance_observer, scene]
+"""
 
 
-@pytest.mark.graph
-def test_composed_run_matches_the_oracle_exactly(tmp_path):
-    code = main(["run", "--compose", "--duration", str(DURATION), "--runs-dir", str(tmp_path), "--quiet",
+@pytest.fixture(scope="module")
+def oracle():
+    return simulate(load_run_config("paper", [f"plant.duration_s={DURATION}"]))
+
+
+@pytest.mark.parametrize("layout", ["composed", "loops", "vehicle", "file"])
+def test_every_layout_matches_the_oracle_exactly(tmp_path, oracle, layout):
+    if layout == "file":
+        (tmp_path / "odd.yaml").write_text(ODD_LAYOUT)
+        layout = str(tmp_path / "odd.yaml")
+    args = ["--compose"] if layout == "composed" else ["--layout", layout]  # --compose: the old spelling
+    code = main(["run", *args, "--duration", str(DURATION), "--runs-dir", str(tmp_path / "runs"), "--quiet",
                  "--run-id", "c"])
-    run_dir = tmp_path / "c"
+    run_dir = tmp_path / "runs" / "c"
     metrics = json.loads((run_dir / "metrics.json").read_text())
     assert metrics["exit_status"] == "completed", metrics.get("detail")
     assert metrics["messages_lost"] == 0, metrics["messages"]
-    assert metrics["composed"] is True
-    assert metrics["exit_codes"] == {"container": 0}
     assert code == 0
     assert metrics["recorder"]["clean"]
+    processes = metrics["layout"]["processes"]
+    assert metrics["exit_codes"] == dict.fromkeys(processes, 0)  # one process per group, each ended normally
+    if layout in PRESETS:
+        assert processes == {g: list(nodes) for g, nodes in PRESETS[layout].items()}
+    assert metrics["composed"] is (layout == "composed")
 
     config = load_run_config("paper", [f"plant.duration_s={DURATION}"])
-    oracle = simulate(config)
     plant = json.loads((run_dir / "nodes" / "plant.json").read_text())
     assert plant["status"] == "completed"
     assert plant["ticks"] == oracle.ticks == round(DURATION * timing_from_params(config.node("plant")).inner_rate_hz)

@@ -1,0 +1,43 @@
+"""quad_common.deadlines: lateness against the real-time schedule (paced) or one period per tick (lockstep)."""
+
+from __future__ import annotations
+
+from quad_common.deadlines import DeadlineMonitor
+
+MS = 1_000_000
+
+
+def test_paced_ticks_are_late_against_their_due_time_and_catching_up_ends_it():
+    monitor = DeadlineMonitor(2 * MS, 1 * MS, paced=True)
+    assert monitor.tick(0, 100 * MS) == 0  # tick 0 sets t0
+    assert not monitor.is_due(1, 101 * MS) and monitor.is_due(1, 102 * MS)
+    assert monitor.tick(1, 102 * MS + 300_000) == 300_000  # within the threshold: no miss
+    assert monitor.tick(2, 110 * MS) == 6 * MS  # a hiccup: due at 104 ms
+    assert monitor.is_due(3, 110 * MS)  # behind: the plant runs the due ticks back to back
+    assert monitor.tick(3, 110 * MS + 100_000) == 4 * MS + 100_000
+    assert monitor.tick(4, 110 * MS + 200_000) == 2 * MS + 200_000
+    assert monitor.tick(5, 110 * MS + 300_000) == 300_000
+    assert monitor.tick(6, 110 * MS + 400_000) == 0  # early counts as on time
+    stats = monitor.stats()
+    assert stats == {"paced": True, "ticks": 6, "threshold_s": 0.001, "misses": 3, "max_lateness_s": 0.006,
+                     "p99_lateness_s": 0.006}
+
+
+def test_lockstep_lateness_is_the_round_trip_beyond_one_period():
+    monitor = DeadlineMonitor(2 * MS, 1 * MS, paced=False)
+    monitor.tick(0, 0)
+    assert monitor.tick(1, 1 * MS) == 0  # faster than real time
+    assert monitor.tick(2, 4 * MS) == 1 * MS  # 3 ms round trip: 1 ms over (not a miss: not beyond 1 ms)
+    assert monitor.tick(3, 8 * MS) == 2 * MS  # no banking of the earlier fast tick
+    assert monitor.stats()["misses"] == 1 and monitor.stats()["max_lateness_s"] == 0.002
+
+
+def test_the_percentile_is_the_nearest_rank():
+    monitor = DeadlineMonitor(1000, 10**9, paced=False)
+    monitor.tick(0, 0)
+    now = 0
+    for k in range(1, 201):  # latenesses 1..200 ns, once each
+        now += 1000 + k
+        monitor.tick(k, now)
+    assert monitor.percentile_ns(99.0) == 198 and monitor.percentile_ns(100.0) == 200
+    assert DeadlineMonitor(1, 1, True).stats()["p99_lateness_s"] == 0
