@@ -2,21 +2,23 @@
 """Benchmarks of the DDS node graph (``quad run``), in one session so the ratios are comparable.
 Prints figures; asserts nothing.
 
-(a) the paper scenario (``--duration``, default 15 s) through the full graph in lockstep at the default
-    rates (500 Hz inner / 100 Hz outer), one process per node: the real-time factor of the tick phase
-    (simulated time / the plant summary's ``run_wall_time_s``) and, separately, the wall time of the
-    whole run including start-up (processes, discovery, handshake) and the bag's metrics;
-(b) the same at a 1 kHz inner rate (``--set "/**.timing.inner_rate_hz=1000"``; skip with --skip-1khz);
-(c) composed mode (``quad run --compose``: every node and the recorder in one process, one executor)
-    at the default rates;
-(d) a bare DDS chain with the hops of the graph's critical path and nothing else: per tick
-    plant -> observer -> attitude -> plant, and every ``outer_every`` ticks plant -> reference ->
-    altitude/position -> attitude; the graph's message types and QoS, trivial math, one process per
-    hop-node, each an EventsExecutor, no recorder. Its ticks/s is the floor the transport and executor
-    set; the ratio graph ticks/s / chain ticks/s is how close the graph gets to it;
+(a) the paper scenario (``--duration``, default 15 s) through the full graph in lockstep, in every process
+    layout (``--layouts``, default per-node, loops, vehicle, composed: quad_bringup.layouts), at 500 Hz and
+    at 1 kHz inner rate (``--skip-1khz`` skips it): the real-time factor of the tick phase (simulated time /
+    the plant summary's ``run_wall_time_s``), ticks/s, the CPU per tick and the wall time including start-up;
+(b) beside each, right after it: a bare DDS chain with the hops of the graph's critical path and nothing
+    else: per tick plant -> observer -> attitude -> plant, and every ``outer_every`` ticks plant -> reference
+    -> altitude/position -> attitude; the graph's message types and QoS, trivial math, no recorder, its
+    hop-nodes grouped into processes as the layout groups the graph's (``CHAIN_LAYOUTS``; per-node: one
+    process per hop-node), each process one EventsExecutor. Its ticks/s is the floor the transport and
+    executor set; graph ticks/s / chain ticks/s is how close the graph gets to it;
+(c) ``--realtime-s S``: each layout flown in real time at 500/100 Hz (``--realtime-1khz``: also 1 kHz) for S
+    seconds, and (``--realtime-priority N``) again at SCHED_FIFO priority N: the deadline misses
+    (metrics.json ``deadlines``: ticks over 1 ms late, worst and p99 lateness) and the longest command gap;
+(d) ``--hosts-pairs N`` (root): layout ``vehicle`` on one host and split over two network namespaces joined by
+    a veth pair (quad_bringup.hosts), alternating: the RTF of each and their ratio;
 (e) total resident memory of the graph's processes: the sum of VmRSS (/proc/<pid>/status) over the
-    node processes (and Pss from smaps_rollup, which does not count shared pages once per process),
-    sampled in the middle of the tick phase, multi-process against composed;
+    run's processes, sampled in the middle of the tick phase;
 (f) the live bridge: the same run without and with ``--live`` and one connected client (a process of its own,
     subscribed to the topics of the shipped Foxglove layout), in alternating pairs (``--live-pairs``): the
     real-time factor of each, and the live latency, the wall time from the plant's publish of an
@@ -26,7 +28,8 @@ Prints figures; asserts nothing.
 The CPU column is the CPU time the run's child processes used (getrusage RUSAGE_CHILDREN), per tick:
 on a shared, noisy machine wall times move with the load and CPU times much less.
 
-    .venv/bin/python scripts/bench_graph.py [--duration 15] [--skip-1khz] [--live-pairs 3] [--live-only]
+    .venv/bin/python scripts/bench_graph.py [--duration 15] [--skip-1khz] [--layouts per-node,loops] \
+        [--realtime-s 60 [--realtime-priority 20]] [--hosts-pairs 2] [--live-pairs 3] [--live-only]
 
 A/B mode (``--baseline SRC``): instead of (a)-(f), alternate graph runs (a) of another source tree (SRC:
 a checkout with ``src/quad_*``, e.g. ``git archive <commit> | tar -x -C SRC``, run with this venv and
