@@ -388,9 +388,13 @@ class QuadNode(Node):
         self.status, self.status_detail, self.exit_code = status, detail, exit_code
         level = "ok" if exit_code == EXIT_OK else "error"
         if rclpy.ok():
-            self.report(level, status, detail=detail, last_tick=self.last_tick)
+            self.report(level, status, detail=detail, last_tick=self.last_tick, **self.final_report_values())
         if not self.done.done():
             self.done.set_result(status)
+
+    def final_report_values(self) -> dict:
+        """Hook: more values of the final status report on /diagnostics (the plant's deadline misses)."""
+        return {}
 
     def tick_of(self, msg) -> int:
         """The tick a stamped message (or a decoded :class:`Sample`) belongs to."""

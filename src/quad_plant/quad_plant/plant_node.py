@@ -379,10 +379,11 @@ class PlantNode(QuadNode):
 
     def finish(self, status, detail="", exit_code=0) -> None:
         self.final_wall_time_s = self.run_wall_time_s()
-        if self.status is None and self.started:
-            stats = self.deadlines.stats()
-            self.report("warn" if stats["misses"] else "ok", "deadlines", **stats)  # before the final status
         super().finish(status, detail, exit_code)
+
+    def final_report_values(self) -> dict:
+        """The deadline misses go out with the final status on /diagnostics (one message, as every node's)."""
+        return {f"deadlines.{k}": v for k, v in self.deadlines.stats().items()} if self.started else {}
 
     def summary(self) -> dict:
         return {**super().summary(), "ticks": self.tick, "end_time_s": self.timing.tick_time(self.tick),
