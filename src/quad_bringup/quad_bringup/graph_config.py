@@ -50,6 +50,7 @@ COMMON_FILE = "common.yaml"
 class NodeSpec:
     name: str  # ROS node name
     executable: str  # console entry point
+    component: str  # "module:Class": the node's process (python -m module) and its class (a container's component)
     config_file: str  # its own file in CONFIG_DIR (besides common.yaml)
     # Its own parameters (the shared model/timing come on top), built on first use: a controller's come
     # from the laws installed (quad_common.law_plugins), and a broken plugin is then a parameter error.
@@ -66,15 +67,25 @@ class NodeSpec:
     def full_schema(self) -> ParamSchema:
         return SHARED_SCHEMA + self.schema
 
+    @property
+    def module(self) -> str:
+        return self.component.partition(":")[0]
+
 
 NODES: tuple[NodeSpec, ...] = (
-    NodeSpec("plant", "plant_node", "plant.yaml", lambda: PLANT_SCHEMA),
-    NodeSpec("reference", "reference_node", "reference.yaml", lambda: REFERENCE_SCHEMA),
-    NodeSpec("altitude_controller", "altitude_node", "altitude.yaml", altitude_schema),
-    NodeSpec("position_controller", "position_node", "position.yaml", position_schema),
-    NodeSpec("disturbance_observer", "observer_node", "observer.yaml", lambda: FDO_SCHEMA),
-    NodeSpec("attitude_controller", "attitude_node", "attitude.yaml", attitude_schema),
-    NodeSpec("scene", "scene_node", "scene.yaml", lambda: SCENE_SCHEMA, borrows="reference"),
+    NodeSpec("plant", "plant_node", "quad_plant.plant_node:PlantNode", "plant.yaml", lambda: PLANT_SCHEMA),
+    NodeSpec("reference", "reference_node", "quad_reference.reference_node:ReferenceNode", "reference.yaml",
+             lambda: REFERENCE_SCHEMA),
+    NodeSpec("altitude_controller", "altitude_node", "quad_altitude_ctrl.altitude_node:AltitudeNode", "altitude.yaml",
+             altitude_schema),
+    NodeSpec("position_controller", "position_node", "quad_position_ctrl.position_node:PositionNode", "position.yaml",
+             position_schema),
+    NodeSpec("disturbance_observer", "observer_node", "quad_observer.observer_node:ObserverNode", "observer.yaml",
+             lambda: FDO_SCHEMA),
+    NodeSpec("attitude_controller", "attitude_node", "quad_attitude_ctrl.attitude_node:AttitudeNode", "attitude.yaml",
+             attitude_schema),
+    NodeSpec("scene", "scene_node", "quad_viz.scene_node:SceneNode", "scene.yaml", lambda: SCENE_SCHEMA,
+             borrows="reference"),
 )
 NODE_BY_NAME = {n.name: n for n in NODES}
 
@@ -226,12 +237,13 @@ def parameter_file_layer(path: str | Path) -> ParameterLayer:
     return ParameterLayer(str(path), read_parameter_file(path))
 
 
-def run_config_from_args(args) -> RunConfig:
+def run_config_from_args(args, extra_overrides=()) -> RunConfig:
     """The configuration ``quad run`` flies: scenario (or distribution member), ``--params`` files in
-    order, the scheme's preset, ``--set`` overrides."""
+    order, the scheme's preset, ``--set`` overrides, then ``extra_overrides`` (what launch options such as
+    ``--layout`` stand for)."""
     layers = tuple(parameter_file_layer(p) for p in getattr(args, "params", []))
-    return load_run_config(args.scenario, args.set, scheme=args.scheme, member=getattr(args, "member", None),
-                           layers=layers)
+    return load_run_config(args.scenario, [*args.set, *extra_overrides], scheme=args.scheme,
+                           member=getattr(args, "member", None), layers=layers)
 
 
 def with_layer(config: RunConfig, layer: ParameterLayer) -> RunConfig:
@@ -258,6 +270,7 @@ def check_run(values: dict[str, dict[str, Any]], source: str | None = None) -> N
     nodes that borrow them (NodeSpec.borrows)."""
     _check_shared_agree(values)
     _check_across_nodes(values)
+    _check_layout(values, source)
     reference = values["reference"]
     if reference["trajectory.type"] == "csv":
         reference["csv.file"] = str(Path(reference["csv.file"]).resolve())
@@ -269,6 +282,18 @@ def check_run(values: dict[str, dict[str, Any]], source: str | None = None) -> N
         if spec.borrows:
             lender = NODE_BY_NAME[spec.borrows]
             values[spec.name] = {**values[spec.name], **{n: values[lender.name][n] for n in lender.schema.names}}
+
+
+def _check_layout(values: dict[str, dict[str, Any]], source: str | None) -> None:
+    """The process layout must place every node exactly once (quad_bringup.layouts); a layout file's path is
+    made absolute in every node (the shared values stay equal)."""
+    from quad_bringup.layouts import PRESETS, load_layout
+
+    value = values["plant"]["graph.layout"]
+    load_layout(value, source)
+    if value not in PRESETS:
+        for node in values.values():
+            node["graph.layout"] = str(Path(value).resolve())
 
 
 def _check_trajectory(values: dict[str, dict[str, Any]]) -> None:
