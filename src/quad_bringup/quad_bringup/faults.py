@@ -734,11 +734,22 @@ AFTER_TRANSIENT_S = 1.5
 AFTER_TRANSIENT_REALTIME_S = 2.5
 
 
+#: The plant's real-time command deadline for a killed node other than the attitude node: that fault is
+#: about the attitude node's stale input (graph.realtime_input_deadline_s), not about the attitude node's
+#: own punctuality, which kill_attitude_controller_realtime checks at the default 50 ms. With 50 ms here a
+#: single late command of the (healthy) attitude node ended the run first, naming it, in 1 of 2 full
+#: suites on a quiet 2-core machine (load 2.5-4.6): every tick of that run was 0.19 s behind schedule.
+OUTER_KILL_REALTIME_DEADLINE_S = 0.15
+
+
 def _killed(process: str, realtime: bool = False, item: str = "") -> Fault:
     mode = " of a real-time run" if realtime else ""
+    settings = FAST
+    if realtime and process != "attitude_controller":
+        settings = FAST + (f"plant.failsafe.realtime_deadline_s={OUTER_KILL_REALTIME_DEADLINE_S}",)
     return Fault(f"kill_{process}{'_realtime' if realtime else ''}", f"SIGKILL the {process.replace('_', ' ')}{mode}",
                  "node_lost", item, findings=frozenset({"deaths"}), suspect=process, action=kill(process),
-                 realtime=realtime, duration_s=5.0 if realtime else 3.0,
+                 realtime=realtime, duration_s=5.0 if realtime else 3.0, settings=settings,
                  at_s=AFTER_TRANSIENT_REALTIME_S if realtime else AFTER_TRANSIENT_S,
                  check=_all_of(_death(process), _failsafe_ran_both_phases))
 
