@@ -40,6 +40,12 @@ def two_hosts():
         pytest.skip("needs 'ip' (iproute2) to create network namespaces")
     if os.geteuid() != 0:
         pytest.skip("needs root to create network namespaces (ip netns add)")
+    # Root in a container without CAP_SYS_ADMIN cannot create one either: probe, and say what ip said.
+    probe = f"quadprobe{os.getpid() % 100000}"
+    made = subprocess.run(["ip", "netns", "add", probe], capture_output=True, text=True, timeout=10)
+    if made.returncode != 0:
+        pytest.skip(f"this machine cannot create network namespaces: ip netns add: {made.stderr.strip()}")
+    subprocess.run(["ip", "netns", "del", probe], capture_output=True, timeout=10)
     with veth_namespaces(str(os.getpid() % 100000), subnet=16 + os.getpid() % 200) as hosts:
         yield hosts
 
