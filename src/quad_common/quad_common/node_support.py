@@ -57,10 +57,9 @@ WATCH_PERIOD_S = 0.05  # the wall-clock watchdog: deadlines, stall reports, stan
 #: starved of CPU): that time is not counted against its inputs' deadlines, and it is recorded (``stalls``).
 OWN_STALL_S = 0.15
 #: How long a stand-in for a rejected message waits for a plausible message of the same tick (lockstep).
-#: 50 ms was too short on a loaded machine (load average 10-12 on 2 cores): the graph's own command of a
-#: tick came later than that behind a foreign NaN one, the stand-in (the previous command) was flown on
-#: tick after tick without ever counting as 10 rejections in a row, and the vehicle tipped over instead
-#: of the failsafe tripping. Well below the nodes' 1 s stall report, so no node is blamed meanwhile.
+#: 50 ms is less than a tick can take on a loaded 2-core machine (load 10-12): the graph's own message then
+#: lost to the stand-in. Well below the nodes' 1 s stall report, so no node is blamed meanwhile. (It was
+#: raised as a suspected cause of rejected_command_stream's tilt_limit; that persists: docs/faults.md.)
 STAND_IN_WAIT_S = 0.25
 #: Watchdog runs between two looks at the writers of one of the node's input topics, in turn
 #: (quad_common.writers): a graph query costs up to 0.6 ms, and a tick must not wait for many at once.
