@@ -46,9 +46,9 @@ from study_step_size import machine  # noqa: E402  (beside this script)
 
 from quad_attitude_ctrl.allocation import ALLOCATIONS  # noqa: E402
 from quad_bringup.batch import AXES, simulate_batch  # noqa: E402
-from quad_bringup.compare import markdown_table  # noqa: E402
 from quad_bringup.graph_config import SCHEMES, load_run_config  # noqa: E402
 from quad_bringup.metrics import COMPLETED, TRACKING_LOST, TrackingBounds  # noqa: E402
+from quad_bringup.results_doc import markdown_table  # noqa: E402
 from quad_bringup.robustness import (  # noqa: E402
     MONTE_CARLO,
     SWEEPS,

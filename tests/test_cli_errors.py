@@ -131,12 +131,12 @@ def test_an_rmw_that_is_not_installed_is_refused_before_rcl_ends_the_process(tmp
 
 
 def test_an_internal_error_is_one_line_naming_the_file_with_the_traceback(tmp_path, monkeypatch, capsys):
-    from quad_bringup import cli
+    from quad_bringup import cli, run_api
 
-    def broken(args):
+    def broken(request):
         raise ZeroDivisionError("a bug")
 
-    monkeypatch.setattr(cli, "run_in_process", broken)
+    monkeypatch.setattr(run_api, "run_in_process", broken)
     code = cli.main(["run", "--in-process", "--runs-dir", str(tmp_path)])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "internal error ZeroDivisionError: a bug" in err[0]

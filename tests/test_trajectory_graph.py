@@ -11,7 +11,7 @@ import pytest
 
 from quad_bringup import cli
 from quad_bringup.bag_signals import signal_log
-from quad_bringup.graph_config import load_run_config
+from quad_bringup.distribution import load_member_config
 from quad_bringup.simulator import simulate
 from quad_common.shared_params import timing_from_params
 
@@ -35,7 +35,7 @@ def test_a_distribution_member_on_the_waypoint_tour_through_the_graph_reproduces
     run_dir = tmp_path / "tour"
     metrics = json.loads((run_dir / "metrics.json").read_text())
     assert code == 0 and metrics["exit_status"] == "completed" and metrics["messages_lost"] == 0, metrics
-    config = load_run_config(str(dist), [f"plant.duration_s={DURATION}"], member=3)
+    config = load_member_config(str(dist), 3, [f"plant.duration_s={DURATION}"])
     assert config.node("reference")["trajectory.type"] == "waypoints"
     assert config.node("plant")["uncertainty.mass_scale"] != 1.0  # the member's own draw
     oracle = simulate(config).log

@@ -23,30 +23,21 @@ import os
 import sys
 import tempfile
 import traceback
-from pathlib import Path
 
 from quad_bringup.bag_cli import add_commands as add_bag_commands
 from quad_bringup.compare import add_commands as add_compare_commands
 from quad_bringup.distribution import add_commands as add_distribution_commands
 from quad_bringup.errors import QuadError
 from quad_bringup.faults import add_commands as add_fault_commands
-from quad_bringup.graph_config import SCHEMES, active_controllers, run_config_from_args
+from quad_bringup.graph_config import SCHEMES
 from quad_bringup.laws_cli import add_commands as add_laws_commands
 from quad_bringup.live import add_live_options
 from quad_bringup.member_study import add_commands as add_study_commands
-from quad_bringup.metrics import (
-    TrackingBounds,
-    compute_metrics,
-    metrics_table,
-    tracked_status,
-    tracking_verdict,
-)
 from quad_bringup.param_tool import add_commands as add_param_commands
-from quad_bringup.run_files import SIGNALS_FILE, make_run_dir, release_reserve, write_json
+from quad_bringup.run_api import run
+from quad_bringup.run_request import DEFAULT_RUNS_DIR, RunRequest
 from quad_bringup.tune import add_commands as add_tune_commands
 from quad_common.params import ParameterError
-
-DEFAULT_RUNS_DIR = Path("runs")  # relative to the working directory, as `ros2 bag record` does
 
 
 class Parser(argparse.ArgumentParser):
@@ -56,56 +47,13 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def run_in_process(args) -> int:
-    from quad_bringup.run_status import judge
-    from quad_bringup.simulator import simulate
-
-    config = run_config_from_args(args)
-    run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
-    (run_dir / "params.yaml").write_text(config.dump())
-
-    def progress(sim_t, wall):
-        if not args.quiet:
-            print(f"\r  sim t = {sim_t:6.2f} s   real-time factor {sim_t / max(wall, 1e-9):6.1f}", end="",
-                  file=sys.stderr, flush=True)
-
-    result = simulate(config, progress=progress)
-    if not args.quiet:
-        print(file=sys.stderr)
-    plant_values = config.node("plant")
-    bounds = TrackingBounds.from_params(plant_values)
-    metrics = compute_metrics(result.log, bounds.settle_s, rotor_speed_max=plant_values["model.rotor_speed_max"])
-    verdict = tracking_verdict(result.log, bounds)
-    status, detail = tracked_status(result.status, verdict)
-    summary = {
-        "mode": "in-process",
-        "scenario": args.scenario,
-        "member": getattr(args, "member", None),
-        "scheme": args.scheme,
-        "controllers": active_controllers(config),
-        "exit_status": status,
-        "detail": detail,
-        "tracking_verdict": verdict,
-        "infeasible_commands": result.extra.get("infeasible_commands", 0),
-        "end_time_s": result.end_time,
-        "ticks": result.ticks,
-        "wall_time_s": result.wall_time_s,
-        "real_time_factor": result.real_time_factor,
-        **metrics,
-    }
-    judged = judge(summary)
-    summary.update(exit_status=judged.status, verdict=judged.as_dict())
-    # The signal log, for quad plot and quad bag info (there is no bag) and quad compare's figures.
-    import numpy as np
-
-    np.savez(run_dir / SIGNALS_FILE, **result.log)
-    write_json(run_dir / "metrics.json", summary)
-    release_reserve(run_dir)
-    print(metrics_table(metrics))
-    print(f"status {judged.status} at t = {result.end_time:.3f} s" + (f" ({detail})" if detail else "")
-          + f"; real-time factor {result.real_time_factor:.1f}")
-    print(f"wrote {run_dir}")
-    return judged.exit_code
+def run_request_from_args(args) -> RunRequest:
+    """The RunRequest of ``quad run``'s parsed command line."""
+    return RunRequest(scenario=args.scenario, member=args.member, scheme=args.scheme, params=tuple(args.params),
+                      overrides=tuple(args.set), duration_s=args.duration, run_id=args.run_id, runs_dir=args.runs_dir,
+                      in_process=args.in_process, realtime=args.realtime, layout=args.layout, compose=args.compose,
+                      priority=args.priority, network=args.network, live=args.live, live_port=args.live_port,
+                      live_rate=args.live_rate, quiet=args.quiet)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -126,7 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override one parameter (value parsed as YAML); repeatable")
     run.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
     run.add_argument("--run-id", default=None, help="name of the run directory (default: timestamp-scenario)")
-    run.add_argument("--runs-dir", default=str(DEFAULT_RUNS_DIR), help="where run directories go")
+    run.add_argument("--runs-dir", default=DEFAULT_RUNS_DIR, help="where run directories go")
     run.add_argument("--realtime", action="store_true",
                      help="graph paced by the wall clock (nobody waits) instead of lockstep")
     run.add_argument("--layout", default=None, metavar="NAME|FILE",
@@ -163,17 +111,7 @@ def main(argv=None) -> int:
         check_rmw_environment()
         if hasattr(args, "handler"):  # the bag, plot, replay, param, compare and faults commands
             return args.handler(args)
-        if args.duration is not None:
-            # An override like any other, so params.yaml states the duration the run used.
-            args.set = [*args.set, f"plant.duration_s={args.duration!r}"]
-        if args.in_process:
-            if args.live:
-                raise ParameterError("--live", "serves a graph run's topics; --in-process has none",
-                                     source="the command line")
-            return run_in_process(args)
-        from quad_bringup.graph_run import run_graph
-
-        return run_graph(args)
+        return run(run_request_from_args(args)).exit_code
     except (ParameterError, QuadError) as err:
         print(f"quad: error: {err}", file=sys.stderr)
     except KeyboardInterrupt:

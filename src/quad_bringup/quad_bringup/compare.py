@@ -6,8 +6,8 @@
 Each scheme (:data:`quad_bringup.graph_config.SCHEMES`) flies the scenario in a run directory of its own
 under one comparison directory::
 
-    <out>/graph/<scheme>/        the graph run (graph_run.run_graph: one process per node, recorded)
-    <out>/in-process/<scheme>/   the in-process oracle (cli.run_in_process) plus its signal log, signals.npz
+    <out>/graph/<scheme>/        the graph run (run_api.run: one process per node, recorded)
+    <out>/in-process/<scheme>/   the in-process oracle (run_api.run_in_process) plus its signal log, signals.npz
     <out>/figures/*.png          Figs. 3-7 and the observer, every scheme overlaid (plots.plot_overlay)
     <out>/comparison.md          the metrics table (the section ``--update-docs`` writes into results.md)
     <out>/comparison.json        every run's status and metrics, and the oracle check
@@ -36,72 +36,34 @@ import datetime
 import json
 import math
 import shutil
-import subprocess
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 
 from quad_bringup.graph_config import SCHEMES
-from quad_bringup.metrics import COMPLETED, TRACKING_LOST
+from quad_bringup.metrics import FLOWN, TRACKING_LOST
+from quad_bringup.results_doc import (
+    DOCS_DIR,
+    RESULTS_FILE,
+    CompareError,
+    commit_description,
+    markdown_table,
+    replace_section,
+    write_atomically,
+)
+from quad_bringup.run_api import run
+from quad_bringup.run_request import RunRequest
 
-FLOWN = (COMPLETED, TRACKING_LOST)  # the statuses of a run that reached its end
-
-REPO_DIR = Path(__file__).resolve().parents[3]  # src/quad_bringup/quad_bringup/compare.py -> the repository
-DOCS_DIR = REPO_DIR / "docs"
-RESULTS_FILE = "results.md"
 FIGURES_SUBDIR = "figures"
 GRAPH, IN_PROCESS = "graph", "in-process"
-BEGIN_MARKER = "<!-- quad compare: generated section, begin (scripts/quad compare --update-docs rewrites it) -->"
-END_MARKER = "<!-- quad compare: generated section, end -->"
-HELD_OUT_MARKERS = ("<!-- quad compare --distribution: generated section, begin (quad compare --distribution ... "
-                    "--update-docs rewrites it) -->", "<!-- quad compare --distribution: generated section, end -->")
 # The metric groups that must agree between a graph run and its oracle, and that the table shows.
 COMPARED_GROUPS = ("tracking", "control", "observer", "rotors")
 SCHEME_LABELS = {"proposed": "proposed (ADIFTSMC / RBFNNBC / FDO-NFTSMC)", "ab-abftsmc": "AB / ABFTSMC [40]",
                  "ismc-bsmc": "ISMC / BSMC [45]", "pid": "PID (PX4-style)"}
 
 
-class CompareError(ValueError):
-    """Bad input to ``quad compare``: nothing was run and nothing written."""
-
-
-# --- the generated section of results.md ---------------------------------------------------------------
-
-
-def replace_section(text: str, body: str, markers: tuple[str, str] = (BEGIN_MARKER, END_MARKER)) -> str:
-    """``text`` with the generated section replaced by ``body`` (markers kept), or appended after a blank
-    line when ``text`` has neither marker. A marker that is missing its partner, repeated, or out of
-    order raises CompareError: the file is then left for a person to fix, never guessed at. ``markers``:
-    the paper comparison's (default) or the held-out comparison's (:data:`HELD_OUT_MARKERS`)."""
-    begin_marker, end_marker = markers
-    begins, ends = text.count(begin_marker), text.count(end_marker)
-    section = f"{begin_marker}\n{body.strip()}\n{end_marker}"
-    if begins == ends == 0:
-        return text.rstrip("\n") + "\n\n" + section + "\n"
-    if begins != 1 or ends != 1:
-        raise CompareError(f"the generated section's markers must appear once each; found {begins} begin and "
-                           f"{ends} end marker(s)")
-    start, end = text.index(begin_marker), text.index(end_marker)
-    if end < start:
-        raise CompareError("the generated section's end marker comes before its begin marker")
-    return text[:start] + section + text[end + len(end_marker):]
-
-
-def write_atomically(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)  # a reader (or a crash) never sees half a file
-
-
 # --- the metrics table ---------------------------------------------------------------------------------
-
-
-def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    """A markdown table: first column left-aligned, the others right-aligned."""
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---:" if i else "---" for i in range(len(header))) + "|"]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return "\n".join(lines)
 
 
 def format_value(value) -> str:
@@ -161,21 +123,16 @@ def metric_differences(graph: Mapping, oracle: Mapping) -> list[str]:
 # --- running the schemes -------------------------------------------------------------------------------
 
 
-def _run_args(args, scheme: str, runs_dir: Path) -> argparse.Namespace:
-    """What ``quad run`` would parse for this scheme (the same overrides, so params.yaml says it all)."""
-    overrides = [f"plant.duration_s={args.duration!r}"] if args.duration is not None else []
-    return argparse.Namespace(scenario=args.scenario, scheme=scheme, set=overrides, run_id=scheme,
-                              runs_dir=str(runs_dir), quiet=True, realtime=False, compose=False, network=False,
-                              save_signals=True)
+def _run_request(args, scheme: str, runs_dir: Path, mode: str = GRAPH) -> RunRequest:
+    """What ``quad run`` would fly for this scheme (the same overrides, so params.yaml says it all)."""
+    return RunRequest(scenario=args.scenario, scheme=scheme, duration_s=args.duration, run_id=scheme,
+                      runs_dir=str(runs_dir), in_process=mode == IN_PROCESS, quiet=True)
 
 
 def _run_scheme(args, scheme: str, out: Path, mode: str) -> dict:
-    from quad_bringup.cli import run_in_process
-    from quad_bringup.graph_run import run_graph
-
     runs_dir = out / mode
     started = time.monotonic()
-    code = (run_graph if mode == GRAPH else run_in_process)(_run_args(args, scheme, runs_dir))
+    code = run(_run_request(args, scheme, runs_dir, mode)).exit_code
     run_dir = runs_dir / scheme
     try:
         metrics = json.loads((run_dir / "metrics.json").read_text())
@@ -195,15 +152,6 @@ def _plot_source(run: Mapping) -> Path:
     return run_dir if run["mode"] == GRAPH else run_dir / "signals.npz"
 
 
-def _commit() -> str:
-    try:
-        out = subprocess.run(["git", "-C", str(REPO_DIR), "describe", "--always", "--dirty"], capture_output=True,
-                             text=True, timeout=10)
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
 def _section(args, runs: list[dict], oracle_check: dict | None, figures: list[Path], figure_prefix: str) -> str:
     mode = IN_PROCESS if args.in_process else GRAPH
     command = "scripts/quad compare" + (" --in-process" if args.in_process else "") + \
@@ -214,7 +162,7 @@ def _section(args, runs: list[dict], oracle_check: dict | None, figures: list[Pa
         "### Generated comparison",
         "",
         f"Generated by `{command}` on {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC at commit "
-        f"`{_commit()}`. Scenario `{args.scenario}`"
+        f"`{commit_description()}`. Scenario `{args.scenario}`"
         + (f", {args.duration:g} s" if args.duration is not None else "") + "; "
         + ("every scheme flew the graph (one process per node, lockstep, recorded) and the in-process oracle. "
            "Figures and table come from the bags." if mode == GRAPH else
@@ -268,10 +216,8 @@ def cmd_compare(args) -> int:
             if not results_path.is_file():
                 raise CompareError(f"--update-docs: {results_path} does not exist")
             replace_section(results_path.read_text(), "")
-        from quad_bringup.graph_config import load_run_config
-
         for scheme in schemes:  # validates scenario, duration and scheme before anything starts
-            load_run_config(args.scenario, _run_args(args, scheme, out).set, scheme=scheme)
+            _run_request(args, scheme, out).load_config()
     except (CompareError, ParameterError) as err:
         print(f"quad: error: {err}", file=sys.stderr)
         return 2

@@ -49,11 +49,14 @@ import numpy as np
 import yaml
 
 from quad_bringup.graph_config import (
+    CONFIG_DIR,
     NODE_BY_NAME,
     ParameterLayer,
     RunConfig,
+    is_distribution,
     load_run_config,
     resolve_scenario,
+    scheme_overrides,
     with_layer,
 )
 from quad_common.params import ParameterError, dump_parameter_file, flatten, read_parameter_file
@@ -238,15 +241,6 @@ def _scaled(r: Range, u: float) -> float:
 # --- loading and validation ----------------------------------------------------------------------------
 
 
-def is_distribution(path: str | Path) -> bool:
-    """Whether a YAML file is a distribution (its top level is a ``distribution`` mapping)."""
-    try:
-        data = yaml.safe_load(Path(path).read_text())
-    except (OSError, UnicodeDecodeError, yaml.YAMLError):
-        return False  # the scenario reader reports what is wrong with it
-    return isinstance(data, Mapping) and "distribution" in data
-
-
 def load_distribution(path: str | Path) -> Distribution:
     """Read and validate a distribution file. Raises DistributionError naming the key."""
     path = Path(path)
@@ -296,6 +290,20 @@ def load_distribution(path: str | Path) -> Distribution:
             if not choice.ranges:
                 break
     return dist
+
+
+def load_member_config(scenario: str | None, member: int, overrides: list[str] = (), config_dir: Path = CONFIG_DIR,
+                       scheme: str | None = None, *, layers: tuple[ParameterLayer, ...] = ()) -> RunConfig:
+    """Member ``member`` of the scenario distribution ``scenario`` (its base scenario, then the member as a
+    layer, then ``layers``, the scheme's presets and overrides), validated as
+    graph_config.load_run_config validates a scenario."""
+    scenario_path = resolve_scenario(scenario)
+    if scenario_path is None or not is_distribution(scenario_path):
+        raise ParameterError("<scenario>", f"a member (--member {member}) needs a scenario distribution, "
+                             f"and {scenario!r} is not one")
+    dist = load_distribution(scenario_path)
+    return load_run_config(dist.scenario, [*scheme_overrides(scheme), *overrides], config_dir,
+                           layers=(dist.member_layer(member), *layers))
 
 
 def _relative_scenario(value, here: Path, key: str, fail) -> str:

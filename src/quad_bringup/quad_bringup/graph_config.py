@@ -178,26 +178,27 @@ class RunConfig:
         return dump_parameter_file(self.values)
 
 
+def is_distribution(path: str | Path) -> bool:
+    """Whether a YAML file is a scenario distribution (its top level is a ``distribution`` mapping)."""
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return False  # the scenario reader reports what is wrong with it
+    return isinstance(data, Mapping) and "distribution" in data
+
+
 def load_run_config(scenario: str | None = "paper", overrides: list[str] = (),
-                    config_dir: Path = CONFIG_DIR, scheme: str | None = None, *, member: int | None = None,
+                    config_dir: Path = CONFIG_DIR, scheme: str | None = None, *,
                     layers: tuple[ParameterLayer, ...] = ()) -> RunConfig:
     """Load and validate every node's parameters: config files, then the scenario, then ``layers``, then
-    the scheme's presets, then overrides. With ``member``, ``scenario`` is a scenario distribution
-    (quad_bringup.distribution): its base scenario, then member ``member`` as a layer."""
-    from quad_bringup import distribution  # it loads run configurations itself
-
+    the scheme's presets, then overrides. A scenario distribution is refused here: one of its members is
+    loaded by quad_bringup.distribution.load_member_config."""
     from_command_line = bool(overrides)
     overrides = [*scheme_overrides(scheme), *overrides]
     scenario_path = resolve_scenario(scenario)
-    is_distribution = scenario_path is not None and distribution.is_distribution(scenario_path)
-    if is_distribution != (member is not None):
+    if scenario_path is not None and is_distribution(scenario_path):
         raise ParameterError("<scenario>", f"file {scenario_path} is a scenario distribution: choose a member "
-                             "(quad run --member N; quad distribution member FILE N writes one as a scenario)"
-                             if is_distribution else f"a member (--member {member}) needs a scenario distribution, "
-                             f"and {scenario!r} is not one")
-    if is_distribution:
-        dist = distribution.load_distribution(scenario_path)
-        return load_run_config(dist.scenario, overrides, config_dir, layers=(dist.member_layer(member), *layers))
+                             "(quad run --member N; quad distribution member FILE N writes one as a scenario)")
     if scenario_path is not None:
         sections = read_parameter_file(scenario_path)  # validates the file's shape early
         unknown = set(sections) - set(NODE_BY_NAME) - {"/**"}
@@ -235,15 +236,6 @@ def load_run_config(scenario: str | None = "paper", overrides: list[str] = (),
 def parameter_file_layer(path: str | Path) -> ParameterLayer:
     """A ROS parameter file (``quad run --params``) as a layer; its nodes are checked when it is applied."""
     return ParameterLayer(str(path), read_parameter_file(path))
-
-
-def run_config_from_args(args, extra_overrides=()) -> RunConfig:
-    """The configuration ``quad run`` flies: scenario (or distribution member), ``--params`` files in
-    order, the scheme's preset, ``--set`` overrides, then ``extra_overrides`` (what launch options such as
-    ``--layout`` stand for)."""
-    layers = tuple(parameter_file_layer(p) for p in getattr(args, "params", []))
-    return load_run_config(args.scenario, [*args.set, *extra_overrides], scheme=args.scheme,
-                           member=getattr(args, "member", None), layers=layers)
 
 
 def with_layer(config: RunConfig, layer: ParameterLayer) -> RunConfig:

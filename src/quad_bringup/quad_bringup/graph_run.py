@@ -51,7 +51,7 @@ from quad_bringup.dds import (
     shm_free_bytes,
 )
 from quad_bringup.errors import LaunchError
-from quad_bringup.graph_config import NODES, active_controllers, run_config_from_args
+from quad_bringup.graph_config import NODES, active_controllers
 from quad_bringup.hosts import check_hosts, explain_startup, netns_prefix
 from quad_bringup.launcher import ProcessGroup
 from quad_bringup.layouts import CONTAINER, RECORDER, Layout, load_layout
@@ -59,6 +59,7 @@ from quad_bringup.live import LiveRun
 from quad_bringup.metrics import TrackingBounds, compute_metrics, metrics_table, tracked_status, tracking_verdict
 from quad_bringup.recorder_node import read_summary, wait_until_ready
 from quad_bringup.run_files import make_run_dir, read_json, release_reserve, write_json
+from quad_bringup.run_request import RunOutcome, RunRequest
 from quad_bringup.run_status import EXIT_BAD_INPUT, EXIT_NOT_STARTED, judge
 from quad_common.params import dump_parameter_file
 from quad_common.shared_params import model_from_params, timing_from_params
@@ -118,13 +119,13 @@ def write_node_parameters(config, run_dir: Path, mode: str) -> Path:
     return path
 
 
-def run_graph(args) -> int:
+def run_graph(request: RunRequest) -> RunOutcome:
     """``quad run`` (graph mode): the exit code of run_status.judge, 2 (raised as LaunchError or
     ParameterError: nothing started) or 5 (the recorder did not start)."""
-    config = run_config_from_args(args, extra_overrides=launch_overrides(args))
+    config = request.load_config(extra_overrides=launch_overrides(request))
     layout = load_layout(config.node("plant")["graph.layout"])
-    live = LiveRun.from_args(args, layout.composed)  # --live: the port is checked before anything starts
-    network = getattr(args, "network", False)
+    live = LiveRun.from_args(request, layout.composed)  # --live: the port is checked before anything starts
+    network = request.network
     if layout.hosts is not None:  # namespaces, addresses, ip and root: checked before anything starts
         if live or network:
             raise LaunchError(f"a layout with hosts ({layout.name}) makes its own DDS profiles; --live and --network "
@@ -136,20 +137,19 @@ def run_graph(args) -> int:
     with _StopSignals():
         try:
             # The lease first: without a domain nothing is created (a failed start leaves no run directory).
-            with allocate_domain_id(purpose=f"{RUN_PURPOSE} in {Path(args.runs_dir).absolute()}") as lease:
-                run_dir = make_run_dir(Path(args.runs_dir), args.run_id, args.scenario)
+            with allocate_domain_id(purpose=f"{RUN_PURPOSE} in {Path(request.runs_dir).absolute()}") as lease:
+                run_dir = make_run_dir(Path(request.runs_dir), request.run_id, request.scenario)
                 try:
                     files = _write_start_files(config, run_dir, int(lease), network,
-                                               "realtime" if getattr(args, "realtime", False) else "lockstep",
-                                               layout)
+                                               "realtime" if request.realtime else "lockstep", layout)
                 except OSError as err:
                     shutil.rmtree(run_dir, ignore_errors=True)
                     raise LaunchError(f"cannot write the run's files into {run_dir}: {err.strerror}") from None
                 files["priority"] = priority
-                return _fly(args, config, layout, run_dir, int(lease), network, files, live)
+                return RunOutcome(run_dir, _fly(request, config, layout, run_dir, int(lease), network, files, live))
         except Interrupted as sig:  # before anything started
             print(f"quad: interrupted ({sig}) before the graph started", file=sys.stderr)
-            return 130
+            return RunOutcome(None, 130)
 
 
 def check_priority(priority: int) -> None:
@@ -163,18 +163,18 @@ def check_priority(priority: int) -> None:
                           "root or CAP_SYS_NICE")
 
 
-def launch_overrides(args) -> list[str]:
+def launch_overrides(request: RunRequest) -> list[str]:
     """``--layout NAME|FILE``, ``--compose`` (layout ``composed``) and ``--priority N`` as the ``/**.graph.*``
     overrides they are; ``--compose`` and another layout at once are refused."""
-    chosen = getattr(args, "layout", None)
-    if getattr(args, "compose", False):
+    chosen = request.layout
+    if request.compose:
         if chosen not in (None, "composed"):
             from quad_common.params import ParameterError
 
             raise ParameterError("--compose", f"is layout 'composed'; --layout {chosen} asks for another",
                                  source="the command line")
         chosen = "composed"
-    priority = getattr(args, "priority", None)
+    priority = request.priority
     return ([] if chosen is None else [f"/**.graph.layout={chosen}"]) + (
         [] if priority is None else [f"/**.graph.priority={priority}"])
 
@@ -217,7 +217,7 @@ def _write_start_files(config, run_dir: Path, domain_id: int, network: bool, mod
             "mode": mode}
 
 
-def _fly(args, config, layout: Layout, run_dir: Path, domain_id: int, network: bool, files: dict,
+def _fly(request: RunRequest, config, layout: Layout, run_dir: Path, domain_id: int, network: bool, files: dict,
          live: LiveRun | None) -> int:
     plant_values = config.node("plant")
     timing = timing_from_params(plant_values)
@@ -270,7 +270,7 @@ def _fly(args, config, layout: Layout, run_dir: Path, domain_id: int, network: b
             run_info["processes"] = {name: group.pid(name) for name in group.names}  # for tools (quad faults)
             run_info["layout"] = layout.describe()
             write_json(run_dir / "run.json", run_info)
-            status, detail, tick_start = _supervise(group, run_dir, layout, args.quiet, deaths,
+            status, detail, tick_start = _supervise(group, run_dir, layout, request.quiet, deaths,
                                                     _failsafe_budget_s(plant_values),
                                                     on_started=live.release if live else None)
         except (KeyboardInterrupt, Interrupted) as sig:
@@ -296,8 +296,8 @@ def _fly(args, config, layout: Layout, run_dir: Path, domain_id: int, network: b
     status, detail = _final_status(status, detail, run_dir, exit_codes, layout, plant_values)
     wall_total = time.monotonic() - wall_start
     try:
-        code = _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args, layout,
-                       deaths)
+        code = _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, request,
+                       layout, deaths)
     finally:
         try:
             write_json(run_dir / "run.json", {**run_info, "finished": True})
@@ -564,7 +564,7 @@ def _collected(summaries: dict, recorder: dict | None, key: str) -> list:
     return out
 
 
-def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, args,
+def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, request: RunRequest,
             layout: Layout, deaths=()) -> int:
     nodes_dir = run_dir / "nodes"
     summaries = {p.stem: read_json(p) for p in sorted(nodes_dir.glob("*.json"))}
@@ -574,8 +574,8 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
     except (OSError, ValueError):
         pass
     bag_dir = run_dir / "bag"
-    result = {"mode": "graph", "composed": layout.composed, "layout": layout.describe(), "scenario": args.scenario,
-              "scheme": args.scheme, "controllers": active_controllers(config), "exit_status": status,
+    result = {"mode": "graph", "composed": layout.composed, "layout": layout.describe(), "scenario": request.scenario,
+              "scheme": request.scheme, "controllers": active_controllers(config), "exit_status": status,
               "detail": detail, "wall_time_s": wall_total, "exit_codes": exit_codes}
     try:
         counts = topic_counts(bag_dir)
@@ -657,7 +657,7 @@ def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tic
         write_json(run_dir / "metrics.json", result)
     except OSError as err:
         print(f"quad: error: cannot write {run_dir / 'metrics.json'}: {err.strerror}", file=sys.stderr)
-    if not args.quiet:
+    if not request.quiet:
         print(file=sys.stderr)
     if metrics is not None:
         print(metrics_table(metrics))

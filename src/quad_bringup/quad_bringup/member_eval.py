@@ -28,9 +28,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from quad_bringup.compare import FLOWN
 from quad_bringup.graph_config import RunConfig, with_layer
-from quad_bringup.metrics import COMPLETED, TRACKED_AXES
+from quad_bringup.metrics import COMPLETED, FLOWN, TRACKED_AXES
 
 AXES = tuple(TRACKED_AXES)
 INPUTS = ("u1", "u2", "u3", "u4")

@@ -84,7 +84,7 @@ def summarise(results: dict, schemes, members) -> dict:
 
 
 def summary_table(summary: dict) -> str:
-    from quad_bringup.compare import markdown_table
+    from quad_bringup.results_doc import markdown_table
 
     header = ["scheme", "completed", "failures"] + [f"{a} p{p}" for a in AXES for p in PERCENTILES]
     rows = []
@@ -126,8 +126,8 @@ def map_for_command(command: str, scheduler, workers, evaluate, context, items, 
 
 
 def cmd_study(args) -> int:
-    from quad_bringup.compare import write_atomically
     from quad_bringup.distribution import load_distribution
+    from quad_bringup.results_doc import write_atomically
 
     try:
         if args.members < 1 or args.first < 0:

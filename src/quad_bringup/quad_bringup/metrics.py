@@ -49,6 +49,7 @@ DEFAULT_TOLERANCE = {"x": 0.02, "y": 0.02, "z": 0.02, "phi": 0.02, "theta": 0.02
 
 COMPLETED = "completed"
 TRACKING_LOST = "tracking_lost"
+FLOWN = (COMPLETED, TRACKING_LOST)  # the statuses of a run that reached its end
 # A rotor whose speed is within this fraction of w_max of a limit (0 or w_max) runs at that limit.
 ROTOR_LIMIT_TOLERANCE = 1e-6
 

@@ -194,8 +194,7 @@ def round4(value: float) -> float:
 
 def member_cost(outcome: dict) -> float:
     """J of one member's outcome (quad_bringup.member_eval); see the module docstring."""
-    from quad_bringup.compare import FLOWN
-    from quad_bringup.metrics import TRACKING_LOST
+    from quad_bringup.metrics import FLOWN, TRACKING_LOST
 
     if outcome["status"] not in FLOWN:
         return COST_FAILED
@@ -210,8 +209,7 @@ def member_cost(outcome: dict) -> float:
 
 def trial_summary(outcomes: list[dict]) -> dict:
     """The trial's cost (mean J) and what it is made of, for the report."""
-    from quad_bringup.compare import FLOWN
-    from quad_bringup.metrics import COMPLETED
+    from quad_bringup.metrics import COMPLETED, FLOWN
 
     costs = [member_cost(o) for o in outcomes]
     flown = [o for o in outcomes if o["status"] in FLOWN]
@@ -447,7 +445,7 @@ def plot_convergence(trials: list[dict], settings: Settings, path: Path) -> None
 def report(settings: Settings, config: RunConfig, start: dict, trials: list[dict], engine_name: str,
            wall_s: float) -> tuple[dict, str]:
     """(report.json content, report.md text)."""
-    from quad_bringup.compare import markdown_table
+    from quad_bringup.results_doc import markdown_table
 
     best = min(trials, key=lambda t: (t["cost"], t["number"]))
     data = {"scheme": settings.scheme, "distribution": settings.distribution,
@@ -491,8 +489,8 @@ def report(settings: Settings, config: RunConfig, start: dict, trials: list[dict
 
 def write_outputs(settings: Settings, dist, out: Path, study, engine_name: str, wall_s: float,
                   config: RunConfig) -> dict:
-    from quad_bringup.compare import write_atomically
     from quad_bringup.member_study import _finite_or_none
+    from quad_bringup.results_doc import write_atomically
 
     start = {d.name: d.start(config) for d in settings.space}
     trials = completed_trials(study)

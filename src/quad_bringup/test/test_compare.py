@@ -10,15 +10,8 @@ import json
 import pytest
 
 from quad_bringup import cli
-from quad_bringup.compare import (
-    BEGIN_MARKER,
-    END_MARKER,
-    CompareError,
-    comparison_table,
-    format_value,
-    metric_differences,
-    replace_section,
-)
+from quad_bringup.compare import comparison_table, format_value, metric_differences
+from quad_bringup.results_doc import BEGIN_MARKER, END_MARKER, CompareError, replace_section
 
 DOC = "# Results\n\nintro\n\n" + BEGIN_MARKER + "\nold generated text\n" + END_MARKER + "\n\nhand-written analysis\n"
 
@@ -179,15 +172,15 @@ def _diverging_scenario(tmp_path):
 def test_a_graph_run_that_differs_from_its_oracle_fails_the_comparison(tmp_path, capsys, monkeypatch):
     """The graph-against-oracle assertion of cmd_compare, without DDS: the 'graph' run is an oracle run
     whose metrics.json then has one value changed in its last bit."""
-    from quad_bringup import graph_run
+    from quad_bringup import graph_run, run_api
 
-    def off_by_one_bit(args):
-        code = cli.run_in_process(args)
-        path = tmp_path / "out" / "graph" / args.scheme / "metrics.json"
+    def off_by_one_bit(request):
+        outcome = run_api.run_in_process(request)
+        path = tmp_path / "out" / "graph" / request.scheme / "metrics.json"
         metrics = json.loads(path.read_text())
         metrics["control"]["u3"]["rms"] *= 1.0 + 2.0**-52
         path.write_text(json.dumps(metrics))
-        return code
+        return outcome
 
     monkeypatch.setattr(graph_run, "run_graph", off_by_one_bit)
     docs = tmp_path / "docs"

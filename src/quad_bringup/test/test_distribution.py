@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from quad_bringup import cli
-from quad_bringup.distribution import TABLE, DistributionError, load_distribution, uniforms
+from quad_bringup.distribution import TABLE, DistributionError, load_distribution, load_member_config, uniforms
 from quad_bringup.graph_config import load_run_config
 from quad_common.params import ParameterError
 
@@ -142,7 +142,7 @@ def test_trajectories_are_drawn_by_weight_with_their_ranges(dist):
 
 def test_every_route_to_a_member_gives_the_same_configuration(dist, dist_file, tmp_path):
     for m in (0, 1, 2):
-        via_member = load_run_config(str(dist_file), scheme="pid", member=m)
+        via_member = load_member_config(str(dist_file), m, scheme="pid")
         scenario = tmp_path / f"member{m}.yaml"
         scenario.write_text(dist.member_scenario(m))
         via_file = load_run_config(str(scenario), scheme="pid")

@@ -3,13 +3,12 @@ refused before anything starts, naming the node."""
 
 from __future__ import annotations
 
-import argparse
-
 import pytest
 
 from quad_bringup.graph_config import load_run_config
 from quad_bringup.graph_run import launch_overrides, process_argv
 from quad_bringup.layouts import PRESETS, load_layout
+from quad_bringup.run_request import RunRequest
 from quad_common.params import ParameterError
 from quad_common.shared_params import GRAPH_NODE_NAMES
 
@@ -71,12 +70,12 @@ def test_the_layout_is_a_validated_parameter_of_the_run(tmp_path):
 
 
 def test_compose_is_layout_composed_and_conflicts_with_another():
-    assert launch_overrides(argparse.Namespace(compose=True, layout=None)) == ["/**.graph.layout=composed"]
-    assert launch_overrides(argparse.Namespace(compose=False, layout="loops")) == ["/**.graph.layout=loops"]
-    assert launch_overrides(argparse.Namespace(compose=False, layout=None)) == []
+    assert launch_overrides(RunRequest(compose=True)) == ["/**.graph.layout=composed"]
+    assert launch_overrides(RunRequest(layout="loops")) == ["/**.graph.layout=loops"]
+    assert launch_overrides(RunRequest()) == []
     with pytest.raises(ParameterError, match="--compose"):
-        launch_overrides(argparse.Namespace(compose=True, layout="loops"))
-    assert launch_overrides(argparse.Namespace(compose=False, layout=None, priority=20)) == ["/**.graph.priority=20"]
+        launch_overrides(RunRequest(compose=True, layout="loops"))
+    assert launch_overrides(RunRequest(priority=20)) == ["/**.graph.priority=20"]
 
 
 def test_a_group_of_one_runs_the_node_itself_and_a_group_of_several_a_container(tmp_path):
