@@ -8,8 +8,8 @@ corrupt MCAP file. When the bag sits in a run directory (``params.yaml`` or ``me
 it), the run's parameters and metrics are used too.
 
 **Info** (:func:`bag_info`, :func:`format_info`) follows ``ros2 bag info``: the numbers come from
-``metadata.yaml`` as rosbag2 reads them (a bare MCAP file: from its summary section, read by this
-module's own MCAP parser), and they are cross-checked against the MCAP summary; a disagreement is
+``metadata.yaml`` as rosbag2 reads them (a bare MCAP file: from its summary section, read by the mcap
+library, quad_bringup.mcap_files), and they are cross-checked against the MCAP summary; a disagreement is
 listed under ``warnings``. Duration is last minus first log time (rosbag2's convention; rosbags'
 ``end_time`` is one nanosecond past the last message). Times are simulation time: log time is each
 message's header stamp.
@@ -40,9 +40,10 @@ length is the shipped default of ``config/common.yaml`` (both stated in the expo
 bag lacking a topic of the signal log still exports its raw topics, with a warning.
 
 **Recover** (:func:`recover`): a recorder killed with SIGKILL leaves an MCAP file with its completed
-chunks but no summary section, footer or ``metadata.yaml``. The file is read record by record (this
-module's lenient parser): every complete chunk is taken, a chunk cut short is salvaged message by
-message when it is uncompressed (the rosbags writer compresses nothing), and what follows the last
+chunks but no summary section, footer or ``metadata.yaml``. The file is read record by record
+(quad_bringup.mcap_files.scan_mcap: the mcap library for every complete record): every complete chunk
+is taken, a chunk cut short is salvaged message by message when it is uncompressed (the rosbags writer
+compresses nothing), and what follows the last
 complete record is the lost tail. The messages are written, unchanged and in file order, into a new
 bag (rosbag2 layout, fresh ``metadata.yaml``) at ``<bag>_recovered`` or the given output. Messages the
 recorder still held in memory never reached the file; when the run's node summaries
@@ -57,410 +58,19 @@ import math
 import os
 import shutil
 import struct
-import zlib
-from collections.abc import Callable, Iterator, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
+from mcap.records import Channel, Schema
 
+from quad_bringup.mcap_files import MCAP_MAGIC, BagError, McapSummary, check_complete, read_summary, scan_mcap
 from quad_bringup.run_files import SIGNALS_FILE, in_process_run, read_json
 from quad_common.params import yaml_error_text
 from quad_common.topics import BY_NAME
-
-
-class BagError(ValueError):
-    """A path that is not a usable bag, or a bag that cannot be read; the message says why."""
-
-
-# -- MCAP records (https://mcap.dev/spec) -------------------------------------------------------------
-
-MCAP_MAGIC = b"\x89MCAP0\r\n"
-OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
-OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX = 0x07, 0x08, 0x0B, 0x0C, 0x0D
-OP_DATA_END = 0x0F
-_RECORD_HEADER = struct.Struct("<BQ")  # opcode, content length
-_FOOTER_BYTES = 1 + 8 + 20 + len(MCAP_MAGIC)  # footer record (3 fields) + closing magic
-_CHUNK_FIXED = struct.Struct("<QQQI")  # message start, message end, uncompressed size, uncompressed crc
-_MESSAGE_FIXED = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
-
-
-class _Corrupt(Exception):
-    """A record whose content does not parse (caught and reported by the callers)."""
-
-
-class _Cursor:
-    """Little-endian reads over a record's content; any overrun raises _Corrupt."""
-
-    def __init__(self, data: bytes | memoryview):
-        self.data, self.pos = memoryview(data), 0
-
-    def _take(self, n: int) -> memoryview:
-        if n < 0 or self.pos + n > len(self.data):
-            raise _Corrupt(f"field of {n} bytes overruns the record")
-        out = self.data[self.pos:self.pos + n]
-        self.pos += n
-        return out
-
-    def u16(self) -> int:
-        return struct.unpack("<H", self._take(2))[0]
-
-    def u32(self) -> int:
-        return struct.unpack("<I", self._take(4))[0]
-
-    def u64(self) -> int:
-        return struct.unpack("<Q", self._take(8))[0]
-
-    def string(self) -> str:
-        try:
-            return bytes(self._take(self.u32())).decode("utf-8")
-        except UnicodeDecodeError as err:
-            raise _Corrupt(f"string is not UTF-8: {err}") from None
-
-    def bytes32(self) -> bytes:
-        return bytes(self._take(self.u32()))
-
-    def string_map(self) -> dict[str, str]:
-        end = self.u32() + self.pos
-        out = {}
-        while self.pos < end:
-            key = self.string()
-            out[key] = self.string()
-        if self.pos != end:
-            raise _Corrupt("map overruns its length")
-        return out
-
-    def rest(self) -> bytes:
-        return bytes(self._take(len(self.data) - self.pos))
-
-
-@dataclass(frozen=True)
-class McapSchema:
-    id: int
-    name: str
-    encoding: str
-    data: bytes
-
-
-@dataclass(frozen=True)
-class McapChannel:
-    id: int
-    schema_id: int
-    topic: str
-    message_encoding: str
-    metadata: dict[str, str]
-
-
-def _parse_schema(content) -> McapSchema:
-    c = _Cursor(content)
-    return McapSchema(c.u16(), c.string(), c.string(), c.bytes32())
-
-
-def _parse_channel(content) -> McapChannel:
-    c = _Cursor(content)
-    return McapChannel(c.u16(), c.u16(), c.string(), c.string(), c.string_map())
-
-
-def _split_records(data: memoryview) -> tuple[list[tuple[int, memoryview]], int]:
-    """The complete records at the start of ``data`` and the offset where they end."""
-    records, pos, n = [], 0, len(data)
-    while pos + _RECORD_HEADER.size <= n:
-        op, length = _RECORD_HEADER.unpack_from(data, pos)
-        end = pos + _RECORD_HEADER.size + length
-        if end > n:
-            break
-        records.append((op, data[pos + _RECORD_HEADER.size:end]))
-        pos = end
-    return records, pos
-
-
-def _decompress(compression: str, data: bytes, size: int) -> bytes:
-    if compression == "":
-        return data
-    if compression == "zstd":
-        try:
-            import zstandard
-        except ImportError:
-            raise _Corrupt("chunk is zstd-compressed and the zstandard module is not installed") from None
-        try:
-            return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-        except zstandard.ZstdError as err:
-            raise _Corrupt(f"zstd chunk does not decompress: {err}") from None
-    if compression == "lz4":
-        try:
-            import lz4.frame
-        except ImportError:
-            raise _Corrupt("chunk is lz4-compressed and the lz4 module is not installed") from None
-        try:
-            return lz4.frame.decompress(data)
-        except RuntimeError as err:
-            raise _Corrupt(f"lz4 chunk does not decompress: {err}") from None
-    raise _Corrupt(f"unknown chunk compression {compression!r}")
-
-
-@dataclass
-class ScanResult:
-    """What a lenient pass over an MCAP file found."""
-
-    size: int = 0
-    #: Offset just past the last complete record of the data section (the recoverable part).
-    valid_end: int = 0
-    #: The file holds a Data End record or a footer: the writer finished the data section.
-    data_complete: bool = False
-    complete_chunks: int = 0
-    corrupt_chunks: list[str] = field(default_factory=list)
-    #: A chunk cut short at the end of the file: its offset and the bytes it announced and had.
-    partial_chunk: dict | None = None
-    #: Messages taken from inside ``partial_chunk``, and the bytes of the file they (and the chunk's
-    #: header) account for.
-    salvaged_messages: int = 0
-    salvaged_bytes: int = 0
-    #: Messages whose channel record was never seen (it was in a lost chunk).
-    orphan_messages: int = 0
-    profile: str | None = None
-    library: str | None = None
-
-
-class _Handlers:
-    def __init__(self, on_schema, on_channel, on_message):
-        self.on_schema, self.on_channel, self.on_message = on_schema, on_channel, on_message
-        self.channels: set[int] = set()
-        self.orphans = 0
-
-    def inner(self, records: list[tuple[int, memoryview]]) -> int:
-        """Parse every record first (a corrupt one rejects its chunk whole), then hand them over;
-        returns the number of messages handed over."""
-        parsed = []
-        for op, content in records:
-            if op == OP_SCHEMA:
-                parsed.append((op, _parse_schema(content)))
-            elif op == OP_CHANNEL:
-                parsed.append((op, _parse_channel(content)))
-            elif op == OP_MESSAGE:
-                if len(content) < _MESSAGE_FIXED.size:
-                    raise _Corrupt("message record too short")
-                cid, _seq, log_time, publish_time = _MESSAGE_FIXED.unpack_from(content, 0)
-                parsed.append((op, (cid, log_time, publish_time, bytes(content[_MESSAGE_FIXED.size:]))))
-        messages = 0
-        for op, value in parsed:
-            if op == OP_SCHEMA:
-                self.on_schema(value)
-            elif op == OP_CHANNEL:
-                self.channels.add(value.id)
-                self.on_channel(value)
-            elif value[0] in self.channels:
-                self.on_message(*value)
-                messages += 1
-            else:
-                self.orphans += 1
-        return messages
-
-
-def scan_mcap(path: Path, on_schema: Callable[[McapSchema], None] = lambda s: None,
-              on_channel: Callable[[McapChannel], None] = lambda c: None,
-              on_message: Callable[[int, int, int, bytes], None] = lambda cid, log, pub, data: None) -> ScanResult:
-    """Read an MCAP file's data section record by record, tolerating a truncated or damaged tail.
-
-    Calls ``on_schema``, ``on_channel`` and ``on_message(channel_id, log_time, publish_time, data)`` in
-    file order for every record of every complete chunk (and top-level records), and for the complete
-    records inside a final, cut-short uncompressed chunk. A complete chunk that does not parse,
-    decompress or match its CRC is skipped and listed in ``corrupt_chunks``. Reading stops at the Data
-    End record, the footer, or the first incomplete record.
-
-    Raises:
-        BagError: the file cannot be opened or does not start with the MCAP magic.
-    """
-    result = ScanResult()
-    handlers = _Handlers(on_schema, on_channel, on_message)
-    try:
-        f = path.open("rb")
-    except OSError as err:
-        raise BagError(f"cannot open {path}: {err.strerror}") from None
-    with f:
-        result.size = f.seek(0, 2)
-        f.seek(0)
-        if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-            raise BagError(f"{path} is not an MCAP file (it does not start with the MCAP magic bytes)")
-        pos = result.valid_end = len(MCAP_MAGIC)
-        while True:
-            head = f.read(_RECORD_HEADER.size)
-            if len(head) < _RECORD_HEADER.size:
-                break
-            op, length = _RECORD_HEADER.unpack(head)
-            if op in (OP_DATA_END, OP_FOOTER):
-                result.data_complete = True
-                if length <= result.size - pos - _RECORD_HEADER.size:
-                    result.valid_end = pos + _RECORD_HEADER.size + length
-                break
-            if op == 0 or length > result.size - pos - _RECORD_HEADER.size:
-                # Cut short (or a garbage length): the tail. Salvage an uncompressed chunk's records.
-                if op == OP_CHUNK:
-                    _salvage_partial_chunk(f, length, pos, result, handlers)
-                break
-            content = f.read(length)
-            end = pos + _RECORD_HEADER.size + length
-            if op == OP_HEADER:
-                try:
-                    c = _Cursor(content)
-                    result.profile, result.library = c.string(), c.string()
-                except _Corrupt:
-                    pass
-            elif op == OP_CHUNK:
-                try:
-                    c = _Cursor(content)
-                    _start, _end, size, crc = (c.u64(), c.u64(), c.u64(), c.u32())
-                    compression = c.string()
-                    data = _decompress(compression, bytes(c._take(c.u64())), size)
-                    if len(data) != size:
-                        raise _Corrupt(f"chunk holds {len(data)} bytes, announced {size}")
-                    if crc and zlib.crc32(data) != crc:
-                        raise _Corrupt("chunk CRC mismatch")
-                    records, used = _split_records(memoryview(data))
-                    if used != len(data):
-                        raise _Corrupt("chunk ends inside a record")
-                    handlers.inner(records)
-                    result.complete_chunks += 1
-                except (_Corrupt, struct.error) as err:
-                    result.corrupt_chunks.append(f"chunk at byte {pos}: {err}")
-            elif op in (OP_SCHEMA, OP_CHANNEL, OP_MESSAGE):
-                try:
-                    handlers.inner([(op, memoryview(content))])
-                except _Corrupt as err:
-                    result.corrupt_chunks.append(f"record 0x{op:02x} at byte {pos}: {err}")
-            pos = result.valid_end = end
-    result.orphan_messages = handlers.orphans
-    return result
-
-
-def _salvage_partial_chunk(f, length: int, pos: int, result: ScanResult, handlers: _Handlers) -> None:
-    available = f.read()
-    result.partial_chunk = {"offset": pos, "announced_bytes": _RECORD_HEADER.size + length,
-                            "present_bytes": _RECORD_HEADER.size + len(available), "compression": None}
-    try:
-        c = _Cursor(available)
-        c.u64(), c.u64(), c.u64(), c.u32()
-        compression = c.string()
-        result.partial_chunk["compression"] = compression
-        announced = c.u64()
-        if compression != "":
-            return  # a compressed stream cut short: nothing is salvaged
-        start = c.pos
-        records = memoryview(available)[start:start + announced]
-    except _Corrupt:
-        return
-    complete, used = _split_records(records)
-    try:
-        result.salvaged_messages = handlers.inner(complete)
-    except _Corrupt:
-        return  # a record that does not parse: the cut part is damaged, take nothing from it
-    if result.salvaged_messages:
-        result.salvaged_bytes = _RECORD_HEADER.size + start + used
-
-
-@dataclass
-class McapSummary:
-    """The summary section of a complete MCAP file."""
-
-    schemas: dict[int, McapSchema]
-    channels: dict[int, McapChannel]
-    message_count: int | None  # None: no Statistics record
-    start_ns: int | None
-    end_ns: int | None
-    channel_message_counts: dict[int, int]
-    rosbag2_metadata: dict | None  # the embedded "rosbag2" metadata record, parsed
-    profile: str | None
-    library: str | None
-
-
-def check_complete(path: Path) -> None:
-    """Raise BagError unless ``path`` starts with the MCAP magic and ends with a footer and the magic."""
-    try:
-        size = path.stat().st_size
-        with path.open("rb") as f:
-            head = f.read(len(MCAP_MAGIC))
-            f.seek(max(0, size - _FOOTER_BYTES))
-            tail = f.read(_FOOTER_BYTES)
-    except OSError as err:
-        raise BagError(f"cannot read {path}: {err.strerror}") from None
-    if head != MCAP_MAGIC:
-        raise BagError(f"{path} is not an MCAP file (it does not start with the MCAP magic bytes)")
-    ok = (len(tail) == _FOOTER_BYTES and tail.endswith(MCAP_MAGIC) and tail[0] == OP_FOOTER
-          and _RECORD_HEADER.unpack_from(tail, 0)[1] == 20)
-    if not ok:
-        raise BagError(f"{path} is truncated or corrupt: it does not end with an MCAP footer ({size} bytes), so "
-                       f"its writer did not finish (killed?); `quad bag recover {path}` writes a complete bag "
-                       f"from its complete chunks")
-
-
-def read_summary(path: Path) -> McapSummary:
-    """Parse the summary section of a complete MCAP file (own parser: independent of the mcap library)."""
-    check_complete(path)
-    with path.open("rb") as f:
-        size = f.seek(0, 2)
-        f.seek(size - _FOOTER_BYTES + _RECORD_HEADER.size)
-        summary_start, _summary_offset_start, _crc = struct.unpack("<QQI", f.read(20))
-        header = None
-        f.seek(len(MCAP_MAGIC))
-        head = f.read(_RECORD_HEADER.size)
-        if len(head) == _RECORD_HEADER.size:
-            op, length = _RECORD_HEADER.unpack(head)
-            if op == OP_HEADER and length < 1 << 20:
-                try:
-                    c = _Cursor(f.read(length))
-                    header = (c.string(), c.string())
-                except _Corrupt:
-                    header = None
-        summary = McapSummary({}, {}, None, None, None, {}, None, *(header or (None, None)))
-        if summary_start == 0:
-            return summary  # no summary section: the caller falls back to a scan
-        if not len(MCAP_MAGIC) <= summary_start <= size - _FOOTER_BYTES:
-            raise BagError(f"{path} is corrupt: its footer points outside the file (summary at {summary_start})")
-        f.seek(summary_start)
-        records, used = _split_records(memoryview(f.read(size - _FOOTER_BYTES - summary_start)))
-        if used != size - _FOOTER_BYTES - summary_start:
-            raise BagError(f"{path} is corrupt: its summary section ends inside a record")
-        metadata_offsets = []
-        try:
-            for op, content in records:
-                if op == OP_SCHEMA:
-                    s = _parse_schema(content)
-                    summary.schemas[s.id] = s
-                elif op == OP_CHANNEL:
-                    ch = _parse_channel(content)
-                    summary.channels[ch.id] = ch
-                elif op == OP_STATISTICS:
-                    c = _Cursor(content)
-                    summary.message_count = c.u64()
-                    c.u16(), c.u32(), c.u32(), c.u32(), c.u32()
-                    summary.start_ns, summary.end_ns = c.u64(), c.u64()
-                    end = c.u32() + c.pos
-                    while c.pos < end:
-                        cid = c.u16()
-                        summary.channel_message_counts[cid] = c.u64()
-                elif op == OP_METADATA_INDEX:
-                    c = _Cursor(content)
-                    offset, length = c.u64(), c.u64()
-                    if c.string() == "rosbag2":
-                        metadata_offsets.append((offset, length))
-        except _Corrupt as err:
-            raise BagError(f"{path} is corrupt: summary section: {err}") from None
-        for offset, length in metadata_offsets[-1:]:
-            f.seek(offset)
-            records, _ = _split_records(memoryview(f.read(length)))
-            for op, content in records:
-                if op != OP_METADATA:
-                    continue
-                try:
-                    c = _Cursor(content)
-                    c.string()
-                    text = c.string_map().get("serialized_metadata")
-                    summary.rosbag2_metadata = yaml.safe_load(text) if text else None
-                except (_Corrupt, yaml.YAMLError):
-                    summary.rosbag2_metadata = None
-    return summary
-
 
 # -- Finding the bag ---------------------------------------------------------------------------------
 
@@ -750,7 +360,7 @@ def _summary_counts(path: Path, s: McapSummary) -> dict:
             start = end = None
     else:
         per_channel, times = {}, []
-        channels: dict[int, McapChannel] = {}
+        channels: dict[int, Channel] = {}
 
         def on_message(cid, log_time, _pub, _data):
             per_channel[cid] = per_channel.get(cid, 0) + 1
@@ -1252,7 +862,7 @@ def _recover_input(path: Path) -> tuple[Path, Path | None]:
     return path, parent if is_bag_dir else None
 
 
-def _connection_for(writer, channel: McapChannel, schema: McapSchema | None, jazzy):
+def _connection_for(writer, channel: Channel, schema: Schema | None, jazzy):
     """Add the channel to the new bag with its stored definition (or the Jazzy one), hash and QoS."""
     from rosbags.rosbag2.metadata import parse_qos
     from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
@@ -1316,7 +926,7 @@ def recover(bag_or_mcap: str | Path, output: str | Path | None = None) -> dict:
     if target.resolve() == (bag_dir.resolve() if bag_dir else None):
         raise BagError("the output must differ from the input bag")
     jazzy = _typestore()
-    schemas: dict[int, McapSchema] = {}
+    schemas: dict[int, Schema] = {}
     channel_conn: dict[int, Any] = {}
     by_key: dict[tuple, Any] = {}
     counts: dict[str, int] = {}
@@ -1324,7 +934,7 @@ def recover(bag_or_mcap: str | Path, output: str | Path | None = None) -> dict:
     writer = open_bag_writer(target)
     finished = False
     try:
-        def on_channel(channel: McapChannel) -> None:
+        def on_channel(channel: Channel) -> None:
             if channel.id in channel_conn:
                 return
             key = (channel.topic, channel.schema_id, channel.message_encoding,

@@ -47,8 +47,11 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mcap.records import Channel, Schema
+
 from quad_bringup.bag import qos_from_offered
-from quad_bringup.bag_tools import MCAP_MAGIC, BagError, McapChannel, McapSchema, parse_qos_text, resolve_bag, scan_mcap
+from quad_bringup.bag_tools import parse_qos_text, resolve_bag
+from quad_bringup.mcap_files import MCAP_MAGIC, BagError, scan_mcap
 from quad_common.topics import BY_NAME, CLOCK, QosSpec
 
 #: Recorded time without any message beyond which the schedule skips ahead (see the module doc): longer
@@ -126,8 +129,8 @@ def load_recording(path: str | Path) -> Recording:
             if (candidate / "params.yaml").is_file():
                 run_dir = candidate
                 break
-    schemas: dict[int, McapSchema] = {}
-    channels: dict[int, McapChannel] = {}
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
     messages: list[tuple[str, int, bytes]] = []
     described: dict[str, tuple[str, QosSpec]] = {}  # topic -> (type, QoS), over every file
     for file in files:
