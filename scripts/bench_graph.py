@@ -223,7 +223,8 @@ def chain_node(role: str, ticks: int, outer_every: int, sync_dir: Path, done):
 
     from quad_common import messages
     from quad_common.frames import OdometryFields, ReferenceSample, Wrench
-    from quad_common.node_support import TickGate, messages_type
+    from quad_common.message_types import messages_type
+    from quad_common.tick_gate import TickGate
     from quad_common.topics import (
         ACCEL_XY,
         ACCEL_Z,
@@ -401,7 +402,7 @@ def live_client_main(url: str, run_dir: Path, out: Path) -> int:
 
     from quad_bringup.param_tool import join_run_domain
     from quad_common import cdr
-    from quad_common.node_support import message_class
+    from quad_common.message_types import message_class
     from quad_common.topics import BY_NAME, ODOM_OUTER
     from quad_viz import layout
     from quad_viz.client import BackgroundClient

@@ -32,7 +32,7 @@ def serve(variant: str, seconds: float) -> None:
 
     from quad_attitude_ctrl.params import ATTITUDE_SCHEMA
     from quad_bringup.graph_config import load_run_config
-    from quad_common.node_support import _descriptor
+    from quad_common.node_params import _descriptor
     from quad_common.param_services import ParameterServer
     from quad_common.shared_params import SHARED_SCHEMA
 

@@ -36,7 +36,7 @@ SUBSCRIBER = textwrap.dedent("""
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from std_srvs.srv import Trigger
     from quad_bringup.bag import stamp_ns_from_cdr
-    from quad_common.node_support import message_class
+    from quad_common.message_types import message_class
 
     topics, ctl, out = json.loads(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
     rclpy.init()

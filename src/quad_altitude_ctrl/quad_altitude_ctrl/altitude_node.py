@@ -6,7 +6,8 @@ from __future__ import annotations
 from quad_altitude_ctrl.params import ALTITUDE_LAWS
 from quad_common import messages
 from quad_common.law_api import altitude_inputs
-from quad_common.node_support import OuterLoopNode, main_for
+from quad_common.node_runner import main_for
+from quad_common.node_support import OuterLoopNode
 from quad_common.topics import ACCEL_Z
 
 

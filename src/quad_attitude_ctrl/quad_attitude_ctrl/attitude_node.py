@@ -19,7 +19,10 @@ from quad_common.frames import (
     odometry_to_state,
     reference_from_values,
 )
-from quad_common.node_support import REPORT_EVERY, REPORT_FIRST, QuadNode, any_unavailable, main_for
+from quad_common.input_checks import REPORT_EVERY, REPORT_FIRST
+from quad_common.node_runner import main_for
+from quad_common.node_support import QuadNode
+from quad_common.tick_gate import any_unavailable
 from quad_common.topics import (
     ACCEL_XY,
     ACCEL_Z,

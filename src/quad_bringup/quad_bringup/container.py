@@ -47,7 +47,7 @@ from rclpy.task import Future
 from quad_bringup.graph_config import NODES
 from quad_bringup.layouts import RECORDER
 from quad_bringup.recorder_node import SPIN_SLICE_S, Recorder, RecorderError, SpinUntilStopped, _drain, _StopRequest
-from quad_common.node_support import EXIT_OK, EXIT_PARAMETERS
+from quad_common.node_runner import EXIT_OK, EXIT_PARAMETERS
 from quad_common.param_services import ParameterServer
 from quad_common.params import ParameterError
 

@@ -1031,8 +1031,8 @@ def inject(run_dir: str | Path, ticks_ahead: int = 40, spacing: int = 7, outside
 
     from quad_bringup.dds import graph_environment
     from quad_bringup.param_tool import ToolError, join_run_domain
+    from quad_common.message_types import messages_type
     from quad_common.messages import stamp_ns
-    from quad_common.node_support import messages_type
     from quad_common.topics import CLOCK, ODOM, to_rclpy_qos
 
     join_run_domain(str(run_dir))

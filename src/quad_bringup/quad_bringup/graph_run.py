@@ -69,7 +69,7 @@ from quad_common.validation import Bounds
 #: The module a node's own process runs (``python -m``), from the node table (graph_config.NODES).
 MODULES = {spec.name: spec.module for spec in NODES}
 GRAPH_NODES = [spec.name for spec in NODES] + [RECORDER]
-#: Exit codes a graph node or the container ends with on its own (quad_common.node_support: ok,
+#: Exit codes a graph node or the container ends with on its own (quad_common.node_runner: ok,
 #: parameter error, a fault); anything else (a signal, an uncaught exception) is a death.
 NORMAL_EXIT_CODES = (0, 2, 4)
 #: Signals quad run turns into a clean stop and a summary (status ``interrupted``).

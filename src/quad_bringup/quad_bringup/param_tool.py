@@ -65,7 +65,7 @@ def _value_text(value) -> str:
              ParameterType.PARAMETER_STRING_ARRAY: "string_array_value",
              ParameterType.PARAMETER_INTEGER_ARRAY: "integer_array_value",
              ParameterType.PARAMETER_BOOL_ARRAY: "bool_array_value",
-             # an empty list (rclpy can type one only as bytes: quad_common.node_support._redeclare_empty)
+             # an empty list (rclpy can type one only as bytes: quad_common.node_params._redeclare_empty)
              ParameterType.PARAMETER_BYTE_ARRAY: "byte_array_value"}
     if value.type == ParameterType.PARAMETER_NOT_SET:
         return "(not set)"

@@ -56,7 +56,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from quad_bringup.bag import DEFAULT_CHUNK_BYTES, BagWriter, stamp_ns_from_cdr
-from quad_common.node_support import message_class
+from quad_common.message_types import message_class
 from quad_common.shared_params import GRAPH_NODE_NAMES
 from quad_common.topics import ALL_TOPICS, BY_NAME, QosSpec, Topic, to_rclpy_qos
 from quad_common.writers import WriterWatch

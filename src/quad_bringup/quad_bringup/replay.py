@@ -282,7 +282,7 @@ def _plan(recording: Recording, options: PlayOptions):
     if options.clock_hz is not None and CLOCK.name in chosen:
         chosen.remove(CLOCK.name)  # we publish our own
     remaps = parse_remaps(options.remap, recording.topics)
-    from quad_common.node_support import message_class
+    from quad_common.message_types import message_class
 
     classes = {}
     for name in chosen:

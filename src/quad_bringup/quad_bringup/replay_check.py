@@ -303,7 +303,7 @@ def _run_node(node, values, tmp: Path, recording: Recording, inputs, outputs, fe
             from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
             from rclpy.signals import SignalHandlerOptions
 
-            from quad_common.node_support import message_class
+            from quad_common.message_types import message_class
             from quad_common.topics import to_rclpy_qos
 
             context = rclpy.Context()

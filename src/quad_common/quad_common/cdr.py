@@ -355,7 +355,7 @@ def set_field(msg, path: str, value: float) -> None:
         setattr(msg, leaf, value)
 
 
-#: ROS type name -> decoder: the input types of the graph's nodes (quad_common.node_support subscribes to
+#: ROS type name -> decoder: the input types of the graph's nodes (quad_common.input_checks subscribes to
 #: these raw and decodes them here).
 DECODERS = {
     "nav_msgs/msg/Odometry": odometry,

@@ -1,6 +1,6 @@
 """Plausibility of incoming messages: one table of bounds per topic and field kind (pure, no rclpy).
 
-Every node checks each input message before it uses it (quad_common.node_support.QuadNode.subscribe).
+Every node checks each input message before it uses it (quad_common.input_checks.InputChecks.subscribe).
 A message is *implausible* when a float field is NaN, infinite or beyond the bound of its kind, or when
 its structure is unusable (a reference without points). The bounds are "absurd magnitude" limits: far
 beyond anything a healthy run produces, so with no faults no message is ever rejected and the graph stays

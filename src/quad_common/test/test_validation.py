@@ -12,8 +12,9 @@ from quad_bringup.graph_config import load_run_config
 from quad_common import messages
 from quad_common.cdr import set_field
 from quad_common.frames import OdometryFields, ReferenceSample, Wrench
-from quad_common.node_support import UNAVAILABLE, TickGate, any_unavailable, suspect_node
+from quad_common.node_watchdog import suspect_node
 from quad_common.params import ParameterError
+from quad_common.tick_gate import UNAVAILABLE, TickGate, any_unavailable
 from quad_common.validation import TOPIC_FIELDS, Bounds, MessageCheck, checker
 
 VALUES = load_run_config("paper").node("attitude_controller")

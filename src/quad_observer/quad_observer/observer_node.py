@@ -11,8 +11,10 @@ from quad_common.frames import odometry_from_values, odometry_to_state, wrench_f
 from quad_common.law_api import observer_inputs
 from quad_common.mathops import SCALAR
 from quad_common.model import rotor_inputs
-from quad_common.node_support import QuadNode, any_unavailable, main_for
+from quad_common.node_runner import main_for
+from quad_common.node_support import QuadNode
 from quad_common.shared_params import model_from_params
+from quad_common.tick_gate import any_unavailable
 from quad_common.topics import BODY_FRAME, DISTURBANCE_ESTIMATE, ODOM, ROTOR_SPEEDS, WRENCH
 from quad_common.validation import ESTIMATE_FIELDS
 from quad_observer.params import FDO_SCHEMA, observer_from_params

@@ -36,7 +36,9 @@ import time
 from quad_common import messages
 from quad_common.deadlines import DeadlineMonitor
 from quad_common.frames import OdometryFields, VehicleState, state_to_odometry, wrench_from_values, wrench_to_inputs
-from quad_common.node_support import EXIT_FAULT, STAND_IN_WAIT_S, QuadNode, main_for, suspect_node
+from quad_common.node_runner import EXIT_FAULT, main_for
+from quad_common.node_support import QuadNode
+from quad_common.node_watchdog import STAND_IN_WAIT_S, suspect_node
 from quad_common.shared_params import STALL_REPORT_FRACTION
 from quad_common.topics import (
     CLOCK,

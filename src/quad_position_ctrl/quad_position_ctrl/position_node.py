@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from quad_common import messages
 from quad_common.law_api import position_inputs
-from quad_common.node_support import OuterLoopNode, main_for
+from quad_common.node_runner import main_for
+from quad_common.node_support import OuterLoopNode
 from quad_common.topics import ACCEL_XY
 from quad_position_ctrl.params import POSITION_LAWS
 

@@ -5,7 +5,8 @@ It is clocked by the plant's outer-tick state topic (it reads only the stamp).""
 from __future__ import annotations
 
 from quad_common import messages
-from quad_common.node_support import QuadNode, main_for
+from quad_common.node_runner import main_for
+from quad_common.node_support import QuadNode
 from quad_common.topics import ODOM_OUTER, REFERENCE
 from quad_reference.params import REFERENCE_SCHEMA, reference_from_params
 

@@ -50,7 +50,9 @@ from rclpy.task import Future
 from rclpy.type_support import check_for_type_support
 
 from quad_common import cdr, schemas
-from quad_common.node_support import EXIT_OK, declare_schema, main_for, message_class
+from quad_common.message_types import message_class
+from quad_common.node_params import declare_schema
+from quad_common.node_runner import EXIT_OK, main_for
 from quad_common.params import ParameterError
 from quad_common.topics import ALL_TOPICS, Topic
 from quad_viz.params import LIVE_SCHEMA
@@ -85,7 +87,7 @@ class LiveBridge(Node):
     """See the module doc. ``graph_started``: a callable that releases the hold once it returns True (the
     container's plant); a process is released by SIGUSR1 instead.
 
-    It has what quad_common.node_support.run_node asks of a node (``done``, ``exit_code``,
+    It has what quad_common.node_runner.run_node asks of a node (``done``, ``exit_code``,
     ``stop_by_signal``, ``wait_for_delivery``, ``write_summary``), so its process runs like every node's."""
 
     def __init__(self, graph_started=None, **kwargs):

@@ -15,8 +15,10 @@ reference node evaluates for /quad/reference, so the point is the message's poin
 from __future__ import annotations
 
 from quad_common.frames import odometry_from_values
-from quad_common.node_support import QuadNode, TickGate, any_unavailable, main_for
+from quad_common.node_runner import main_for
+from quad_common.node_support import QuadNode
 from quad_common.shared_params import model_from_params
+from quad_common.tick_gate import TickGate, any_unavailable
 from quad_common.topics import ACCEL_XY, ACCEL_Z, ODOM_OUTER, SCENE, SCENE_TRANSFORM
 from quad_reference.params import REFERENCE_SCHEMA, reference_from_params
 from quad_viz import markers

@@ -1,0 +1,89 @@
+"""A node process: :func:`run_node` (init, spin, deliver, summary, shutdown) and the exit codes a node
+ends with."""
+
+from __future__ import annotations
+
+import sys
+
+import rclpy
+
+from quad_common.params import ParameterError
+
+EXIT_OK = 0
+EXIT_PARAMETERS = 2
+EXIT_FAULT = 4
+
+
+def run_node(node_class, argv=None) -> int:
+    """Entry point body: init, spin with the EventsExecutor until the node finishes or is signalled,
+    wait until what it published is delivered, write the exit summary, shut down. Returns the process
+    exit code.
+
+    SIGINT and SIGTERM end the spin without shutting the ROS context down first (rclpy's own handlers
+    would), so a node stopped by Ctrl-C still hands its last messages to the recorder: nothing it
+    counted as published is lost. The summary says which signal stopped it. A second signal stops at
+    once. The parameter services run on a thread of their own (quad_common.param_services)."""
+    import signal
+
+    from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    from quad_common.param_services import ParameterServer
+
+    rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    server = None
+    code = EXIT_OK
+    signals: list[int] = []
+
+    def on_signal(signum, frame):
+        if signals:
+            raise KeyboardInterrupt
+        signals.append(signum)
+        if node is not None and not node.done.done():
+            node.stop_by_signal(signum)
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        try:
+            node = node_class()
+        except ParameterError as err:
+            print(f"{node_class.__name__}: parameter error: {err}", file=sys.stderr)
+            return EXIT_PARAMETERS
+        server = ParameterServer()
+        server.serve(node)
+        executor = EventsExecutor()
+        executor.add_node(node)
+        try:
+            # With no timeout, the EventsExecutor of rclpy 7.1 never returns and busy-waits even after
+            # the future completes (measured); a bounded wait in a loop returns as soon as it does.
+            while rclpy.ok() and not node.done.done() and not signals:
+                executor.spin_until_future_complete(node.done, timeout_sec=0.5)
+        except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+            pass
+        code = node.exit_code
+        if code != EXIT_OK:
+            node.get_logger().error(f"{node.status}: {node.status_detail}")
+        if rclpy.ok():
+            try:
+                if not node.wait_for_delivery():
+                    node.get_logger().warning("exiting with published messages not acknowledged by all subscribers")
+            except Exception as err:  # never fatal: the summary still gets written
+                node.get_logger().warning(f"could not wait for delivery: {err}")
+        node.write_summary()
+    finally:
+        if server is not None:
+            server.stop()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return code
+
+
+def main_for(node_class):
+    """A console-script ``main`` for a node class."""
+    def main(argv=None):
+        sys.exit(run_node(node_class, argv))
+    return main
