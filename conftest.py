@@ -12,7 +12,7 @@ def record_graph_run(tmp_path_factory):
     """``record(duration, *set_overrides, run_id="r", expect=0)``: fly a lockstep graph run over DDS
     (``quad run``, one process per node, recorded) into a fresh runs directory; returns its run directory.
     The exit code must be ``expect`` (0: completed, nothing lost)."""
-    from quad_bringup import cli
+    from quad_cli import cli
 
     def record(duration: float, *overrides: str, run_id: str = "r", expect: int = 0) -> Path:
         runs = tmp_path_factory.mktemp("runs")

@@ -4,7 +4,7 @@
 (a) one paper-scenario run (15 s) in-process on the scalar path at the configured rates: wall time and
     real-time factor, best of ``--repeats``; target >= 20x real time. When the target is missed (or with
     ``--profile``) one run is profiled with cProfile and the hotspots are printed.
-(b) a Monte Carlo batch of the paper scenario (quad_bringup.batch, ``BatchSpec.paper_monte_carlo``:
+(b) a Monte Carlo batch of the paper scenario (quad_studies.batch, ``BatchSpec.paper_monte_carlo``:
     disturbance amplitude x [0.5, 1.5], frequency [0.4, 1.6] rad/s, random phase; mass and inertia
     +-30 %): wall time (target <= 120 s for 1000 runs), runs/s, success rate and error statistics.
     ``--quick`` shrinks it to a smoke-sized batch.
@@ -48,9 +48,9 @@ except ImportError:  # not run from the project venv: use the source tree
 
 import numpy as np  # noqa: E402
 
-from quad_bringup.batch import BatchSpec, simulate_batch  # noqa: E402
 from quad_bringup.graph_config import load_run_config  # noqa: E402
 from quad_bringup.simulator import simulate  # noqa: E402
+from quad_studies.batch import BatchSpec, simulate_batch  # noqa: E402
 
 RTF_TARGET = 20.0
 BATCH_TARGET_S = 120.0
@@ -63,7 +63,7 @@ AB_RTF_TARGET = 50.0
 # one JSON line. Only the public API both trees share: load_run_config, simulate, simulate_batch.
 _CHILD = """
 import json, os, sys, time
-from quad_bringup.batch import BatchSpec, simulate_batch
+from quad_studies.batch import BatchSpec, simulate_batch
 from quad_bringup.graph_config import load_run_config
 from quad_bringup.simulator import simulate
 import inspect

@@ -157,7 +157,7 @@ class RssSampler(threading.Thread):
 
 
 def run_graph(label: str, runs_dir: Path, duration: float, extra: list[str]) -> dict:
-    from quad_bringup.cli import main
+    from quad_cli.cli import main
 
     run_id = label.replace(" ", "-")
     sampler = RssSampler()
@@ -589,7 +589,7 @@ def run_cli(label: str, runs_dir: Path, duration: float, extra: list[str], sourc
         env["PYTHONPATH"] = ":".join(packages + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
     run_id = label.replace(" ", "-")
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    command = [sys.executable, "-m", "quad_bringup.cli", "run", "--duration", str(duration), "--runs-dir",
+    command = [sys.executable, "-m", "quad_cli.cli", "run", "--duration", str(duration), "--runs-dir",
                str(runs_dir), "--quiet", "--run-id", run_id, *extra]
     proc = subprocess.run(command, env=env, capture_output=True, text=True)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The study engine's cost per task against the work of one member (what quad_bringup.study's chunking is
+"""The study engine's cost per task against the work of one member (what quad_studies.study's chunking is
 based on). In one run, on one LocalCluster:
 
 (a) per-task overhead: ``--tasks`` chunks of one job that do nothing (study.sleep_probe, 0 s), wall / tasks;
@@ -28,8 +28,8 @@ except ImportError:  # not run from the project venv: use the source tree
     sys.path[:0] = [str(p) for p in sorted((REPO / "src").glob("*/")) if (p / "setup.py").is_file()]
 
 from quad_bringup.distribution import load_distribution  # noqa: E402
-from quad_bringup.member_study import fly_members, plan  # noqa: E402
-from quad_bringup.study import DaskEngine, InProcessEngine, Job, sleep_probe  # noqa: E402
+from quad_studies.member_study import fly_members, plan  # noqa: E402
+from quad_studies.study import DaskEngine, InProcessEngine, Job, sleep_probe  # noqa: E402
 
 DIST = "distribution:\n  scenario: paper\n  seed: 0\n  mass_scale: [0.9, 1.1]\n"
 

@@ -31,14 +31,14 @@ except ImportError:  # not run from the project venv: use the source tree
 import numpy as np  # noqa: E402
 
 from quad_bringup.graph_config import SCHEMES, load_run_config  # noqa: E402
-from quad_bringup.metrics import (  # noqa: E402
+from quad_bringup.simulator import COMPLETED, simulate  # noqa: E402
+from quad_common.metrics import (  # noqa: E402
     TRACKED_AXES,
     TrackingBounds,
     compute_metrics,
     tracked_status,
     tracking_verdict,
 )
-from quad_bringup.simulator import COMPLETED, simulate  # noqa: E402
 
 LAG = ["plant.rotor.time_constant_s=0.005", "disturbance_observer.torque_source=telemetry"]
 VARIANTS = {

@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
 """Robustness study: every scheme under disturbance, parameter mismatch, sensor noise and initial offsets.
 
-Every run is the paper scenario (15 s) on the in-process batch simulator (quad_bringup.batch.simulate_batch,
+Every run is the paper scenario (15 s) on the in-process batch simulator (quad_studies.batch.simulate_batch,
 NumPy array backend), one batch per scheme (quad_bringup.graph_config.SCHEMES) and control allocation
 (``attitude_controller.allocation``: prioritized, the default, and none, the paper's plant clipping) with the
-same members, so every combination meets identical draws (quad_bringup.robustness):
+same members, so every combination meets identical draws (quad_studies.robustness):
 
 (i)  Monte Carlo: disturbance amplitude x [0.5, 1.5] and frequency [0.4, 1.6] rad/s per axis, random phase;
      mass and inertia each x [0.7, 1.3] (controllers keep the nominal model); initial offsets up to 10 cm
@@ -45,11 +45,11 @@ from generated_doc import write_keeping_conclusions  # noqa: E402  (beside this 
 from study_step_size import machine  # noqa: E402  (beside this script)
 
 from quad_attitude_ctrl.allocation import ALLOCATIONS  # noqa: E402
-from quad_bringup.batch import AXES, simulate_batch  # noqa: E402
 from quad_bringup.graph_config import SCHEMES, load_run_config  # noqa: E402
-from quad_bringup.metrics import COMPLETED, TRACKING_LOST, TrackingBounds  # noqa: E402
-from quad_bringup.results_doc import markdown_table  # noqa: E402
-from quad_bringup.robustness import (  # noqa: E402
+from quad_common.metrics import COMPLETED, TRACKING_LOST, TrackingBounds  # noqa: E402
+from quad_studies.batch import AXES, simulate_batch  # noqa: E402
+from quad_studies.results_doc import markdown_table  # noqa: E402
+from quad_studies.robustness import (  # noqa: E402
     MONTE_CARLO,
     SWEEPS,
     error_statistics,
@@ -335,11 +335,11 @@ def main(argv=None) -> int:
         f"the Monte Carlo batches, {len(cfgs) * args.members / mc_time:.0f} runs/s).",
         "",
         f"Scenario: paper ({duration:g} s; steps on x_d and y_d, z_d = sin t, psi_d = sin 0.8t) on the batch "
-        "simulator `quad_bringup.batch.simulate_batch` (NumPy array backend; the same law objects as the "
+        "simulator `quad_studies.batch.simulate_batch` (NumPy array backend; the same law objects as the "
         "oracle and the graph), each scheme as its `--scheme` preset with the gains of [tuning.md](tuning.md). "
-        f"Errors as `quad_bringup.metrics.compute_metrics` defines them (settling window {bounds.settle_s:g} s; "
+        f"Errors as `quad_common.metrics.compute_metrics` defines them (settling window {bounds.settle_s:g} s; "
         "x, y, z against the prefiltered reference, phi, theta against the filtered desired angles), on the true "
-        "state; the tracking verdict as `quad_bringup.metrics.tracking_exceeded` judges every run. "
+        "state; the tracking verdict as `quad_common.metrics.tracking_exceeded` judges every run. "
         f"Seed {args.seed}: member m of every batch draws its values from `SeedSequence({args.seed}, "
         "spawn_key=(m, 0))` and its noise from the counter-based generator keyed by (seed, m, tick, channel), so "
         "every scheme meets the same members and one member can be re-run alone (`simulate_batch(..., size=1, "

@@ -2,7 +2,7 @@
 """Step-size convergence study: justifies the default loop rates and physics substeps.
 
 Every run is the paper scenario (15 s) on the in-process oracle (quad_bringup.simulator.simulate, scalar
-path, message conversions on), with the metrics of quad_bringup.metrics (errors over t >= 2 s):
+path, message conversions on), with the metrics of quad_common.metrics (errors over t >= 2 s):
 
 (i)   physics substeps {1, 2, 4, 10} (RK4 steps per plant tick) at the default rates, each against a
       reference run with 20 substeps: max |difference| of the RMSE per axis and of the final state;
@@ -38,8 +38,8 @@ import numpy as np  # noqa: E402
 from generated_doc import write_keeping_conclusions  # noqa: E402  (beside this script)
 
 from quad_bringup.graph_config import load_run_config  # noqa: E402
-from quad_bringup.metrics import STATE_SIGNALS, compute_metrics  # noqa: E402
 from quad_bringup.simulator import simulate  # noqa: E402
+from quad_common.metrics import STATE_SIGNALS, compute_metrics  # noqa: E402
 from quad_common.params import ParameterError  # noqa: E402
 
 AXES = ("x", "y", "z", "phi", "theta", "psi")
@@ -193,7 +193,7 @@ def main(argv=None) -> int:
         "",
         f"Scenario: paper ({duration:g} s, D_i = 2 sin(0.8 t), steps on x_d and y_d, z_d = sin t, "
         "psi_d = sin 0.8t), in-process oracle `quad_bringup.simulator.simulate` (scalar path, message "
-        "conversions on), metrics of `quad_bringup.metrics.compute_metrics` (settling window 2 s; x, y, z "
+        "conversions on), metrics of `quad_common.metrics.compute_metrics` (settling window 2 s; x, y, z "
         "against the prefiltered reference, phi, theta against the filtered desired angles). Defaults under "
         f"study: inner {base['timing.inner_rate_hz']:g} Hz, outer {base['timing.outer_rate_hz']:g} Hz, "
         f"{base['physics_substeps']} RK4 substep per tick. All runs are deterministic; only wall times vary.",

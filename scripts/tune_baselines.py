@@ -22,7 +22,7 @@ step (start 1, i.e. a factor 2; smallest 1/8). Budget: BUDGET simulations per sc
 included; a cached point or one the parameter rules refuse costs nothing); the search stops when the
 budget or the smallest step is exhausted.
 
-Objective (lower is better), on the 15 s paper scenario with the metrics of quad_bringup.metrics
+Objective (lower is better), on the 15 s paper scenario with the metrics of quad_common.metrics
 (errors after the 2 s settling window):
 
     J = sum over x, y, z of RMSE / 0.01 m + sum over phi, theta, psi of RMSE / 0.01 rad
@@ -68,8 +68,8 @@ from generated_doc import write_keeping_conclusions  # noqa: E402  (beside this 
 from quad_altitude_ctrl.baselines import AltitudeABGains, AltitudeISMCGains, AltitudePIDGains  # noqa: E402
 from quad_attitude_ctrl.baselines import ABFTSMCGains, AttitudePIDGains, BSMCGains  # noqa: E402
 from quad_bringup.graph_config import load_run_config  # noqa: E402
-from quad_bringup.metrics import compute_metrics  # noqa: E402
 from quad_bringup.simulator import COMPLETED, simulate  # noqa: E402
+from quad_common.metrics import compute_metrics  # noqa: E402
 from quad_common.params import ParameterError  # noqa: E402
 from quad_position_ctrl.baselines import PositionABGains, PositionISMCGains, PositionPIDGains  # noqa: E402
 
@@ -331,7 +331,7 @@ def report(outcomes: list[dict], proposed: dict, proposed_j: tuple, chatter_ref:
         "`quad_bringup.simulator.simulate` (scalar path, message conversions on) with "
         "`load_run_config(\"paper\", overrides)`; the overrides select each scheme's laws and "
         "`attitude_controller.use_observer=false` for every baseline (their papers use no observer).",
-        "- **Objective** (lower is better), from `quad_bringup.metrics.compute_metrics` (errors after the 2 s "
+        "- **Objective** (lower is better), from `quad_common.metrics.compute_metrics` (errors after the 2 s "
         "settling window; x, y, z against the prefiltered reference, phi, theta against the filtered desired "
         "angles): J = sum of RMSE / 0.01 over x, y, z [m] and phi, theta, psi [rad] + sum over u1..u4 of "
         f"max(0, chattering / chattering of the proposed scheme - {CHATTER_FREE:g}). Chattering is the total "

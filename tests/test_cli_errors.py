@@ -1,7 +1,7 @@
 """Every command of ``quad`` given bad input: the documented exit code and one line saying what is wrong,
 never a traceback (issue 15: "no traceback reaches a user from any CLI command"). Each case goes through
 ``cli.main`` (an exception escaping it fails the test); a few run as the real command line in a process
-of their own (``python -m quad_bringup.cli``, as scripts/quad runs it: that once made ``cli`` a second
+of their own (``python -m quad_cli.cli``, as scripts/quad runs it: that once made ``cli`` a second
 module whose error class went uncaught)."""
 
 from __future__ import annotations
@@ -85,7 +85,7 @@ def cases(root):
 
 
 def run_quad(argv, env=None):
-    return subprocess.run([sys.executable, "-m", "quad_bringup.cli", *argv], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "quad_cli.cli", *argv], capture_output=True, text=True,
                           timeout=120, env=dict(os.environ, **(env or {})))
 
 
@@ -101,7 +101,7 @@ def check(argv, code, pattern, returncode, stderr, stdout="") -> str | None:
 
 
 def test_every_command_refuses_bad_input_with_one_line_and_its_exit_code(files, capsys):
-    from quad_bringup import cli
+    from quad_cli import cli
 
     problems = []
     for argv, code, pattern in cases(files):
@@ -131,7 +131,8 @@ def test_an_rmw_that_is_not_installed_is_refused_before_rcl_ends_the_process(tmp
 
 
 def test_an_internal_error_is_one_line_naming_the_file_with_the_traceback(tmp_path, monkeypatch, capsys):
-    from quad_bringup import cli, run_api
+    from quad_bringup import run_api
+    from quad_cli import cli
 
     def broken(request):
         raise ZeroDivisionError("a bug")

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from quad_bringup import cli
+from quad_cli import cli
 
 pytestmark = pytest.mark.graph
 DURATION = 0.6  # s: 300 ticks; long enough for every topic, short enough for two graph runs

@@ -12,7 +12,7 @@ import json
 import pytest
 
 from quad_bringup import faults
-from quad_bringup.bag_tools import recover
+from quad_recording.bag_recover import recover
 
 pytestmark = pytest.mark.graph
 
@@ -128,7 +128,7 @@ def test_a_killed_plant_ends_the_run_and_the_others_exit_cleanly(suite):
 def test_a_recorder_killed_after_a_quiet_flush_period_loses_nothing_published_before(suite, tmp_path):
     """The time part of the recorder's loss bound (docs/faults.md): once the graph has been quiet for longer
     than flush_period_s, a SIGKILL loses no message the surviving nodes had published."""
-    from quad_bringup.bag import topic_counts
+    from quad_recording.bag import topic_counts
 
     run_dir = suite[1] / "kill_recorder_quiet"
     report = recover(run_dir / "bag", tmp_path / "again")

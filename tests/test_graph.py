@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 import yaml
 
-from quad_bringup import cli
-from quad_bringup.bag_signals import signal_log
 from quad_bringup.dds import allocate_domain_id, graph_environment
 from quad_bringup.graph_config import load_run_config
 from quad_bringup.simulator import simulate
+from quad_cli import cli
 from quad_common.params import dump_parameter_file
 from quad_common.shared_params import timing_from_params
+from quad_recording.bag_signals import signal_log
 
 pytestmark = pytest.mark.graph
 DURATION = 0.6  # s: 300 ticks at 500 Hz, 60 outer ticks
@@ -135,7 +135,7 @@ def test_ctrl_c_stops_every_process_and_leaves_a_valid_bag(tmp_path):
 
     from rosbags.highlevel import AnyReader
 
-    proc = subprocess.Popen([sys.executable, "-m", "quad_bringup.cli", "run", "--duration", "60", "--runs-dir",
+    proc = subprocess.Popen([sys.executable, "-m", "quad_cli.cli", "run", "--duration", "60", "--runs-dir",
                              str(tmp_path), "--run-id", "int"], stderr=subprocess.PIPE, stdout=subprocess.PIPE,
                             text=True, env={**os.environ})
     run_dir = tmp_path / "int"

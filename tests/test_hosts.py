@@ -14,12 +14,12 @@ import subprocess
 import numpy as np
 import pytest
 
-from quad_bringup.bag_signals import signal_log
-from quad_bringup.cli import main
 from quad_bringup.graph_config import load_run_config
 from quad_bringup.hosts import hosts_layout_yaml, veth_namespaces
 from quad_bringup.simulator import simulate
+from quad_cli.cli import main
 from quad_common.shared_params import timing_from_params
+from quad_recording.bag_signals import signal_log
 
 pytestmark = pytest.mark.graph
 DURATION = 0.4

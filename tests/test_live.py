@@ -49,7 +49,7 @@ class Quad:
     """A ``quad`` command in a process of its own; ``url`` once it printed ``live: ws://...``."""
 
     def __init__(self, *args: str):
-        self.proc = subprocess.Popen([sys.executable, "-m", "quad_bringup.cli", *args], stdout=subprocess.PIPE,
+        self.proc = subprocess.Popen([sys.executable, "-m", "quad_cli.cli", *args], stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, text=True, env=_env())
         self.lines: list[str] = []
         self.url = None
@@ -159,7 +159,7 @@ def test_the_python_client_gets_the_bags_bytes_and_decodes_them_with_the_adverti
     from mcap.records import Schema
     from mcap_ros2.decoder import DecoderFactory
 
-    from quad_bringup.bag import read_messages
+    from quad_recording.bag import read_messages
 
     session = live_run["python"]
     assert session.error is None, session.error
@@ -208,7 +208,7 @@ def test_garbage_and_unknown_channels_are_refused_and_change_nothing(live_run):
 
 @pytest.mark.skipif(_node() is None, reason="node is not installed: Foxglove's JavaScript client cannot run")
 def test_foxglove_javascript_client_decodes_the_bags_values(live_run):
-    from quad_bringup.bag import read_messages
+    from quad_recording.bag import read_messages
 
     out, err = live_run["js"]
     lines = [json.loads(line) for line in out.splitlines()]
@@ -246,7 +246,7 @@ def test_the_scene_draws_the_recorded_pose_and_reference(live_run):
     """The transform is the odometry of its tick; the reference point, and every point of the path ahead,
     is the reference the reference node published for that time (point 0, bit for bit: the same function
     with the same values)."""
-    from quad_bringup.bag import read_messages
+    from quad_recording.bag import read_messages
 
     bag = live_run["run"] / "bag"
     wanted = [SCENE.name, SCENE_TRANSFORM.name, ODOM_OUTER.name, "/quad/reference"]
@@ -279,7 +279,7 @@ def test_the_scene_draws_the_recorded_pose_and_reference(live_run):
 def test_the_layouts_plots_read_numbers_from_the_bag(live_run):
     """Each plotted path of the shipped layout evaluates to a number on a recorded message (the rotor
     speeds included)."""
-    from quad_bringup.bag import read_messages
+    from quad_recording.bag import read_messages
 
     types = layout.topic_types()
     last = {t: m for t, _log, m in read_messages(live_run["run"] / "bag", [t for t in types if t in BY_NAME])}
@@ -300,7 +300,7 @@ def test_the_layouts_plots_read_numbers_from_the_bag(live_run):
 
 
 def test_a_port_in_use_is_refused_before_anything_starts(tmp_path, capsys):
-    from quad_bringup import cli
+    from quad_cli import cli
 
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))

@@ -26,7 +26,10 @@ ENTRY_POINTS = {
     "quad_position_ctrl": ["position_node = quad_position_ctrl.position_node:main"],
     "quad_attitude_ctrl": ["attitude_node = quad_attitude_ctrl.attitude_node:main"],
     "quad_observer": ["observer_node = quad_observer.observer_node:main"],
-    "quad_bringup": ["recorder_node = quad_bringup.recorder_node:main", "quad = quad_bringup.cli:main"],
+    "quad_recording": ["recorder_node = quad_recording.recorder_node:main"],
+    "quad_bringup": [],
+    "quad_studies": [],
+    "quad_cli": ["quad = quad_cli.cli:main"],
     "quad_viz": ["scene_node = quad_viz.scene_node:main", "live_bridge = quad_viz.bridge:main"],
 }
 PACKAGES = sorted(ENTRY_POINTS)
@@ -63,10 +66,29 @@ def test_manifest(pkg):
     assert "python3-pytest" in {e.text for e in root.findall("test_depend")}
     if pkg != "quad_common":
         assert "quad_common" in exec_deps
-    if pkg == "quad_bringup":
-        assert set(PACKAGES) - {pkg} <= exec_deps
+    if pkg == "quad_cli":  # the top of the package graph: everything is beneath it
+        assert set(PACKAGES) - {pkg} <= _project_deps_closure(pkg)
     if pkg != "quad_common":  # every node package talks ROS
         assert "rclpy" in exec_deps
+
+
+def _project_deps(pkg: str) -> set[str]:
+    return {e.text for e in _manifest(pkg).findall("exec_depend")} & set(PACKAGES)
+
+
+def _project_deps_closure(pkg: str) -> set[str]:
+    seen, todo = set(), [pkg]
+    while todo:
+        for dep in _project_deps(todo.pop()) - seen:
+            seen.add(dep)
+            todo.append(dep)
+    return seen
+
+
+def test_package_dependencies_have_no_cycle():
+    # colcon orders the build by these; a package that (transitively) depends on itself cannot be ordered.
+    for pkg in PACKAGES:
+        assert pkg not in _project_deps_closure(pkg), f"{pkg} depends on itself through its exec_depends"
 
 
 @pytest.mark.parametrize("pkg", PACKAGES)
@@ -121,8 +143,8 @@ def test_colcon_build(tmp_path):
     for pkg in PACKAGES:
         assert (install / pkg / "share" / pkg / "package.xml").is_file(), pkg
         assert (install / pkg / "share" / "ament_index" / "resource_index" / "packages" / pkg).is_file(), pkg
-    for script in ("quad", "recorder_node"):
-        assert (install / "quad_bringup" / "lib" / "quad_bringup" / script).is_file(), script
+    for pkg, script in (("quad_cli", "quad"), ("quad_recording", "recorder_node")):
+        assert (install / pkg / "lib" / pkg / script).is_file(), script
     bringup_config = install / "quad_bringup" / "share" / "quad_bringup" / "config"
     shipped = [p for p in (SRC / "quad_bringup").glob("config/*") if p.is_file()]
     shipped += (SRC / "quad_bringup").glob("scenarios/*.yaml")

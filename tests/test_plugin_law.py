@@ -56,10 +56,10 @@ def pd_run(plugin_path, record_graph_run):
 
 
 def test_the_plugin_flies_the_graph_and_the_bag_equals_the_oracle(pd_run):
-    from quad_bringup.bag_signals import signal_log
     from quad_bringup.graph_config import load_run_config
     from quad_bringup.simulator import simulate
     from quad_common.shared_params import timing_from_params
+    from quad_recording.bag_signals import signal_log
 
     metrics = json.loads((pd_run / "metrics.json").read_text())
     assert metrics["exit_status"] == "completed" and metrics["controllers"]["attitude"] == "pd"
@@ -79,7 +79,7 @@ def test_the_plugin_flies_the_graph_and_the_bag_equals_the_oracle(pd_run):
 
 
 def test_replay_check_of_the_plugin_law_agrees(pd_run):
-    out = subprocess.run([sys.executable, "-m", "quad_bringup.cli", "replay", str(pd_run), "--check", "attitude"],
+    out = subprocess.run([sys.executable, "-m", "quad_cli.cli", "replay", str(pd_run), "--check", "attitude"],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "MATCH" in out.stdout and "bit-identical: yes" in out.stdout

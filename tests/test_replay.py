@@ -15,10 +15,10 @@ from pathlib import Path
 
 import pytest
 
-from quad_bringup import cli
 from quad_bringup.dds import allocate_domain_id, graph_environment
 from quad_bringup.launcher import ProcessGroup
-from quad_bringup.replay import load_recording
+from quad_cli import cli
+from quad_recording.replay import load_recording
 
 pytestmark = pytest.mark.graph
 DURATION = 1.0  # s of recorded flight: 501 ticks
@@ -35,7 +35,7 @@ SUBSCRIBER = textwrap.dedent("""
     import rclpy
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from std_srvs.srv import Trigger
-    from quad_bringup.bag import stamp_ns_from_cdr
+    from quad_recording.bag import stamp_ns_from_cdr
     from quad_common.message_types import message_class
 
     topics, ctl, out = json.loads(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
@@ -95,7 +95,7 @@ def replay(tmp_path: Path, recording, run_dir: Path, args: list[str], subscribe:
         group.start("subscriber", [sys.executable, "-c", SUBSCRIBER, json.dumps(subscribe), str(ctl), str(out)],
                     env=env)
         _wait_for(ctl / "up", group, "subscriber")
-        group.start("replay", [sys.executable, "-m", "quad_bringup.cli", "replay", str(run_dir), "--domain-id",
+        group.start("replay", [sys.executable, "-m", "quad_cli.cli", "replay", str(run_dir), "--domain-id",
                                str(int(lease)), "--wait-for-subscribers", "1", *args], env=env)
         if resume:
             _wait_for(group.log_path("replay"), group, "replay", "paused")
@@ -195,7 +195,7 @@ def test_start_paused_waits_for_the_resume_service(tmp_path, recording, run_dir)
 
 def check(run_dir: Path, *args: str) -> tuple[int, str]:
     with ProcessGroup(run_dir.parent / f"check-logs-{time.monotonic_ns()}") as group:
-        group.start("check", [sys.executable, "-m", "quad_bringup.cli", "replay", str(run_dir), *args])
+        group.start("check", [sys.executable, "-m", "quad_cli.cli", "replay", str(run_dir), *args])
         code = group.wait("check", timeout=180)
         return code, group.log_path("check").read_text()
 
@@ -249,8 +249,8 @@ def test_check_stops_at_a_runtime_switch_the_bag_cannot_replay(run_dir, tmp_path
 
     from rclpy.serialization import serialize_message
 
-    from quad_bringup.bag import BagWriter
     from quad_common import messages
+    from quad_recording.bag import BagWriter
 
     switched = tmp_path / "switched"
     switched.mkdir()

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 import yaml
 
-from quad_bringup import cli
-from quad_bringup.bag_signals import signal_log
 from quad_bringup.graph_config import load_run_config
 from quad_bringup.simulator import simulate
+from quad_cli import cli
 from quad_common.shared_params import timing_from_params
+from quad_recording.bag_signals import signal_log
 
 pytestmark = pytest.mark.graph
 DURATION = 0.4  # s: 200 ticks; the shipped rotorpy scenario (the paper's, flown by RotorPy)

@@ -12,13 +12,13 @@ from pathlib import Path
 
 import pytest
 
-from quad_bringup.bag import read_messages
+from quad_recording.bag import read_messages
 
 pytestmark = pytest.mark.graph
 
 
 def quad(*args, timeout=60):
-    return subprocess.run([sys.executable, "-m", "quad_bringup.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "quad_cli.cli", *args], capture_output=True, text=True,
                           timeout=timeout)
 
 
@@ -42,7 +42,7 @@ class LiveRun:
 @pytest.fixture(scope="module")
 def running_graph(tmp_path_factory):
     runs = tmp_path_factory.mktemp("runs")
-    proc = subprocess.Popen([sys.executable, "-m", "quad_bringup.cli", "run", "--duration", "120", "--runs-dir",
+    proc = subprocess.Popen([sys.executable, "-m", "quad_cli.cli", "run", "--duration", "120", "--runs-dir",
                              str(runs), "--run-id", "live", "--quiet"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     run = LiveRun(runs / "live", proc)

@@ -16,8 +16,8 @@ import pytest
 
 from quad_bringup.distribution import load_distribution
 from quad_bringup.graph_config import ParameterLayer
-from quad_bringup.member_study import fly_members, plan
-from quad_bringup.study import DaskEngine, InProcessEngine, Job, StudyError, sleep_probe
+from quad_studies.member_study import fly_members, plan
+from quad_studies.study import DaskEngine, InProcessEngine, Job, StudyError, sleep_probe
 
 DASK = str(Path(sys.executable).parent / "dask")
 DIST = """\

@@ -9,11 +9,11 @@ import json
 import numpy as np
 import pytest
 
-from quad_bringup import cli
-from quad_bringup.bag_signals import signal_log
 from quad_bringup.distribution import load_member_config
 from quad_bringup.simulator import simulate
+from quad_cli import cli
 from quad_common.shared_params import timing_from_params
+from quad_recording.bag_signals import signal_log
 
 pytestmark = pytest.mark.graph
 DURATION = 0.6

@@ -3,11 +3,12 @@
 <package format="3">
   <name>quad_bringup</name>
   <version>0.1.0</version>
-  <description>Bring-up of the quadrotor graph: the quad CLI, recorder node, parameter and scenario files.</description>
+  <description>Bring-up of the quadrotor graph: launching and supervising its processes (graph_run and the run API), DDS isolation, process layouts and hosts, the composed container, the in-process oracle, parameter and scenario files.</description>
   <maintainer email="quad@example.com">Quad maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>quad_common</exec_depend>
+  <exec_depend>quad_recording</exec_depend>
   <exec_depend>quad_plant</exec_depend>
   <exec_depend>quad_reference</exec_depend>
   <exec_depend>quad_altitude_ctrl</exec_depend>

@@ -22,8 +22,6 @@ setup(
          sorted(f for f in glob('config/*') + glob('scenarios/*.yaml') if os.path.isfile(f))),
     ],
     zip_safe=True,
-    entry_points={'console_scripts': [
-        'recorder_node = quad_bringup.recorder_node:main',
-        'quad = quad_bringup.cli:main',
-    ]},
+    # No console scripts: its processes run as `python -m quad_bringup.container` (the quad CLI is
+    # quad_cli's, the recorder node quad_recording's).
 )

@@ -46,10 +46,10 @@ from rclpy.task import Future
 
 from quad_bringup.graph_config import NODES
 from quad_bringup.layouts import RECORDER
-from quad_bringup.recorder_node import SPIN_SLICE_S, Recorder, RecorderError, SpinUntilStopped, _drain, _StopRequest
 from quad_common.node_runner import EXIT_OK, EXIT_PARAMETERS
 from quad_common.param_services import ParameterServer
 from quad_common.params import ParameterError
+from quad_recording.recorder_node import SPIN_SLICE_S, Recorder, RecorderError, SpinUntilStopped, _drain, _StopRequest
 
 # The graph's nodes as "module:class", in the order the bring-up starts their processes (graph_config.NODES).
 COMPONENTS = {spec.name: spec.component for spec in NODES}

@@ -71,7 +71,7 @@ import sys
 import time
 from pathlib import Path
 
-from quad_bringup.errors import LaunchError
+from quad_common.errors import LaunchError
 
 PROFILE_NAME = "fastdds_localhost.xml"
 #: A run's own profile (the loopback profile, or Fast DDS's defaults with --network, plus the run's

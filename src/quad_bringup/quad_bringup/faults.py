@@ -43,7 +43,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from quad_bringup.run_files import read_json
+from quad_recording.run_files import read_json
 
 #: Marks every injected message of an insider (header.frame_id), so checks of the bag can tell them apart.
 INJECTED_FRAME = "fault_injection"
@@ -157,7 +157,7 @@ def _plant_time(run_dir: Path) -> float:
 
 
 def quad_argv(*args: str) -> list[str]:
-    return [sys.executable, "-m", "quad_bringup.cli", *args]
+    return [sys.executable, "-m", "quad_cli.cli", *args]
 
 
 def run_argv(fault: Fault, runs_dir: Path, run_id: str) -> list[str]:
@@ -255,7 +255,8 @@ def _judge(result: FaultResult, run_dir: Path, context: FaultRun) -> None:
     elif "bag_error" not in metrics and (bag / "metadata.yaml").exists():
         result.bag_valid = True
     else:  # the recorder died: its completed chunks must be recoverable
-        from quad_bringup.bag_tools import BagError, recover
+        from quad_recording.bag_recover import recover
+        from quad_recording.bag_tools import BagError
 
         try:
             report = recover(bag, run_dir / "bag_recovered")
@@ -281,7 +282,7 @@ def _judge(result: FaultResult, run_dir: Path, context: FaultRun) -> None:
 
 def count_non_finite(bag_dir: Path) -> int:
     """Messages in a bag (outside the injected ones) with a NaN or infinite float field."""
-    from quad_bringup.bag import read_messages
+    from quad_recording.bag import read_messages
 
     def floats(obj, depth=0):
         if isinstance(obj, float):
@@ -1255,6 +1256,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    from quad_bringup import faults as _faults  # one copy of the module (see quad_bringup.cli)
+    from quad_bringup import faults as _faults  # one copy of the module (see quad_cli.cli)
 
     sys.exit(_faults.main())

@@ -37,8 +37,6 @@ import threading
 import time
 from pathlib import Path
 
-from quad_bringup.bag import topic_counts
-from quad_bringup.bag_signals import IncompleteBag, signal_log
 from quad_bringup.dds import (
     RUN_PROFILE_NAME,
     RUN_PURPOSE,
@@ -50,21 +48,23 @@ from quad_bringup.dds import (
     run_profile_xml,
     shm_free_bytes,
 )
-from quad_bringup.errors import LaunchError
 from quad_bringup.graph_config import NODES, active_controllers
 from quad_bringup.hosts import check_hosts, explain_startup, netns_prefix
 from quad_bringup.launcher import ProcessGroup
 from quad_bringup.layouts import CONTAINER, RECORDER, Layout, load_layout
 from quad_bringup.live import LiveRun
-from quad_bringup.metrics import TrackingBounds, compute_metrics, metrics_table, tracked_status, tracking_verdict
-from quad_bringup.recorder_node import read_summary, wait_until_ready
-from quad_bringup.run_files import make_run_dir, read_json, release_reserve, write_json
 from quad_bringup.run_request import RunOutcome, RunRequest
 from quad_bringup.run_status import EXIT_BAD_INPUT, EXIT_NOT_STARTED, judge
+from quad_common.errors import LaunchError
+from quad_common.metrics import TrackingBounds, compute_metrics, metrics_table, tracked_status, tracking_verdict
 from quad_common.params import dump_parameter_file
 from quad_common.shared_params import model_from_params, timing_from_params
 from quad_common.topics import ALL_TOPICS
 from quad_common.validation import Bounds
+from quad_recording.bag import topic_counts
+from quad_recording.bag_signals import IncompleteBag, signal_log
+from quad_recording.recorder_node import read_summary, wait_until_ready
+from quad_recording.run_files import make_run_dir, read_json, release_reserve, write_json
 
 #: The module a node's own process runs (``python -m``), from the node table (graph_config.NODES).
 MODULES = {spec.name: spec.module for spec in NODES}
@@ -184,7 +184,7 @@ def process_argv(layout: Layout, process: str, params_file: Path, bag_dir: Path,
     container of the group's nodes (``before``/``after``: the live bridge's container options)."""
     nodes = layout.groups[process]
     if nodes == (RECORDER,):
-        return [sys.executable, "-m", "quad_bringup.recorder_node", "--ros-args", "-p", f"output_dir:={bag_dir}"]
+        return [sys.executable, "-m", "quad_recording.recorder_node", "--ros-args", "-p", f"output_dir:={bag_dir}"]
     if len(nodes) == 1 and not before and not after:
         return [sys.executable, "-m", MODULES[nodes[0]], "--ros-args", "--params-file", str(params_file)]
     recorder = ["-p", f"recorder:output_dir:={bag_dir}"] if RECORDER in nodes else []

@@ -33,7 +33,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from quad_bringup.errors import LaunchError
+from quad_common.errors import LaunchError
 from quad_common.params import ParameterError
 
 PARAM = "graph.layout"

@@ -1,7 +1,7 @@
 """Process layouts: which of the run's nodes share an OS process (``graph.layout``, ``quad run --layout``).
 
 A layout is a set of **groups**, each one OS process: a group of one node runs that node's own entry point
-(``python -m quad_plant.plant_node``, the recorder's ``quad_bringup.recorder_node``), a group of several
+(``python -m quad_plant.plant_node``, the recorder's ``quad_recording.recorder_node``), a group of several
 runs :mod:`quad_bringup.container` with those nodes as its components (one rclpy context, one
 EventsExecutor), as ``rclcpp_components``' container does for C++ nodes. Every layout runs the same nodes
 with the same topics, QoS, handshake and bag; only the transport between nodes of one process changes.

@@ -198,7 +198,7 @@ class LiveRun:
     def wait(self, run_dir: Path) -> bool:
         """Wait until it listens, print its URL and put it (and the pid) into ``live.json``; False (and
         why, on stderr) if it did not start."""
-        from quad_bringup.run_files import write_json
+        from quad_recording.run_files import write_json
 
         try:
             url = wait_listening(self.log, self._alive)
@@ -215,7 +215,7 @@ class LiveRun:
 
     def finish(self, run_dir: Path) -> None:
         """Stop it (after the graph) and write ``live.json``."""
-        from quad_bringup.run_files import write_json
+        from quad_recording.run_files import write_json
 
         if self.process is not None:
             summary = self.process.stop()

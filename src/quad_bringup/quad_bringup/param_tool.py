@@ -15,7 +15,7 @@ from pathlib import Path
 
 import yaml
 
-from quad_bringup.errors import QuadError
+from quad_common.errors import QuadError
 from quad_common.params import load_yaml, yaml_error_text
 
 TIMEOUT_S = 20.0  # discovery of a node's services took over 10 s on this loaded machine

@@ -34,9 +34,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from quad_bringup.bag_tools import BagError, flatten_message
-from quad_bringup.replay import Recording, load_recording
 from quad_common.topics import ALL_TOPICS, CLOCK, DIAGNOSTICS, Topic
+from quad_recording.bag_export import flatten_message
+from quad_recording.bag_tools import BagError
+from quad_recording.replay import Recording, load_recording
 
 CHECK_NODES = {"altitude": "altitude_controller", "position": "position_controller",
                "observer": "disturbance_observer", "attitude": "attitude_controller", "reference": "reference"}
@@ -234,7 +235,7 @@ def run_check(node_name: str, path: str | Path, overrides: list[str] = (), toler
             raise CheckError(f"{recording.source}: the bag holds no {t.name} ({role} of {node}); its topics are: "
                              f"{', '.join(sorted(n for n, rt in recording.topics.items() if rt.count))}")
     notes = [recording.note] if recording.note else []
-    from quad_bringup.bag import _typestore
+    from quad_recording.bag import _typestore
 
     store = _typestore()
     output_names = {t.name for t in outputs}
@@ -278,7 +279,7 @@ def run_check(node_name: str, path: str | Path, overrides: list[str] = (), toler
 
 
 def _stamp(data: bytes) -> int:
-    from quad_bringup.bag import stamp_ns_from_cdr
+    from quad_recording.bag import stamp_ns_from_cdr
 
     return stamp_ns_from_cdr(data)
 

@@ -13,10 +13,10 @@ import sys
 from pathlib import Path
 
 from quad_bringup.graph_config import active_controllers
-from quad_bringup.metrics import TrackingBounds, compute_metrics, metrics_table, tracked_status, tracking_verdict
-from quad_bringup.run_files import SIGNALS_FILE, make_run_dir, release_reserve, write_json
 from quad_bringup.run_request import RunOutcome, RunRequest
+from quad_common.metrics import TrackingBounds, compute_metrics, metrics_table, tracked_status, tracking_verdict
 from quad_common.params import ParameterError
+from quad_recording.run_files import SIGNALS_FILE, make_run_dir, release_reserve, write_json
 
 
 def run(request: RunRequest) -> RunOutcome:

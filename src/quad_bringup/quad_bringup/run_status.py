@@ -179,7 +179,7 @@ FINDINGS: tuple[Finding, ...] = (
 )
 
 def _tracking(result):
-    """``tracking_lost`` when the metrics' tracking verdict (quad_bringup.metrics) found a lost axis."""
+    """``tracking_lost`` when the metrics' tracking verdict (quad_common.metrics) found a lost axis."""
     return "tracking_lost" if result.get("tracking_verdict") else None
 
 

@@ -39,7 +39,6 @@ import numpy as np
 from quad_altitude_ctrl.params import ALTITUDE_LAWS
 from quad_attitude_ctrl.params import ATTITUDE_LAWS, inner_loop_from_params
 from quad_bringup.graph_config import NODE_BY_NAME, RunConfig
-from quad_bringup.metrics import COMPLETED, SIGNALS
 from quad_common.frames import (
     VehicleState,
     inputs_to_wrench,
@@ -52,6 +51,7 @@ from quad_common.frames import (
 from quad_common.law_api import altitude_inputs, observer_inputs, position_inputs
 from quad_common.laws import LawSwitcher
 from quad_common.mathops import SCALAR
+from quad_common.metrics import COMPLETED, SIGNALS
 from quad_common.model import rotor_inputs
 from quad_common.shared_params import model_from_params, timing_from_params
 from quad_observer.params import observer_from_params
@@ -125,7 +125,7 @@ class Cascade:
         return odometry_to_state(noisy, ops), (odometry_to_state(fields, ops) if self.roundtrip else state)
 
     def step(self) -> tuple:
-        """One tick; returns the tick's signals in :data:`quad_bringup.metrics.SIGNALS` order."""
+        """One tick; returns the tick's signals in :data:`quad_common.metrics.SIGNALS` order."""
         k = self.tick
         t = self.timing.tick_time(k)
         m, truth = self.measure()

@@ -9,9 +9,9 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from quad_bringup import cli
 from quad_bringup.distribution import TABLE, DistributionError, load_distribution, load_member_config, uniforms
 from quad_bringup.graph_config import load_run_config
+from quad_cli import cli
 from quad_common.params import ParameterError
 
 DIST = """\

@@ -8,8 +8,8 @@ import shutil
 
 import pytest
 
-from quad_bringup import cli
 from quad_bringup.graph_config import CONFIG_DIR, load_run_config
+from quad_cli import cli
 from quad_common.params import ParameterError
 
 

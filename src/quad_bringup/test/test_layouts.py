@@ -85,4 +85,5 @@ def test_a_group_of_one_runs_the_node_itself_and_a_group_of_several_a_container(
     assert f"recorder:output_dir:={tmp_path / 'bag'}" in io
     per_node = load_layout("per-node")
     assert process_argv(per_node, "plant", tmp_path / "p.yaml", tmp_path / "bag")[2] == "quad_plant.plant_node"
-    assert process_argv(per_node, "recorder", tmp_path / "p.yaml", tmp_path / "bag")[2] == "quad_bringup.recorder_node"
+    recorder = process_argv(per_node, "recorder", tmp_path / "p.yaml", tmp_path / "bag")
+    assert recorder[2] == "quad_recording.recorder_node"

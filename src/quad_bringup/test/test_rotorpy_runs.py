@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from quad_bringup.graph_config import SCHEMES, load_run_config
-from quad_bringup.metrics import compute_metrics
 from quad_bringup.simulator import COMPLETED, simulate
+from quad_common.metrics import compute_metrics
 from quad_plant.rotorpy_plant import RotorPyPlant
 
 HOVER = ["reference.x.step_values=[0.0, 0.0, 0.0]", "reference.y.step_values=[0.0, 0.0]",
@@ -62,7 +62,7 @@ def test_the_oracle_flies_the_plant_the_parameters_name():
     cascade = Cascade(load_run_config("rotorpy", ["plant.duration_s=0.1"]))
     assert isinstance(cascade.plant, RotorPyPlant)
     with pytest.raises(ValueError, match="batch simulator steps the paper model only"):
-        from quad_bringup.batch import simulate_batch
+        from quad_studies.batch import simulate_batch
 
         simulate_batch(load_run_config("rotorpy", ["plant.duration_s=0.1"]), size=2)
 

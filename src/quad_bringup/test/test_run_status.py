@@ -45,7 +45,7 @@ def test_every_other_status_fails(status):
 
 
 def test_the_tracking_verdict_replaces_completed():
-    """The metrics' tracking verdict (quad_bringup.metrics.tracking_verdict) ends a completed run
+    """The metrics' tracking verdict (quad_common.metrics.tracking_verdict) ends a completed run
     tracking_lost, exit 3; a run that ended otherwise keeps its status."""
     lost = {"axis": "z", "time_s": 4.2, "error": 0.4, "bound": 0.25}
     assert judge({"exit_status": "completed", "tracking_verdict": None}).ok

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from quad_bringup import cli
 from quad_bringup.graph_config import load_run_config
-from quad_bringup.metrics import compute_metrics
 from quad_bringup.simulator import COMPLETED, simulate
+from quad_cli import cli
+from quad_common.metrics import compute_metrics
 from quad_common.params import ParameterError
 
 

@@ -1,4 +1,4 @@
-"""The tracking verdict and the rotor metrics (quad_bringup.metrics), in the in-process run, the batch
+"""The tracking verdict and the rotor metrics (quad_common.metrics), in the in-process run, the batch
 and the run configuration; the oracle's allocation, telemetry and noise options. No ROS graph."""
 
 from __future__ import annotations
@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from quad_bringup import cli
-from quad_bringup.batch import BatchSpec, simulate_batch
 from quad_bringup.graph_config import load_run_config
-from quad_bringup.metrics import (
+from quad_bringup.simulator import simulate
+from quad_cli import cli
+from quad_common.metrics import (
     COMPLETED,
     SIGNALS,
     TRACKING_LOST,
@@ -23,8 +23,8 @@ from quad_bringup.metrics import (
     tracking_exceeded,
     tracking_verdict,
 )
-from quad_bringup.simulator import simulate
 from quad_common.params import ParameterError
+from quad_studies.batch import BatchSpec, simulate_batch
 
 SHORT = ["plant.duration_s=2.6"]
 

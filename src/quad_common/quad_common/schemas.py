@@ -4,7 +4,7 @@ what the live bridge advertises to Foxglove clients.
 The text is the ``ros2msg`` form rosbag2's MCAP writer stores (and foxglove_bridge advertises): the
 type's own ``.msg`` definition, then every type it depends on, each after a line of 80 ``=`` and a
 ``MSG: pkg/Type`` line. It comes from one rosbags type store of ROS 2 Jazzy, so the recorder
-(quad_bringup.bag, through the rosbags writer) and the bridge (quad_viz.bridge, through
+(quad_recording.bag, through the rosbags writer) and the bridge (quad_viz.bridge, through
 :func:`message_definition`) produce the same bytes for the same type; a test holds them to it.
 
 rosbags is a pure-Python library; it is imported only when one of these functions runs.

@@ -171,7 +171,7 @@ def test_a_runtime_switch_to_a_law_that_fails_its_trial_is_refused_and_the_old_l
 
 
 def test_the_cli_names_a_broken_plugin_in_one_line_before_anything_starts(site, capsys):
-    from quad_bringup import cli
+    from quad_cli import cli
 
     site("broken", "broken_cli_law", "raise RuntimeError('no')\n")
     assert cli.main(["run", "--in-process", "--duration", "0.01", "--quiet"]) == 2

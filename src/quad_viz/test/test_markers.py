@@ -93,7 +93,7 @@ def test_schema_text_is_the_bags(tmp_path):
     stores in its MCAP schema records (one typestore, quad_common.schemas)."""
     from mcap.reader import make_reader
 
-    from quad_bringup.bag import BagWriter
+    from quad_recording.bag import BagWriter
 
     with BagWriter(tmp_path / "bag") as writer:
         for topic in ALL_TOPICS:

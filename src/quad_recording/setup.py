@@ -1,0 +1,20 @@
+"""Packaging of quad_recording: an ament_python package, built by colcon or installed by pip."""
+
+from setuptools import find_packages, setup
+
+package_name = 'quad_recording'
+
+setup(
+    name=package_name,
+    version='0.1.0',  # keep equal to package.xml (tests/test_packaging.py checks)
+    packages=find_packages(exclude=['test', 'test.*']),
+    data_files=[
+        # The ament index marker and the manifest make the package findable by ament_index_python.
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    zip_safe=True,
+    entry_points={'console_scripts': [
+        'recorder_node = quad_recording.recorder_node:main',
+    ]},
+)
