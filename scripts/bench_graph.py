@@ -9,7 +9,7 @@ Prints figures; asserts nothing.
 (b) beside each, right after it: a bare DDS chain with the hops of the graph's critical path and nothing
     else: per tick plant -> observer -> attitude -> plant, and every ``outer_every`` ticks plant -> reference
     -> altitude/position -> attitude; the graph's message types and QoS, trivial math, no recorder, its
-    hop-nodes grouped into processes as the layout groups the graph's (``CHAIN_LAYOUTS``; per-node: one
+    hop-nodes grouped into processes as the layout groups the graph's (``bench_chain.CHAIN_LAYOUTS``; per-node: one
     process per hop-node), each process one EventsExecutor. Its ticks/s is the floor the transport and
     executor set; graph ticks/s / chain ticks/s is how close the graph gets to it;
 (c) ``--realtime-s S``: each layout flown in real time at 500/100 Hz (``--realtime-1khz``: also 1 kHz) for S
@@ -70,8 +70,7 @@ except ImportError:  # not run from the project venv: use the source tree
 if str(VENV) not in os.environ.get("AMENT_PREFIX_PATH", "").split(":"):
     os.environ["AMENT_PREFIX_PATH"] = ":".join(p for p in (str(VENV), os.environ.get("AMENT_PREFIX_PATH")) if p)
 
-OUTER_EVERY_DEFAULT = 5  # 500 Hz / 100 Hz
-
+from bench_chain import run_chain  # noqa: E402 (after the path set-up above)
 
 # --------------------------------------------------------------------------------------------------
 # Resident memory of the run's processes, sampled from a thread while the run goes on
@@ -183,211 +182,6 @@ def run_graph(label: str, runs_dir: Path, duration: float, extra: list[str]) -> 
         "recorder_wall_s": (metrics.get("recorder") or {}).get("wall_time_s"),
         "deadlines": metrics.get("deadlines"), "command_gap_max_s": metrics.get("command_gap_max_s"),
     }
-
-
-# --------------------------------------------------------------------------------------------------
-# The bare chain: one process per hop-node (this script with --chain-node ROLE)
-
-CHAIN_ROLES = ("observer", "attitude", "reference", "altitude", "position", "plant")  # the plant last
-
-
-def chain_node_main(roles: list[str], ticks: int, outer_every: int, sync_dir: Path) -> int:
-    """One process of the chain: a node per role in ``roles``, under one EventsExecutor (the chain's
-    counterpart of a layout's container)."""
-    import rclpy
-    from rclpy.experimental import EventsExecutor
-    from rclpy.task import Future
-
-    rclpy.init(args=["chain"])
-    done = Future()
-    nodes = [chain_node(role, ticks, outer_every, sync_dir, done) for role in roles]
-    executor = EventsExecutor()
-    for node in nodes:
-        executor.add_node(node)
-    try:
-        while rclpy.ok() and not done.done():
-            executor.spin_until_future_complete(done, timeout_sec=0.5)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
-
-
-def chain_node(role: str, ticks: int, outer_every: int, sync_dir: Path, done):
-    """The chain's node ``role``; the plant completes ``done`` after its last tick."""
-    from rclpy.clock import Clock, ClockType
-    from rclpy.node import Node
-
-    from quad_common import messages
-    from quad_common.frames import OdometryFields, ReferenceSample, Wrench
-    from quad_common.message_types import messages_type
-    from quad_common.tick_gate import TickGate
-    from quad_common.topics import (
-        ACCEL_XY,
-        ACCEL_Z,
-        BODY_FRAME,
-        DISTURBANCE_ESTIMATE,
-        LOCKSTEP_QOS,
-        ODOM,
-        ODOM_OUTER,
-        REFERENCE,
-        WRENCH,
-        to_rclpy_qos,
-    )
-
-    qos = to_rclpy_qos(LOCKSTEP_QOS)
-    rate_hz = 500.0 * outer_every / OUTER_EVERY_DEFAULT
-
-    def ns(k: int) -> int:
-        return int(round(k * 1e9 / rate_hz))
-
-    def tick_of(msg) -> int:
-        return int(round(messages.stamp_ns(msg.header.stamp) * rate_hz * 1e-9))
-
-    # (publishes: [(topic, expected subscribers)], subscribes: [(topic, input name)])
-    wiring = {
-        "plant": ([(ODOM, 2), (ODOM_OUTER, 3)], [(WRENCH, "wrench")]),
-        "observer": ([(DISTURBANCE_ESTIMATE, 1)], [(ODOM, "odom")]),
-        "reference": ([(REFERENCE, 3)], [(ODOM_OUTER, "odom_outer")]),
-        "altitude": ([(ACCEL_Z, 1)], [(ODOM_OUTER, "odom"), (REFERENCE, "reference")]),
-        "position": ([(ACCEL_XY, 1)], [(ODOM_OUTER, "odom"), (REFERENCE, "reference")]),
-        "attitude": ([(WRENCH, 1)], [(ODOM, "odom"), (DISTURBANCE_ESTIMATE, "estimate"), (ACCEL_Z, "accel_z"),
-                                     (ACCEL_XY, "accel_xy"), (REFERENCE, "reference")]),
-    }
-    # One message per output, built once; a tick only restamps it and changes one number.
-    sample = ReferenceSample(*([0.0] * 12))
-    templates = {
-        ODOM.name: lambda: messages.odometry_msg(OdometryFields((0.0,) * 3, (0.0, 0.0, 0.0, 1.0), (0.0,) * 3,
-                                                                (0.0,) * 3), 0),
-        ODOM_OUTER.name: lambda: messages.odometry_msg(OdometryFields((0.0,) * 3, (0.0, 0.0, 0.0, 1.0), (0.0,) * 3,
-                                                                      (0.0,) * 3), 0),
-        DISTURBANCE_ESTIMATE.name: lambda: messages.vector3_msg(0, BODY_FRAME, 0.0, 0.0, 0.0),
-        WRENCH.name: lambda: messages.wrench_msg(0, Wrench(0.0, 0.0, 0.0, 0.0)),
-        REFERENCE.name: lambda: messages.reference_msg([sample] * outer_every, 0, ns(1)),
-        ACCEL_Z.name: lambda: messages.accel_msg(0, 0.0, 0.0, 0.0),
-        ACCEL_XY.name: lambda: messages.accel_msg(0, 0.0, 0.0, 0.0),
-    }
-
-    node = Node(f"chain_{role}")
-    outputs, publishers = wiring[role]
-    pubs = {t.name: (node.create_publisher(messages_type(t), t.name, qos), n, templates[t.name]()) for t, n in outputs}
-    state = {"value": 0.0, "started": None}
-
-    def send(topic, k: int, value: float = 0.0) -> None:
-        pub, _, msg = pubs[topic.name]
-        msg.header.stamp = messages.stamp(ns(k))
-        if topic is ODOM or topic is ODOM_OUTER:
-            msg.pose.pose.position.x = value
-        elif topic is WRENCH:
-            msg.wrench.force.z = value
-        pub.publish(msg)
-
-    if role == "plant":
-        def publish_state(k: int) -> None:
-            send(ODOM, k, state["value"])
-            if k % outer_every == 0:
-                send(ODOM_OUTER, k, state["value"])
-
-        def on_wrench(msg) -> None:
-            k = tick_of(msg)
-            state["value"] += 1e-3 * msg.wrench.force.z  # the "integration"
-            if k + 1 >= ticks:
-                elapsed = time.perf_counter() - state["started"]
-                (sync_dir / "result.json").write_text(json.dumps({"ticks": ticks, "elapsed_s": elapsed}))
-                done.set_result(True)
-                return
-            publish_state(k + 1)
-
-        node.create_subscription(messages_type(WRENCH), WRENCH.name, on_wrench, qos)
-
-        def start_when_ready() -> None:
-            if state["started"] is not None:
-                return
-            others = [r for r in CHAIN_ROLES if r != "plant"]
-            if all((sync_dir / f"{r}.ready").exists() for r in others) and all(
-                    p.get_subscription_count() >= n for p, n, _ in pubs.values()):
-                state["started"] = time.perf_counter()
-                publish_state(0)
-
-        node.create_timer(0.02, start_when_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
-    else:
-        if role == "observer":
-            def on_inputs(k, inputs):
-                send(DISTURBANCE_ESTIMATE, k)
-            gate = TickGate(lambda k: ("odom",), on_inputs)
-        elif role == "reference":
-            def on_inputs(k, inputs):
-                send(REFERENCE, k)
-            gate = TickGate(lambda k: ("odom_outer",), on_inputs, step=outer_every)
-        elif role in ("altitude", "position"):
-            out = ACCEL_Z if role == "altitude" else ACCEL_XY
-
-            def on_inputs(k, inputs):
-                send(out, k)
-            gate = TickGate(lambda k: ("odom", "reference"), on_inputs, step=outer_every)
-        else:  # attitude
-            outer = ("odom", "estimate", "accel_z", "accel_xy", "reference")
-
-            def on_inputs(k, inputs):
-                send(WRENCH, k, 0.5 + inputs["odom"].pose.pose.position.x)
-            gate = TickGate(lambda k: outer if k % outer_every == 0 else ("odom", "estimate"), on_inputs)
-        for topic, name in publishers:
-            node.create_subscription(messages_type(topic), topic.name,
-                                     lambda m, _n=name: gate.put(_n, tick_of(m), m), qos)
-
-        def announce_ready() -> None:
-            ready = sync_dir / f"{role}.ready"
-            if not ready.exists() and all(p.get_subscription_count() >= n for p, n, _ in pubs.values()):
-                ready.write_text("")
-
-        node.create_timer(0.02, announce_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
-    return node
-
-
-#: The chain's hop-nodes grouped as each layout groups the graph's nodes (the recorder and the scene have no
-#: hop-node: the chain is the critical path only).
-CHAIN_LAYOUTS = {
-    "per-node": [[r] for r in CHAIN_ROLES],
-    "loops": [["observer", "attitude"], ["reference", "altitude", "position"], ["plant"]],
-    "vehicle": [["observer", "attitude", "reference", "altitude", "position"], ["plant"]],
-    "composed": [list(CHAIN_ROLES)],
-}
-
-
-def run_chain(work_dir: Path, ticks: int, outer_every: int = OUTER_EVERY_DEFAULT, timeout_s: float = 600.0,
-              layout: str = "per-node") -> dict:
-    from quad_bringup.dds import allocate_domain_id, graph_environment
-    from quad_bringup.launcher import ProcessGroup
-
-    sync_dir = work_dir / f"chain-{layout}-{ticks}-{outer_every}"
-    sync_dir.mkdir(parents=True)
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    start = time.monotonic()
-    with allocate_domain_id() as lease, ProcessGroup(sync_dir / "logs") as group:
-        env = graph_environment(int(lease))
-        for roles in CHAIN_LAYOUTS[layout]:
-            group.start(roles[-1], [sys.executable, str(Path(__file__).resolve()), "--chain-node", ",".join(roles),
-                                    "--ticks", str(ticks), "--outer-every", str(outer_every), "--sync-dir",
-                                    str(sync_dir)], env=env)
-        try:
-            group.wait("plant", timeout=timeout_s)
-        except TimeoutError:
-            pass
-        failures = group.describe_failures()
-        group.stop()
-    wall = time.monotonic() - start
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    try:
-        result = json.loads((sync_dir / "result.json").read_text())
-    except (OSError, ValueError):
-        print(f"chain: no result\n{failures}", file=sys.stderr)
-        return {"ticks": 0, "tick_wall_s": None, "wall_s": wall, "cpu_s": 0.0}
-    return {"ticks": result["ticks"], "tick_wall_s": result["elapsed_s"], "wall_s": wall,
-            "cpu_s": (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime),
-            "processes": len(CHAIN_LAYOUTS[layout])}
 
 
 # --------------------------------------------------------------------------------------------------
@@ -644,7 +438,23 @@ def ab_main(args) -> int:
     return 0
 
 
-def main(argv=None) -> int:
+def _live_pairs(work: Path, duration: float, pairs: int) -> list[dict]:
+    """(f): pairs of runs without and with --live and a client."""
+    live_pairs = []
+    for i in range(max(pairs, 0)):
+        # Alternating, and the order flipped every other pair: neither variant always runs first.
+        order = ("without", "with") if i % 2 == 0 else ("with", "without")
+        pair = {}
+        for variant in order:
+            print(f"running (f) pair {i + 1}: {variant} --live ...", file=sys.stderr, flush=True)
+            label = f"live-{i + 1}-{variant}"
+            pair[variant] = (run_live(label, work, duration) if variant == "with"
+                             else run_graph(label, work, duration, []))
+        live_pairs.append(pair)
+    return live_pairs
+
+
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=float, default=15.0, help="simulated seconds per graph run (default 15)")
     parser.add_argument("--skip-1khz", action="store_true", help="skip the 1 kHz inner-rate runs")
@@ -673,13 +483,11 @@ def main(argv=None) -> int:
     parser.add_argument("--live-client", help=argparse.SUPPRESS)
     parser.add_argument("--run-dir", help=argparse.SUPPRESS)
     parser.add_argument("--client-out", help=argparse.SUPPRESS)
-    parser.add_argument("--chain-node", help=argparse.SUPPRESS)
-    parser.add_argument("--ticks", type=int, help=argparse.SUPPRESS)
-    parser.add_argument("--outer-every", type=int, default=OUTER_EVERY_DEFAULT, help=argparse.SUPPRESS)
-    parser.add_argument("--sync-dir", help=argparse.SUPPRESS)
-    args = parser.parse_args(argv)
-    if args.chain_node:
-        return chain_node_main(args.chain_node.split(","), args.ticks, args.outer_every, Path(args.sync_dir))
+    return parser
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
     if args.live_client:
         return live_client_main(args.live_client, Path(args.run_dir), Path(args.client_out))
     if args.baseline:
@@ -690,17 +498,7 @@ def main(argv=None) -> int:
     print(f"nproc {len(os.sched_getaffinity(0))}, load average {os.getloadavg()[0]:.2f} at start; "
           f"paper scenario, {args.duration:g} s simulated per graph run; runs in {work}")
     try:
-        runs, live_pairs = [], []
-        for i in range(max(args.live_pairs, 0)):
-            # Alternating, and the order flipped every other pair: neither variant always runs first.
-            order = ("without", "with") if i % 2 == 0 else ("with", "without")
-            pair = {}
-            for variant in order:
-                print(f"running (f) pair {i + 1}: {variant} --live ...", file=sys.stderr, flush=True)
-                label = f"live-{i + 1}-{variant}"
-                pair[variant] = (run_live(label, work, args.duration) if variant == "with"
-                                 else run_graph(label, work, args.duration, []))
-            live_pairs.append(pair)
+        runs, live_pairs = [], _live_pairs(work, args.duration, args.live_pairs)
         layouts = [] if args.live_only else args.layouts.split(",")
         rates = [r for r in (500, 1000) if not (r == 1000 and args.skip_1khz)]
         for rate in rates:

@@ -38,6 +38,7 @@ import signal
 import sys
 import time
 import traceback
+from dataclasses import dataclass, field
 
 import rclpy
 from rclpy.parameter import Parameter
@@ -112,6 +113,25 @@ class _EndOfSpin:
             executor.spin_until_future_complete(self.future, timeout_sec=SPIN_SLICE_S)
 
 
+class _StartFailed(Exception):
+    """A part of the container could not be created: the message to print and the exit code."""
+
+    def __init__(self, message: str, code: int):
+        super().__init__(message)
+        self.code = code
+
+
+@dataclass
+class _Parts:
+    """What the container created, for the stop (each None or empty until created)."""
+
+    recorder: Recorder | None = None
+    nodes: list = field(default_factory=list)
+    server: ParameterServer | None = None
+    bridge: object | None = None
+    executor: object | None = None
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
     names, live = parse_options(argv)
@@ -121,100 +141,127 @@ def main(argv: list[str] | None = None) -> int:
     handler = stop if end_of_spin is None else end_of_spin.on_signal
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
-    from rclpy.experimental import EventsExecutor
-
-    recorder = bridge = server = None
-    nodes: list = []
+    parts = _Parts()
     code = EXIT_OK
     error = None
-    executor = None
     try:
         try:
-            if RECORDER in names:
-                recorder = Recorder(parameter_overrides=[Parameter("use_sim_time", value=False)])
-        except RecorderError as err:
-            print(f"container: recorder: {err}", file=sys.stderr, flush=True)
-            return 2
-        for name in COMPONENTS:
-            if name not in names:
-                continue
-            cls = component_class(name)
-            try:
-                nodes.append(cls())
-            except ParameterError as err:
-                print(f"container: {cls.__name__}: parameter error: {err}", file=sys.stderr, flush=True)
-                return EXIT_PARAMETERS
-        server = ParameterServer()  # every node's parameter services, on a thread of their own
-        for node in nodes:
-            server.serve(node)
-            # A node that ends says so at once, as its own process would by exiting (quad run reads it).
-            node.done.add_done_callback(lambda _f, node=node: node.write_summary())
-        if live:
-            from quad_viz.bridge import LiveBridge
-
-            plant = next((n for n in nodes if n.get_name() == "plant"), None)
-            if plant is None:
-                print("container: --live needs the plant in this container", file=sys.stderr, flush=True)
-                return EXIT_PARAMETERS
-            try:  # never on sim time: its clock's /clock subscription would count in the handshake
-                bridge = LiveBridge(graph_started=lambda: plant.started,
-                                    parameter_overrides=[Parameter("use_sim_time", value=False)])
-            except ParameterError as err:
-                print(f"container: live bridge: {err}", file=sys.stderr, flush=True)
-                return EXIT_PARAMETERS
-        executor = EventsExecutor()
-        hosts = ([recorder] if recorder is not None else []) + nodes + ([bridge] if bridge is not None else [])
-        for node in hosts:
-            executor.add_node(node)
-        if recorder is not None:
-            recorder.write_ready_file()
-        (recorder or nodes[0]).get_logger().info(f"composed {len(names)} nodes: {', '.join(names)}")
-        composed = set(names) == {*COMPONENTS, RECORDER}
-        try:
-            if recorder is not None:  # the recorder ends when told, or (composed) when the run does
-                SpinUntilStopped(recorder, stop, [node.done for node in nodes] if composed else ()).spin(executor)
-            else:
-                end_of_spin.wait_for([node.done for node in nodes])
-                end_of_spin.spin(executor)
-        except Exception:
-            error = traceback.format_exc()
-            (recorder or nodes[0]).get_logger().error(f"a callback raised; stopping the run:\n{error}")
-        # Stop the graph, as the bring-up stops the node processes before the recorder's. Removal takes
-        # effect when the executor next runs: events queued before it still reach the nodes, so their
-        # summaries (what they published) are written only after the drain.
-        for node in nodes:
-            executor.remove_node(node)
-        if recorder is not None:
-            try:
-                _drain(recorder, executor, stop)
-            except Exception:
-                error = (error + "\n" if error else "") + traceback.format_exc()
-                recorder.get_logger().error(error)
-        if bridge is not None:
-            executor.remove_node(bridge)
-            bridge.write_summary()
-        _wait_for_delivery(nodes)
-        for node in nodes:
+            _create(parts, names, live)
+        except _StartFailed as failed:
+            print(str(failed), file=sys.stderr, flush=True)
+            return failed.code
+        error = _spin(parts, names, stop, end_of_spin)
+        error = _wind_down(parts, stop, error)
+        for node in parts.nodes:
             if node.exit_code != EXIT_OK:
                 node.get_logger().error(f"{node.status}: {node.status_detail}")
                 code = code or node.exit_code
             node.write_summary()
     finally:
-        if server is not None:
-            server.stop()
-        if recorder is not None:
-            recorder.stop_reason = stop.reason
-            summary = recorder.finish(error)
-            recorder.get_logger().info(f"wrote {summary['total']} messages: {summary['counts']}")
-            if not summary["clean"]:
-                code = code or EXIT_CALLBACK_ERROR
-        if executor is not None:
-            executor.shutdown()
-        for node in nodes + ([bridge] if bridge is not None else []):
-            node.destroy_node()
-        if recorder is not None:
-            recorder.destroy_node()
-        rclpy.try_shutdown()
+        code = _tear_down(parts, stop, error, code)
+    return code
+
+
+def _create(parts: _Parts, names: list[str], live: bool) -> None:
+    """The recorder (if named), the graph nodes named, their parameter services and (``live``) the bridge, into
+    ``parts``. Raises _StartFailed."""
+    try:
+        if RECORDER in names:
+            parts.recorder = Recorder(parameter_overrides=[Parameter("use_sim_time", value=False)])
+    except RecorderError as err:
+        raise _StartFailed(f"container: recorder: {err}", 2) from None
+    for name in COMPONENTS:
+        if name not in names:
+            continue
+        cls = component_class(name)
+        try:
+            parts.nodes.append(cls())
+        except ParameterError as err:
+            raise _StartFailed(f"container: {cls.__name__}: parameter error: {err}", EXIT_PARAMETERS) from None
+    parts.server = ParameterServer()  # every node's parameter services, on a thread of their own
+    for node in parts.nodes:
+        parts.server.serve(node)
+        # A node that ends says so at once, as its own process would by exiting (quad run reads it).
+        node.done.add_done_callback(lambda _f, node=node: node.write_summary())
+    if live:
+        from quad_viz.bridge import LiveBridge
+
+        plant = next((n for n in parts.nodes if n.get_name() == "plant"), None)
+        if plant is None:
+            raise _StartFailed("container: --live needs the plant in this container", EXIT_PARAMETERS)
+        try:  # never on sim time: its clock's /clock subscription would count in the handshake
+            parts.bridge = LiveBridge(graph_started=lambda: plant.started,
+                                      parameter_overrides=[Parameter("use_sim_time", value=False)])
+        except ParameterError as err:
+            raise _StartFailed(f"container: live bridge: {err}", EXIT_PARAMETERS) from None
+
+
+def _spin(parts: _Parts, names: list[str], stop, end_of_spin) -> str | None:
+    """Spin every part under one EventsExecutor until the run ends; the traceback of a callback that raised."""
+    from rclpy.experimental import EventsExecutor
+
+    recorder, nodes = parts.recorder, parts.nodes
+    parts.executor = executor = EventsExecutor()
+    hosts = ([recorder] if recorder is not None else []) + nodes + ([parts.bridge] if parts.bridge is not None else [])
+    for node in hosts:
+        executor.add_node(node)
+    if recorder is not None:
+        recorder.write_ready_file()
+    (recorder or nodes[0]).get_logger().info(f"composed {len(names)} nodes: {', '.join(names)}")
+    composed = set(names) == {*COMPONENTS, RECORDER}
+    try:
+        if recorder is not None:  # the recorder ends when told, or (composed) when the run does
+            SpinUntilStopped(recorder, stop, [node.done for node in nodes] if composed else ()).spin(executor)
+        else:
+            end_of_spin.wait_for([node.done for node in nodes])
+            end_of_spin.spin(executor)
+    except Exception:
+        error = traceback.format_exc()
+        (recorder or nodes[0]).get_logger().error(f"a callback raised; stopping the run:\n{error}")
+        return error
+    return None
+
+
+def _wind_down(parts: _Parts, stop, error: str | None) -> str | None:
+    """Stop the graph, as the bring-up stops the node processes before the recorder's, and let the recorder
+    drain; returns ``error`` with any traceback of the drain added."""
+    executor, recorder = parts.executor, parts.recorder
+    # Removal takes effect when the executor next runs: events queued before it still reach the nodes, so
+    # their summaries (what they published) are written only after the drain.
+    for node in parts.nodes:
+        executor.remove_node(node)
+    if recorder is not None:
+        try:
+            _drain(recorder, executor, stop)
+        except Exception:
+            error = (error + "\n" if error else "") + traceback.format_exc()
+            recorder.get_logger().error(error)
+    if parts.bridge is not None:
+        executor.remove_node(parts.bridge)
+        parts.bridge.write_summary()
+    _wait_for_delivery(parts.nodes)
+    return error
+
+
+def _tear_down(parts: _Parts, stop, error: str | None, code: int) -> int:
+    """Close what was created (the recorder's bag with ``error``); the exit code, EXIT_CALLBACK_ERROR if the
+    bag did not close cleanly and nothing else failed first."""
+    if parts.server is not None:
+        parts.server.stop()
+    recorder = parts.recorder
+    if recorder is not None:
+        recorder.stop_reason = stop.reason
+        summary = recorder.finish(error)
+        recorder.get_logger().info(f"wrote {summary['total']} messages: {summary['counts']}")
+        if not summary["clean"]:
+            code = code or EXIT_CALLBACK_ERROR
+    if parts.executor is not None:
+        parts.executor.shutdown()
+    for node in parts.nodes + ([parts.bridge] if parts.bridge is not None else []):
+        node.destroy_node()
+    if recorder is not None:
+        recorder.destroy_node()
+    rclpy.try_shutdown()
     return code
 
 

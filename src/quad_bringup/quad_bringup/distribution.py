@@ -409,18 +409,7 @@ def _parse_trajectories(entries, here: Path, fail) -> tuple[TrajectoryChoice, ..
             if part in entry and not isinstance(entry[part], Mapping):
                 fail(f"{key}.{part}", f"must be a mapping of reference parameters, got {entry[part]!r}")
         fixed.update(flatten(entry.get("set", {})))
-        ranges = {}
-        for name_, spec in flatten(entry.get("ranges", {})).items():
-            pkey = f"{key}.ranges.{name_}"
-            if name_ not in REFERENCE_SCHEMA.names:
-                fail(pkey, "is not a parameter of the reference node")
-            kind = REFERENCE_SCHEMA.get(name_).kind
-            if kind is float:
-                ranges[name_] = _parse_range(spec, pkey, fail)
-            elif kind is list and isinstance(spec, list):
-                ranges[name_] = [_parse_range(s, f"{pkey}[{j}]", fail) for j, s in enumerate(spec)]
-            else:
-                fail(pkey, "only number and list-of-number parameters can be drawn")
+        ranges = _parse_trajectory_ranges(entry, key, fail)
         for name_ in fixed:
             if name_ not in REFERENCE_SCHEMA.names:
                 fail(f"{key}.set.{name_}", "is not a parameter of the reference node")
@@ -428,6 +417,23 @@ def _parse_trajectories(entries, here: Path, fail) -> tuple[TrajectoryChoice, ..
             fixed["csv.file"] = str((here / fixed["csv.file"]).resolve())
         out.append(TrajectoryChoice(name, float(weight), fixed, ranges))
     return tuple(out)
+
+
+def _parse_trajectory_ranges(entry: Mapping, key: str, fail) -> dict:
+    """The ``ranges`` of one trajectory entry: reference parameters (numbers, lists of numbers) to draw."""
+    ranges = {}
+    for name_, spec in flatten(entry.get("ranges", {})).items():
+        pkey = f"{key}.ranges.{name_}"
+        if name_ not in REFERENCE_SCHEMA.names:
+            fail(pkey, "is not a parameter of the reference node")
+        kind = REFERENCE_SCHEMA.get(name_).kind
+        if kind is float:
+            ranges[name_] = _parse_range(spec, pkey, fail)
+        elif kind is list and isinstance(spec, list):
+            ranges[name_] = [_parse_range(s, f"{pkey}[{j}]", fail) for j, s in enumerate(spec)]
+        else:
+            fail(pkey, "only number and list-of-number parameters can be drawn")
+    return ranges
 
 
 # --- quad distribution ---------------------------------------------------------------------------------

@@ -48,26 +48,20 @@ from quad_bringup.dds import (
     run_profile_xml,
     shm_free_bytes,
 )
-from quad_bringup.graph_config import NODES, active_controllers
+from quad_bringup.graph_config import NODES
 from quad_bringup.hosts import check_hosts, explain_startup, netns_prefix
 from quad_bringup.launcher import ProcessGroup
 from quad_bringup.layouts import CONTAINER, RECORDER, Layout, load_layout
 from quad_bringup.live import LiveRun
+from quad_bringup.run_report import MODULES, report_run
 from quad_bringup.run_request import RunOutcome, RunRequest
-from quad_bringup.run_status import EXIT_BAD_INPUT, EXIT_NOT_STARTED, judge
+from quad_bringup.run_status import EXIT_BAD_INPUT, EXIT_NOT_STARTED
 from quad_common.errors import LaunchError
-from quad_common.metrics import TrackingBounds, compute_metrics, metrics_table, tracked_status, tracking_verdict
 from quad_common.params import dump_parameter_file
-from quad_common.shared_params import model_from_params, timing_from_params
-from quad_common.topics import ALL_TOPICS
-from quad_common.validation import Bounds
-from quad_recording.bag import topic_counts
-from quad_recording.bag_signals import IncompleteBag, signal_log
-from quad_recording.recorder_node import read_summary, wait_until_ready
+from quad_common.shared_params import timing_from_params
+from quad_recording.recorder_node import wait_until_ready
 from quad_recording.run_files import make_run_dir, read_json, release_reserve, write_json
 
-#: The module a node's own process runs (``python -m``), from the node table (graph_config.NODES).
-MODULES = {spec.name: spec.module for spec in NODES}
 GRAPH_NODES = [spec.name for spec in NODES] + [RECORDER]
 #: Exit codes a graph node or the container ends with on its own (quad_common.node_runner: ok,
 #: parameter error, a fault); anything else (a signal, an uncaught exception) is a death.
@@ -237,19 +231,7 @@ def _fly(request: RunRequest, config, layout: Layout, run_dir: Path, domain_id: 
                     "finished": False}
         write_json(run_dir / "run.json", run_info)
         try:
-            if layout.composed:
-                # Every node and the recorder in one process (quad_bringup.container), same topics; the live
-                # bridge is one more of its components.
-                before, after = live.container_args() if live else ([], [])
-                first = group.start(first_name, process_argv(layout, first_name, params_file, bag_dir, before,
-                                                             after), env=env)
-                if live:
-                    live.attach(group.log_path(first_name), lambda: first.poll() is None)
-            else:
-                if live:
-                    live.start(run_dir / "logs", env)
-                # The recorder's process first: the graph's publishers wait for its subscriptions.
-                first = _start(group, layout, first_name, params_file, bag_dir, domain_id, files, env)
+            first = _start_recorder_process(group, layout, run_dir, domain_id, files, env, live)
             try:
                 wait_until_ready(bag_dir, timeout=30.0, pid=first.pid, alive=lambda: first.poll() is None)
             except (TimeoutError, RuntimeError) as err:
@@ -280,14 +262,7 @@ def _fly(request: RunRequest, config, layout: Layout, run_dir: Path, domain_id: 
         # The end-of-run files must fit even on a full disk: give the reserve back before the nodes write
         # their summaries (and the recorder its recorder.json).
         release_reserve(run_dir)
-        try:
-            _stop_graph(group, layout)
-        except (KeyboardInterrupt, Interrupted):
-            print("quad: stopping faster", file=sys.stderr)
-            try:
-                group.stop(grace_s=0.0, term_s=0.5)
-            except (KeyboardInterrupt, Interrupted):
-                pass
+        _stop_graph(group, layout)
         if live:
             live.finish(run_dir)
         exit_codes = {name: group.returncode(name) for name in group.names}
@@ -296,8 +271,8 @@ def _fly(request: RunRequest, config, layout: Layout, run_dir: Path, domain_id: 
     status, detail = _final_status(status, detail, run_dir, exit_codes, layout, plant_values)
     wall_total = time.monotonic() - wall_start
     try:
-        code = _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, request,
-                       layout, deaths)
+        code = report_run(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, request,
+                          layout, deaths)
     finally:
         try:
             write_json(run_dir / "run.json", {**run_info, "finished": True})
@@ -320,11 +295,38 @@ def _start(group: ProcessGroup, layout: Layout, process: str, params_file: Path,
     return group.start(process, argv, env=env)
 
 
+def _start_recorder_process(group: ProcessGroup, layout: Layout, run_dir: Path, domain_id: int, files: dict,
+                            env: dict, live: LiveRun | None):
+    """Start the process holding the recorder (first: the graph's publishers wait for its subscriptions),
+    with the live bridge beside it or, composed, inside it."""
+    first_name, params_file, bag_dir = layout.process_of(RECORDER), files["params"], run_dir / "bag"
+    if layout.composed:
+        # Every node and the recorder in one process (quad_bringup.container), same topics; the live
+        # bridge is one more of its components.
+        before, after = live.container_args() if live else ([], [])
+        first = group.start(first_name, process_argv(layout, first_name, params_file, bag_dir, before, after),
+                            env=env)
+        if live:
+            live.attach(group.log_path(first_name), lambda: first.poll() is None)
+        return first
+    if live:
+        live.start(run_dir / "logs", env)
+    return _start(group, layout, first_name, params_file, bag_dir, domain_id, files, env)
+
+
 def _stop_graph(group: ProcessGroup, layout: Layout) -> None:
     """Plant and controllers first; the recorder's process last (10 s grace), so it drains what is still in
-    flight (a container with the recorder stops its nodes, then the recorder drains)."""
-    group.stop(names=layout.graph_processes())
-    group.stop(names=[layout.process_of(RECORDER)], grace_s=10.0)
+    flight (a container with the recorder stops its nodes, then the recorder drains). A second stop signal
+    meanwhile hurries it."""
+    try:
+        group.stop(names=layout.graph_processes())
+        group.stop(names=[layout.process_of(RECORDER)], grace_s=10.0)
+    except (KeyboardInterrupt, Interrupted):
+        print("quad: stopping faster", file=sys.stderr)
+        try:
+            group.stop(grace_s=0.0, term_s=0.5)
+        except (KeyboardInterrupt, Interrupted):
+            pass
 
 
 def _final_status(status: str, detail: str, run_dir: Path, exit_codes: dict, layout: Layout,
@@ -397,44 +399,17 @@ def _supervise(group: ProcessGroup, run_dir: Path, layout: Layout, quiet: bool, 
     while True:
         exited = dict(group.poll())
         now = time.monotonic()
-        for name, code in exited.items():
-            if is_death(name, code) and name not in {d["process"] for d in deaths}:
-                deaths.append({"process": name, "nodes": list(layout.groups[name]), "returncode": code,
-                               "how": describe_exit(code), "wall_s": round(now - wall0, 3)})
+        _note_deaths(layout, exited, deaths, round(now - wall0, 3))
         if _run_dir_identity(run_dir) != identity:
             return ("run_dir_lost", f"{run_dir} was deleted or replaced {now - wall0:.1f} s after the start; the bag "
                     "and the nodes' files in it are gone", tick_start)
         if layout.composed and CONTAINER in exited:
             return (*_container_outcome(group, nodes_dir, exited[CONTAINER]), tick_start)
-        plant_summary = read_json(nodes_dir / "plant.json") if len(layout.groups[plant_process]) > 1 else None
-        if plant_process in exited or (plant_summary and plant_summary.get("status") not in (None, "stopped")):
-            summary = read_json(nodes_dir / "plant.json") or {}
-            code = exited.get(plant_process)
-            how = f"plant {describe_exit(code)}" if code is not None else "plant"
-            if plant_process != "plant":
-                how += f" (process {plant_process}: {', '.join(layout.groups[plant_process])})"
-            if summary.get("status") == "stopped":  # a signal quad run did not send
-                return "plant_stopped", summary.get("detail") or how, tick_start
-            if summary:
-                return summary.get("status", f"plant_exit_{code}"), summary.get("detail", ""), tick_start
-            status = "plant_lost" if code < 0 else f"plant_exit_{code}"
-            if plant_process == recorder_process:  # the recorder went with it
-                how += f"; the bag's completed chunks survive: quad bag recover {run_dir / 'bag'}"
-            return status, how, tick_start
+        ended = _plant_outcome(layout, exited, run_dir)
+        if ended is not None:
+            return (*ended, tick_start)
         if recorder_process in exited:
-            code = exited[recorder_process]
-            how = f"recorder {describe_exit(code)}"
-            if recorder_process != RECORDER:
-                how += f" (process {recorder_process}: {', '.join(layout.groups[recorder_process])})"
-            recorder = read_json(run_dir / "recorder.json") or {}
-            if recorder.get("error"):  # it failed and said why (a write error: a full disk)
-                reason = recorder["error"].strip().splitlines()[-1]
-                return "recorder_failed", f"{how}: {reason}; the bag's completed chunks survive", tick_start
-            if code >= 0 and recorder.get("clean"):  # stopped by a signal from outside, bag closed
-                return ("recorder_stopped", f"{how} after {recorder.get('stop_reason') or 'a signal'}; the bag is "
-                        "closed but ends there", tick_start)
-            return ("recorder_lost", f"{how}; the bag's completed chunks survive: quad bag recover "
-                    f"{run_dir / 'bag'}", tick_start)
+            return (*_recorder_outcome(layout, exited[recorder_process], run_dir), tick_start)
         if not plant_ticking:
             plant_ticking = bool(_log_lines(plant_log, "started:"))
             if plant_ticking and on_started is not None:
@@ -454,6 +429,55 @@ def _supervise(group: ProcessGroup, run_dir: Path, layout: Layout, quiet: bool, 
                     tick_start = now
                 print(f"\r  {line}", end="", file=sys.stderr, flush=True)
         time.sleep(0.05)
+
+
+def _note_deaths(layout: Layout, exited: dict, deaths: list[dict], wall_s: float) -> None:
+    """Record each process that died (is_death) once, with the nodes it took."""
+    for name, code in exited.items():
+        if is_death(name, code) and name not in {d["process"] for d in deaths}:
+            deaths.append({"process": name, "nodes": list(layout.groups[name]), "returncode": code,
+                           "how": describe_exit(code), "wall_s": wall_s})
+
+
+def _plant_outcome(layout: Layout, exited: dict, run_dir: Path) -> tuple[str, str] | None:
+    """(status, detail) once the plant's process exited or, in a process of several, the plant ended by itself
+    (its summary says so); else None."""
+    nodes_dir = run_dir / "nodes"
+    plant_process, recorder_process = layout.process_of("plant"), layout.process_of(RECORDER)
+    plant_summary = read_json(nodes_dir / "plant.json") if len(layout.groups[plant_process]) > 1 else None
+    if not (plant_process in exited or (plant_summary and plant_summary.get("status") not in (None, "stopped"))):
+        return None
+    summary = read_json(nodes_dir / "plant.json") or {}
+    code = exited.get(plant_process)
+    how = f"plant {describe_exit(code)}" if code is not None else "plant"
+    if plant_process != "plant":
+        how += f" (process {plant_process}: {', '.join(layout.groups[plant_process])})"
+    if summary.get("status") == "stopped":  # a signal quad run did not send
+        return "plant_stopped", summary.get("detail") or how
+    if summary:
+        return summary.get("status", f"plant_exit_{code}"), summary.get("detail", "")
+    status = "plant_lost" if code < 0 else f"plant_exit_{code}"
+    if plant_process == recorder_process:  # the recorder went with it
+        how += f"; the bag's completed chunks survive: quad bag recover {run_dir / 'bag'}"
+    return status, how
+
+
+def _recorder_outcome(layout: Layout, code: int, run_dir: Path) -> tuple[str, str]:
+    """(status, detail) of a run whose recorder's process exited with ``code``: failed (and said why), stopped
+    from outside with its bag closed, or lost."""
+    recorder_process = layout.process_of(RECORDER)
+    how = f"recorder {describe_exit(code)}"
+    if recorder_process != RECORDER:
+        how += f" (process {recorder_process}: {', '.join(layout.groups[recorder_process])})"
+    recorder = read_json(run_dir / "recorder.json") or {}
+    if recorder.get("error"):  # it failed and said why (a write error: a full disk)
+        reason = recorder["error"].strip().splitlines()[-1]
+        return "recorder_failed", f"{how}: {reason}; the bag's completed chunks survive"
+    if code >= 0 and recorder.get("clean"):  # stopped by a signal from outside, bag closed
+        return ("recorder_stopped", f"{how} after {recorder.get('stop_reason') or 'a signal'}; the bag is "
+                "closed but ends there")
+    return ("recorder_lost", f"{how}; the bag's completed chunks survive: quad bag recover "
+            f"{run_dir / 'bag'}")
 
 
 def _ended_elsewhere(layout: Layout, exited: dict, nodes_dir: Path, plant_process: str):
@@ -493,19 +517,6 @@ def _container_outcome(group: ProcessGroup, nodes_dir: Path, code: int) -> tuple
     return f"container_exit_{code}", group.tail(CONTAINER, 5)
 
 
-def _death_sim_time(nodes: list[str], summaries: dict, timing) -> float | None:
-    """Simulation time the graph had reached when the process of ``nodes`` died: for nodes other than the
-    plant, the tick the plant's failsafe started at (the first tick the graph could not complete), else the
-    plant's end; with the plant, the last tick any surviving node completed."""
-    plant = summaries.get("plant") or {}
-    if "plant" not in nodes:
-        if plant.get("failsafe"):
-            return plant["failsafe"]["time_s"]
-        return plant.get("end_time_s")
-    ticks = [s.get("last_tick", -1) for n, s in summaries.items() if s and n not in nodes]
-    return timing.tick_time(max(ticks)) if ticks and max(ticks) >= 0 else None
-
-
 def _log_lines(log: Path, word: str, tail_bytes: int = 2000) -> list[str]:
     """The lines holding ``word`` among the last ``tail_bytes`` of a log."""
     try:
@@ -522,164 +533,3 @@ def _progress_line(plant_log: Path) -> str:
     """The plant's last progress line (it logs 'progress t=... rtf=...')."""
     lines = _log_lines(plant_log, "progress")
     return lines[-1].split("progress", 1)[1].strip() if lines else ""
-
-
-def _publishers_of(topic_name: str) -> set[str]:
-    """The graph nodes that publish a topic, per the topic table (``*``: every node)."""
-    topic = next(t for t in ALL_TOPICS if t.name == topic_name)
-    return set(MODULES) if topic.publisher == "*" else {topic.publisher}
-
-
-def _message_accounts(summaries: dict, counts: dict, unaccounted: set[str]) -> tuple[dict, int, dict]:
-    """Per topic published (the nodes' summaries) and recorded (the bag); the shortfall, and the surplus
-    per topic (recorded beyond what the graph published: a writer the graph does not know about). Topics
-    of a publisher that wrote no summary (it died) are listed but not counted either way."""
-    published: dict[str, int] = {}
-    for summary in summaries.values():
-        for topic, n in (summary or {}).get("published", {}).items():
-            published[topic] = published.get(topic, 0) + n
-    messages = {topic: {"published": published.get(topic, 0), "recorded": counts.get(topic, 0)}
-                for topic in sorted(set(published) | set(counts))}
-    lost, surplus = 0, {}
-    known = {t.name for t in ALL_TOPICS}
-    for topic, n in messages.items():
-        if topic in known and _publishers_of(topic) & unaccounted:
-            n["not_counted"] = True
-            continue
-        lost += max(0, n["published"] - n["recorded"])
-        if n["recorded"] > n["published"]:
-            surplus[topic] = n["recorded"] - n["published"]
-    return messages, lost, surplus
-
-
-def _collected(summaries: dict, recorder: dict | None, key: str) -> list:
-    """A list every node's summary (and recorder.json) may hold, merged without repeats."""
-    out, seen = [], set()
-    for source in [*summaries.values(), recorder or {}]:
-        for item in (source or {}).get(key) or []:
-            ident = repr(sorted(item.items())) if isinstance(item, dict) else repr(item)
-            if ident not in seen:
-                seen.add(ident)
-                out.append(item)
-    return out
-
-
-def _report(run_dir, config, timing, status, detail, exit_codes, wall_total, tick_start, request: RunRequest,
-            layout: Layout, deaths=()) -> int:
-    nodes_dir = run_dir / "nodes"
-    summaries = {p.stem: read_json(p) for p in sorted(nodes_dir.glob("*.json"))}
-    recorder = None
-    try:
-        recorder = read_summary(run_dir / "bag")
-    except (OSError, ValueError):
-        pass
-    bag_dir = run_dir / "bag"
-    result = {"mode": "graph", "composed": layout.composed, "layout": layout.describe(), "scenario": request.scenario,
-              "scheme": request.scheme, "controllers": active_controllers(config), "exit_status": status,
-              "detail": detail, "wall_time_s": wall_total, "exit_codes": exit_codes}
-    try:
-        counts = topic_counts(bag_dir)
-    except Exception as err:  # a bag that cannot be read is reported, not raised
-        counts, result["bag_error"] = {}, f"{type(err).__name__}: {err}"
-    # A process that died wrote no summary: what it published is unknown, so its topics are not in the count.
-    unaccounted = {n for n in MODULES if not summaries.get(n)}
-    result["messages"], result["messages_lost"], surplus = _message_accounts(summaries, counts, unaccounted)
-    if surplus:
-        result["messages_surplus"] = surplus
-    if "bag_error" in result:  # nothing could be counted: not "everything lost"
-        result["messages_lost"] = None
-        result["messages_lost_note"] = f"the bag has no index; count after: quad bag recover {bag_dir}"
-    result["unaccounted_publishers"] = sorted(unaccounted)
-    result["rejected_inputs"] = {name: s["rejected"] for name, s in summaries.items() if s and s.get("rejected")}
-    dropped = {name: s["dropped"] for name, s in summaries.items() if s and s.get("dropped")}
-    if dropped:
-        result["dropped_inputs"] = dropped
-    law_failures = {name: s["law_failures"] for name, s in summaries.items() if s and s.get("law_failures")}
-    if law_failures:
-        result["law_failures"] = law_failures
-    foreign = _collected(summaries, recorder, "foreign_publishers")
-    if foreign:
-        result["foreign_publishers"] = foreign
-    stalls = {name: s["stalls"] for name, s in [*summaries.items(), ("recorder", recorder)] if s and s.get("stalls")}
-    if stalls:  # a process that did not run for a while (SIGSTOP, starved): named, not a failure by itself
-        result["stalls"] = stalls
-    # Commands the allocation had to replace (non-finite) or raise (negative thrust): never sent as they were.
-    result["infeasible_commands"] = (summaries.get("attitude_controller") or {}).get("infeasible_commands", 0)
-    plant = summaries.get("plant") or {}
-    result["failsafe"] = plant.get("failsafe")
-    if plant.get("command_gap_max_s") is not None:  # real time: how close the commands came to the deadline
-        result["command_gap_max_s"] = plant["command_gap_max_s"]
-    result["deadlines"] = plant.get("deadlines")  # how late the plant's ticks ran (quad_common.deadlines)
-    result["deaths"] = [dict(d, sim_time_s=_death_sim_time(d["nodes"], summaries, timing)) for d in deaths]
-    end_time = plant.get("end_time_s", 0.0)
-    result["end_time_s"] = end_time
-    result["ticks"] = plant.get("ticks", 0)
-    result["run_wall_time_s"] = plant.get("run_wall_time_s")
-    if plant.get("run_wall_time_s"):
-        result["real_time_factor"] = end_time / plant["run_wall_time_s"]
-    result["recorder"] = recorder
-    metrics = None
-    if counts:
-        realtime = config.node("plant")["graph.mode"] == "realtime"
-        for hold in ((True,) if realtime else (False, True)):
-            try:
-                undecodable: dict[str, int] = {}
-                log = signal_log(bag_dir, timing, model_from_params(config.node("plant")).arm_length,
-                                 ticks=plant.get("ticks") or None, hold_missing=hold,
-                                 bounds=Bounds.from_params(config.node("plant")), undecodable=undecodable)
-                if undecodable:  # recorded from a foreign or broken publisher; left out of the signals
-                    result["undecodable_messages"] = undecodable
-                if log["t"].size:
-                    plant_values = config.node("plant")
-                    bounds = TrackingBounds.from_params(plant_values)
-                    metrics = compute_metrics(log, bounds.settle_s,
-                                              rotor_speed_max=plant_values["model.rotor_speed_max"])
-                    result.update(metrics)
-                    # The tracking verdict: a run that completed but lost the reference (exit code 3).
-                    result["tracking_verdict"] = tracking_verdict(log, bounds)
-                    status, lost = tracked_status(status, result["tracking_verdict"])
-                    if lost:
-                        result["exit_status"], result["detail"] = status, lost
-                    if hold and not realtime:
-                        result["metrics_note"] = ("the bag misses messages of some ticks (see messages_lost): the "
-                                                  "metrics hold each signal's last value across them")
-                result.pop("metrics_error", None)
-                break
-            except IncompleteBag as err:
-                result["metrics_error"] = str(err)
-            except Exception as err:  # metrics are a by-product: metrics.json must still be written
-                result["metrics_error"] = f"{type(err).__name__}: {err}"
-                break
-    verdict = judge(result)
-    result["exit_status"] = verdict.status
-    result["verdict"] = verdict.as_dict()
-    try:
-        write_json(run_dir / "metrics.json", result)
-    except OSError as err:
-        print(f"quad: error: cannot write {run_dir / 'metrics.json'}: {err.strerror}", file=sys.stderr)
-    if not request.quiet:
-        print(file=sys.stderr)
-    if metrics is not None:
-        print(metrics_table(metrics))
-    rtf = result.get("real_time_factor")
-    print(f"status {verdict.status} at t = {end_time:.3f} s" + (f" ({detail})" if detail else "") +
-          (f"; real-time factor {rtf:.2f}" if rtf else "") + f"; wall {wall_total:.1f} s including start-up")
-    deadlines = result["deadlines"]
-    if deadlines and deadlines["ticks"]:
-        print(f"deadline misses ({'real time' if deadlines['paced'] else 'lockstep round trips'}): "
-              f"{deadlines['misses']} of {deadlines['ticks']} ticks over {deadlines['threshold_s'] * 1e3:g} ms late; "
-              f"worst {deadlines['max_lateness_s'] * 1e3:.3f} ms, p99 {deadlines['p99_lateness_s'] * 1e3:.3f} ms")
-    for death in result["deaths"]:
-        t = death["sim_time_s"]
-        took = [n for n in death.get("nodes", ()) if n != death["process"]]
-        print(f"process {death['process']} {death['how']} {death['wall_s']:.1f} s after start"
-              + (f", at simulation time {t:.3f} s" if t is not None else "")
-              + (f", taking {', '.join(took)} with it" if took else ""))
-    print(f"messages lost: {result['messages_lost'] if result['messages_lost'] is not None else 'unknown'}"
-          + (f" (not counted: {', '.join(result['unaccounted_publishers'])} died without a summary)"
-             if result["unaccounted_publishers"] else "") + f"; wrote {run_dir}")
-    for reason in verdict.reasons[1 if verdict.reasons and verdict.reasons[0].startswith("status ") else 0:]:
-        print(f"finding: {reason}")
-    for note in verdict.notes:
-        print(f"note: {note}")
-    return verdict.exit_code

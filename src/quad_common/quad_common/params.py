@@ -159,23 +159,26 @@ class Param:
             self._check_range(value)
             return value
         if self.kind is list:
-            if not isinstance(value, (list, tuple)):
-                raise ParameterError(self.name, f"must be a list of numbers, got {value!r}")
-            if self.length is not None and len(value) != self.length:
-                raise ParameterError(self.name, f"must have {self.length} elements, got {len(value)}")
-            if self.item is str:
-                if not all(isinstance(item, str) for item in value):
-                    raise ParameterError(self.name, f"must be a list of strings, got {value!r}")
-                return list(value)
-            out = []
-            for item in value:
-                if isinstance(item, bool) or not isinstance(item, (int, float)):
-                    raise ParameterError(self.name, f"must be a list of numbers, got element {item!r}")
-                item = float(item)
-                self._check_range(item)
-                out.append(item)
-            return out
+            return self._check_list(value)
         raise TypeError(f"unsupported parameter kind {self.kind!r}")  # pragma: no cover - schema bug
+
+    def _check_list(self, value: Any) -> list:
+        if not isinstance(value, (list, tuple)):
+            raise ParameterError(self.name, f"must be a list of numbers, got {value!r}")
+        if self.length is not None and len(value) != self.length:
+            raise ParameterError(self.name, f"must have {self.length} elements, got {len(value)}")
+        if self.item is str:
+            if not all(isinstance(item, str) for item in value):
+                raise ParameterError(self.name, f"must be a list of strings, got {value!r}")
+            return list(value)
+        out = []
+        for item in value:
+            if isinstance(item, bool) or not isinstance(item, (int, float)):
+                raise ParameterError(self.name, f"must be a list of numbers, got element {item!r}")
+            item = float(item)
+            self._check_range(item)
+            out.append(item)
+        return out
 
     def _check_range(self, value: float) -> None:
         if isinstance(value, float) and not math.isfinite(value):

@@ -54,19 +54,9 @@ class IncompleteBag(ValueError):
     """The bag lacks a topic or a tick that a signal log needs."""
 
 
-def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, ticks: int | None = None,
-               hold_missing: bool = False, bounds=None, undecodable: dict[str, int] | None = None) -> dict:
-    """Arrays over ticks 0..ticks-1 (default: every tick that has a state and a command).
-
-    A lockstep run has every message of every tick, and a gap is an error (IncompleteBag). In a
-    real-time run nodes skip ticks; ``hold_missing`` then holds each signal's last value (as the
-    plant holds the last command) and leaves out the ticks before every signal has a first value.
-
-    With ``bounds`` (quad_common.validation.Bounds), a message the nodes would reject as implausible is
-    skipped and, as in the nodes' tick gates, the first plausible message of a tick is the one used: a
-    bag that recorded injected or foreign messages still gives the signals the graph flew with. A message
-    that does not decode at all is skipped too (the nodes reject it as well) and counted per topic in
-    ``undecodable`` when given; without ``bounds`` it raises bag.UndecodableMessage."""
+def _messages_by_tick(bag_dir, timing: Timing, bounds, undecodable: dict[str, int] | None) -> dict[str, dict]:
+    """topic -> tick -> message of the topics the signal log reads: with ``bounds``, the first plausible
+    message of each tick (implausible and undecodable ones skipped, the latter counted in ``undecodable``)."""
     from quad_common.validation import TOPIC_FIELDS, MessageCheck
 
     read = NEEDED + OPTIONAL
@@ -83,11 +73,37 @@ def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, tic
             if tick in by_topic[topic] or checks[topic](msg) is not None:
                 continue
         by_topic[topic][tick] = msg
+    return by_topic
+
+
+def _ticks_recorded(odom: dict, wrench: dict, hold_missing: bool) -> int:
+    """The ticks a signal log covers by default: every tick with a state and a command (lockstep), or up to
+    the last state (held)."""
+    if hold_missing:
+        return max(odom, default=-1) + 1
+    ticks = 0
+    while ticks in odom and ticks in wrench:
+        ticks += 1
+    return ticks
+
+
+def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, ticks: int | None = None,
+               hold_missing: bool = False, bounds=None, undecodable: dict[str, int] | None = None) -> dict:
+    """Arrays over ticks 0..ticks-1 (default: every tick that has a state and a command).
+
+    A lockstep run has every message of every tick, and a gap is an error (IncompleteBag). In a
+    real-time run nodes skip ticks; ``hold_missing`` then holds each signal's last value (as the
+    plant holds the last command) and leaves out the ticks before every signal has a first value.
+
+    With ``bounds`` (quad_common.validation.Bounds), a message the nodes would reject as implausible is
+    skipped and, as in the nodes' tick gates, the first plausible message of a tick is the one used: a
+    bag that recorded injected or foreign messages still gives the signals the graph flew with. A message
+    that does not decode at all is skipped too (the nodes reject it as well) and counted per topic in
+    ``undecodable`` when given; without ``bounds`` it raises bag.UndecodableMessage."""
+    by_topic = _messages_by_tick(bag_dir, timing, bounds, undecodable)
     odom, wrench = by_topic[ODOM.name], by_topic[WRENCH.name]
     if ticks is None:
-        ticks = max(odom, default=-1) + 1 if hold_missing else 0
-        while not hold_missing and ticks in odom and ticks in wrench:
-            ticks += 1
+        ticks = _ticks_recorded(odom, wrench, hold_missing)
     truth, rotors = by_topic[GROUND_TRUTH.name], by_topic[ROTOR_SPEEDS.name]
     held: dict[str, object] = {}
     reference_tick = 0
@@ -205,6 +221,8 @@ def _rate(log_times: list[int]) -> float:
 
 
 def _default_arm_length() -> tuple[float, str]:
+    # The one upward reference of quad_recording: the shipped default lives in quad_bringup's config files.
+    # Imported here, when a bare bag (no params.yaml beside it) needs it, not by the module.
     from quad_bringup.graph_config import COMMON_FILE, CONFIG_DIR
     from quad_common.params import ParameterError, read_parameter_file
 

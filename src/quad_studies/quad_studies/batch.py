@@ -380,100 +380,46 @@ def _fly_part(args):
                           settle_s=settle_s, draws=draws)
 
 
-def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int = 1, seed: int = 0, *,
-                   first_member: int = 0, duration: float | None = None, settle_s: float | None = None,
-                   draws: MemberDraws | None = None, processes: int = 1) -> BatchResult:
-    """Fly members ``first_member .. first_member + size - 1`` of (config, spec, seed) as one batch.
-
-    ``duration`` defaults to the plant's ``duration_s``; ``settle_s`` (default ``graph.tracking.settle_s``)
-    is the settling window of :func:`quad_common.metrics.compute_metrics` and of the tracking verdict,
-    whose bounds are the configured ``graph.tracking.*``. ``draws`` replaces the drawn values (then ``size``
-    is taken from it); the sensor noise still comes from (spec, seed) (members first_member, ...).
-
-    ``processes`` > 1 splits the members into that many consecutive ranges, each flown as a batch of its
-    own in a forked worker process (the machine's cores; a member does not depend on the others, so the
-    result is the one batch's up to the round-off of another array length), and joins the results. Forked,
-    not spawned, so that it works from any script (``python -c``, stdin) and starts at once; so call it from
-    a plain process (a script, the bench), not from inside one that runs threads of its own."""
-    if processes > 1:
-        if draws is None:
-            draws = draw_members(config, BatchSpec() if spec is None else spec, size, seed, first_member)
-        bounds = np.linspace(0, draws.size, min(processes, draws.size) + 1).round().astype(int)
-        jobs = [(config, spec, seed, first_member + int(lo), duration, settle_s, _member_slice(draws, lo, hi))
-                for lo, hi in zip(bounds[:-1], bounds[1:])]
-        start = time.perf_counter()
-        with concurrent.futures.ProcessPoolExecutor(len(jobs), mp_context=multiprocessing.get_context("fork")) as pool:
-            parts = list(pool.map(_fly_part, jobs))
-        return _joined(parts, draws, time.perf_counter() - start)
-    spec = BatchSpec() if spec is None else spec
-    bounds = TrackingBounds.from_params(config.node("plant"))
-    if settle_s is not None:
-        bounds = TrackingBounds(settle_s, bounds.max_error)
-    settle_s = bounds.settle_s
+def _simulate_in_processes(config, spec, size, seed, first_member, duration, settle_s, draws, processes) -> BatchResult:
+    """simulate_batch with ``processes`` > 1: consecutive ranges of members, each a batch of its own in a forked
+    worker process, joined."""
     if draws is None:
-        draws = draw_members(config, spec, size, seed, first_member)
-    size = draws.size
-    plant = batch_plant(config, draws, first_member)
-    noise = spec.sensor_noise(seed) if spec.has_noise else noise_from_params(config.node("plant"))
-    cascade = Cascade(config, ops=ARRAY, plant=plant, message_roundtrip=False, noise=noise,
-                      noise_member=np.arange(first_member, first_member + size, dtype=np.uint64))
-    timing = cascade.timing
-    duration = config.node("plant")["duration_s"] if duration is None else duration
-    ticks = int(round(duration * timing.inner_rate_hz))
-
-    sum_sq = np.zeros((len(AXES), size))
-    max_abs = np.zeros((len(AXES), size))
-    obs_sum_sq = np.zeros((len(OBSERVER_AXES), size))
-    obs_max = np.zeros((len(OBSERVER_AXES), size))
-    codes = np.zeros(size, dtype=np.int8)
-    failure_time = np.full(size, math.nan)
-    alive = np.ones(size, dtype=bool)
-    lost_axis = np.full(size, -1, dtype=np.int8)  # index into AXES of the first axis beyond its bound
-    lost_time = np.full(size, math.nan)
-    samples = 0
-    input_sum_sq = np.zeros((len(INPUTS), size))
-    input_variation = np.zeros((len(INPUTS), size))
-    previous_input = None
-    saturated_ticks = np.zeros(size)
-    rotor_max = config.node("plant")["model.rotor_speed_max"]
-    rotor_tol = ROTOR_LIMIT_TOLERANCE * rotor_max  # the rule of metrics.rotor_saturation
-    two_pi = 2.0 * math.pi
+        draws = draw_members(config, BatchSpec() if spec is None else spec, size, seed, first_member)
+    bounds = np.linspace(0, draws.size, min(processes, draws.size) + 1).round().astype(int)
+    jobs = [(config, spec, seed, first_member + int(lo), duration, settle_s, _member_slice(draws, lo, hi))
+            for lo, hi in zip(bounds[:-1], bounds[1:])]
     start = time.perf_counter()
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
-        for k in range(ticks):
-            true = cascade.plant.state  # at t_k; the plant replaces (never mutates) this list when it steps
-            signals = cascade.step()
-            u = np.stack([np.broadcast_to(signals[i], (size,)) for i in _INPUT])  # (4, B)
-            input_sum_sq += u * u
-            if previous_input is not None:
-                input_variation += np.abs(u - previous_input)
-            previous_input = u
-            w = np.stack([np.broadcast_to(signals[i], (size,)) for i in _ROTOR])
-            saturated_ticks += ((w <= rotor_tol) | (w >= rotor_max - rotor_tol)).any(axis=0)
-            if signals[0] >= settle_s:
-                e = np.stack([true[i] - signals[j] for i, j in zip(_ACTUAL, _DESIRED)])  # (6, B)
-                e[5] = np.remainder(e[5] + math.pi, two_pi) - math.pi  # psi wrapped, as in metrics
-                sum_sq += e * e
-                np.maximum(max_abs, np.abs(e), out=max_abs)
-                d = np.stack([signals[i] - signals[j] for i, j in zip(_ESTIMATE, _TRUE_D)])
-                obs_sum_sq += d * d
-                np.maximum(obs_max, np.abs(d), out=obs_max)
-                samples += 1
-                exceeded = np.stack(tracking_exceeded(signals[0], e, bounds))  # (6, B)
-                newly_lost = (lost_axis < 0) & exceeded.any(axis=0)
-                if newly_lost.any():
-                    lost_axis[newly_lost] = np.argmax(exceeded[:, newly_lost], axis=0)
-                    lost_time[newly_lost] = signals[0]
-            status = cascade.check()
-            new = alive & (status != 0)
-            if new.any():
-                codes[new] = status[new]
-                failure_time[new] = timing.tick_time(k + 1)
-                alive &= ~new
-                if not alive.any():
-                    break
-    wall = time.perf_counter() - start
+    with concurrent.futures.ProcessPoolExecutor(len(jobs), mp_context=multiprocessing.get_context("fork")) as pool:
+        parts = list(pool.map(_fly_part, jobs))
+    return _joined(parts, draws, time.perf_counter() - start)
 
+
+@dataclass
+class _Sums:
+    """What simulate_batch accumulated over the ticks, per member: squared and peak tracking and observer
+    errors (after the settling window), squared inputs and their total variation, ticks at a rotor limit."""
+
+    sum_sq: np.ndarray
+    max_abs: np.ndarray
+    obs_sum_sq: np.ndarray
+    obs_max: np.ndarray
+    input_sum_sq: np.ndarray
+    input_variation: np.ndarray
+    saturated_ticks: np.ndarray
+
+    @classmethod
+    def zeros(cls, size: int) -> _Sums:
+        return cls(np.zeros((len(AXES), size)), np.zeros((len(AXES), size)), np.zeros((len(OBSERVER_AXES), size)),
+                   np.zeros((len(OBSERVER_AXES), size)), np.zeros((len(INPUTS), size)), np.zeros((len(INPUTS), size)),
+                   np.zeros(size))
+
+
+def _batch_result(spec, seed, first_member, draws, duration, settle_s, cascade, samples, wall, timing, codes,
+                  lost_axis, lost_time, failure_time, alive, sums: _Sums) -> BatchResult:
+    """The BatchResult of simulate_batch's sums: statuses, failure times, and the statistics (NaN for failed
+    members and when nothing was sampled)."""
+    sum_sq, max_abs, obs_sum_sq, obs_max = sums.sum_sq, sums.max_abs, sums.obs_sum_sq, sums.obs_max
+    input_sum_sq, input_variation, saturated_ticks = sums.input_sum_sq, sums.input_variation, sums.saturated_ticks
     status_names = np.array([(COMPLETED if axis < 0 else TRACKING_LOST) if c == 0 else status_name(c)
                              for c, axis in zip(codes, lost_axis)])
     lost = status_names == TRACKING_LOST
@@ -507,5 +453,88 @@ def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int =
         chattering={u: chatter[i] for i, u in enumerate(INPUTS)},
         saturation_time_s=saturation,
     )
+
+
+def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int = 1, seed: int = 0, *,
+                   first_member: int = 0, duration: float | None = None, settle_s: float | None = None,
+                   draws: MemberDraws | None = None, processes: int = 1) -> BatchResult:
+    """Fly members ``first_member .. first_member + size - 1`` of (config, spec, seed) as one batch.
+
+    ``duration`` defaults to the plant's ``duration_s``; ``settle_s`` (default ``graph.tracking.settle_s``)
+    is the settling window of :func:`quad_common.metrics.compute_metrics` and of the tracking verdict,
+    whose bounds are the configured ``graph.tracking.*``. ``draws`` replaces the drawn values (then ``size``
+    is taken from it); the sensor noise still comes from (spec, seed) (members first_member, ...).
+
+    ``processes`` > 1 splits the members into that many consecutive ranges, each flown as a batch of its
+    own in a forked worker process (the machine's cores; a member does not depend on the others, so the
+    result is the one batch's up to the round-off of another array length), and joins the results. Forked,
+    not spawned, so that it works from any script (``python -c``, stdin) and starts at once; so call it from
+    a plain process (a script, the bench), not from inside one that runs threads of its own."""
+    if processes > 1:
+        return _simulate_in_processes(config, spec, size, seed, first_member, duration, settle_s, draws, processes)
+    spec = BatchSpec() if spec is None else spec
+    bounds = TrackingBounds.from_params(config.node("plant"))
+    if settle_s is not None:
+        bounds = TrackingBounds(settle_s, bounds.max_error)
+    settle_s = bounds.settle_s
+    if draws is None:
+        draws = draw_members(config, spec, size, seed, first_member)
+    size = draws.size
+    plant = batch_plant(config, draws, first_member)
+    noise = spec.sensor_noise(seed) if spec.has_noise else noise_from_params(config.node("plant"))
+    cascade = Cascade(config, ops=ARRAY, plant=plant, message_roundtrip=False, noise=noise,
+                      noise_member=np.arange(first_member, first_member + size, dtype=np.uint64))
+    timing = cascade.timing
+    duration = config.node("plant")["duration_s"] if duration is None else duration
+    ticks = int(round(duration * timing.inner_rate_hz))
+
+    sums = _Sums.zeros(size)
+    codes = np.zeros(size, dtype=np.int8)
+    failure_time = np.full(size, math.nan)
+    alive = np.ones(size, dtype=bool)
+    lost_axis = np.full(size, -1, dtype=np.int8)  # index into AXES of the first axis beyond its bound
+    lost_time = np.full(size, math.nan)
+    samples = 0
+    previous_input = None
+    rotor_max = config.node("plant")["model.rotor_speed_max"]
+    rotor_tol = ROTOR_LIMIT_TOLERANCE * rotor_max  # the rule of metrics.rotor_saturation
+    start = time.perf_counter()
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
+        for k in range(ticks):
+            true = cascade.plant.state  # at t_k; the plant replaces (never mutates) this list when it steps
+            signals = cascade.step()
+            u = np.stack([np.broadcast_to(signals[i], (size,)) for i in _INPUT])  # (4, B)
+            sums.input_sum_sq += u * u
+            if previous_input is not None:
+                sums.input_variation += np.abs(u - previous_input)
+            previous_input = u
+            w = np.stack([np.broadcast_to(signals[i], (size,)) for i in _ROTOR])
+            sums.saturated_ticks += ((w <= rotor_tol) | (w >= rotor_max - rotor_tol)).any(axis=0)
+            if signals[0] >= settle_s:
+                e = np.stack([true[i] - signals[j] for i, j in zip(_ACTUAL, _DESIRED)])  # (6, B)
+                e[5] = np.remainder(e[5] + math.pi, 2.0 * math.pi) - math.pi  # psi wrapped, as in metrics
+                sums.sum_sq += e * e
+                np.maximum(sums.max_abs, np.abs(e), out=sums.max_abs)
+                d = np.stack([signals[i] - signals[j] for i, j in zip(_ESTIMATE, _TRUE_D)])
+                sums.obs_sum_sq += d * d
+                np.maximum(sums.obs_max, np.abs(d), out=sums.obs_max)
+                samples += 1
+                exceeded = np.stack(tracking_exceeded(signals[0], e, bounds))  # (6, B)
+                newly_lost = (lost_axis < 0) & exceeded.any(axis=0)
+                if newly_lost.any():
+                    lost_axis[newly_lost] = np.argmax(exceeded[:, newly_lost], axis=0)
+                    lost_time[newly_lost] = signals[0]
+            status = cascade.check()
+            new = alive & (status != 0)
+            if new.any():
+                codes[new] = status[new]
+                failure_time[new] = timing.tick_time(k + 1)
+                alive &= ~new
+                if not alive.any():
+                    break
+    wall = time.perf_counter() - start
+
+    return _batch_result(spec, seed, first_member, draws, duration, settle_s, cascade, samples, wall, timing, codes,
+                         lost_axis, lost_time, failure_time, alive, sums)
 
 

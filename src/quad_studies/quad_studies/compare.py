@@ -44,6 +44,7 @@ from pathlib import Path
 from quad_bringup.graph_config import SCHEMES
 from quad_bringup.run_api import run
 from quad_bringup.run_request import RunRequest
+from quad_common.errors import RunDirectoryError
 from quad_common.metrics import FLOWN, TRACKING_LOST
 from quad_studies.results_doc import (
     DOCS_DIR,
@@ -197,71 +198,26 @@ def cmd_compare(args) -> int:
     if args.members is not None:
         print("quad: error: --members needs --distribution", file=sys.stderr)
         return 2
-    from quad_common.errors import RunDirectoryError
     from quad_common.params import ParameterError
-    from quad_recording.bag_tools import BagError
-    from quad_studies.plots import plot_overlay
 
     try:
-        schemes = list(args.schemes)
-        if len(set(schemes)) != len(schemes):
-            raise CompareError(f"--schemes names a scheme twice: {' '.join(schemes)}")
-        if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
-            raise CompareError(f"--duration must be a positive number of seconds, got {args.duration!r}")
-        out = Path(args.out) if args.out else Path("runs") / (time.strftime("%Y%m%d-%H%M%S") + "-compare")
-        if out.exists() and (not out.is_dir() or any(out.iterdir())):
-            raise CompareError(f"output directory {out} exists and is not an empty directory; choose another --out")
-        results_path = Path(args.docs_dir) / RESULTS_FILE
-        if args.update_docs:  # check before flying anything: a bad file must not cost the runs
-            if not results_path.is_file():
-                raise CompareError(f"--update-docs: {results_path} does not exist")
-            replace_section(results_path.read_text(), "")
-        for scheme in schemes:  # validates scenario, duration and scheme before anything starts
-            _run_request(args, scheme, out).load_config()
+        schemes, out, results_path = _checked_input(args)
     except (CompareError, ParameterError) as err:
         print(f"quad: error: {err}", file=sys.stderr)
         return 2
 
     out.mkdir(parents=True, exist_ok=True)
     mode = IN_PROCESS if args.in_process else GRAPH
-    modes = [IN_PROCESS] if args.in_process else [GRAPH, IN_PROCESS]
-    runs: list[dict] = []
-    interrupted = False
     try:
-        for scheme in schemes:
-            for m in modes:
-                if not args.quiet:
-                    print(f"quad compare: {scheme} ({m})", file=sys.stderr, flush=True)
-                runs.append(_run_scheme(args, scheme, out, m))
-                if runs[-1]["status"] == "interrupted":  # run_graph stopped its graph on Ctrl-C
-                    raise KeyboardInterrupt
-    except KeyboardInterrupt:
-        interrupted = True
-        print("\nquad compare: interrupted; reporting the runs that ended", file=sys.stderr)
+        runs, interrupted = _fly_schemes(args, schemes, out)
     except RunDirectoryError as err:  # only if someone else writes into <out> meanwhile
         print(f"quad: error: {err}", file=sys.stderr)
         return 2
-    oracle_check = None
-    if not args.in_process:
-        by = {(r["scheme"], r["mode"]): r for r in runs}
-        none = {"ok": False}
-        oracle_check = {s: (metric_differences(by[s, GRAPH]["metrics"], by[s, IN_PROCESS]["metrics"])
-                            if by.get((s, GRAPH), none)["ok"] and by.get((s, IN_PROCESS), none)["ok"]
-                            else ["a run did not complete"])
-                        for s in schemes}
+    oracle_check = None if args.in_process else _oracle_check(runs, schemes)
     shown = [r for r in runs if r["mode"] == mode]
     failed = [r for r in runs if not r["ok"] or (r["mode"] == GRAPH and r["messages_lost"])]
     mismatched = {s: d for s, d in (oracle_check or {}).items() if d}
-
-    figures: list[Path] = []
-    plotted = [r for r in shown if r["ok"]]
-    if plotted:
-        try:
-            figures = plot_overlay([_plot_source(r) for r in plotted], out / "figures",
-                                   labels=[r["scheme"] for r in plotted], dpi=args.dpi)
-        except BagError as err:
-            print(f"quad: error: cannot plot the runs: {err}", file=sys.stderr)
-            failed.append({"scheme": "figures", "mode": mode, "status": str(err)})
+    figures = _figures(args, shown, out, mode, failed)
     section = _section(args, shown, oracle_check, figures, f"{FIGURES_SUBDIR}/")
     write_atomically(out / "comparison.md", section + "\n")
     write_atomically(out / "comparison.json", json.dumps(
@@ -277,14 +233,84 @@ def cmd_compare(args) -> int:
             print("quad compare: docs/ left unchanged", file=sys.stderr)
         return 3
     if args.update_docs:
-        figure_dir = results_path.parent / FIGURES_SUBDIR
-        figure_dir.mkdir(parents=True, exist_ok=True)
-        for path in figures:
-            shutil.copyfile(path, figure_dir / path.name)
-        write_atomically(results_path, replace_section(results_path.read_text(), section))
-        print(f"quad compare: wrote {results_path} and {len(figures)} figures in {figure_dir}", file=sys.stderr)
+        _update_docs(results_path, figures, section)
     print(f"quad compare: wrote {out}", file=sys.stderr)
     return 0
+
+
+def _checked_input(args) -> tuple[list[str], Path, Path]:
+    """(schemes, comparison directory, results.md) of a valid command line; raises CompareError or
+    ParameterError before anything flies."""
+    schemes = list(args.schemes)
+    if len(set(schemes)) != len(schemes):
+        raise CompareError(f"--schemes names a scheme twice: {' '.join(schemes)}")
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise CompareError(f"--duration must be a positive number of seconds, got {args.duration!r}")
+    out = Path(args.out) if args.out else Path("runs") / (time.strftime("%Y%m%d-%H%M%S") + "-compare")
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise CompareError(f"output directory {out} exists and is not an empty directory; choose another --out")
+    results_path = Path(args.docs_dir) / RESULTS_FILE
+    if args.update_docs:  # check before flying anything: a bad file must not cost the runs
+        if not results_path.is_file():
+            raise CompareError(f"--update-docs: {results_path} does not exist")
+        replace_section(results_path.read_text(), "")
+    for scheme in schemes:  # validates scenario, duration and scheme before anything starts
+        _run_request(args, scheme, out).load_config()
+    return schemes, out, results_path
+
+
+def _fly_schemes(args, schemes: list[str], out: Path) -> tuple[list[dict], bool]:
+    """Every scheme in every mode; (the runs, whether a Ctrl-C cut it short: the runs that ended are kept)."""
+    modes = [IN_PROCESS] if args.in_process else [GRAPH, IN_PROCESS]
+    runs: list[dict] = []
+    try:
+        for scheme in schemes:
+            for m in modes:
+                if not args.quiet:
+                    print(f"quad compare: {scheme} ({m})", file=sys.stderr, flush=True)
+                runs.append(_run_scheme(args, scheme, out, m))
+                if runs[-1]["status"] == "interrupted":  # run_graph stopped its graph on Ctrl-C
+                    raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        print("\nquad compare: interrupted; reporting the runs that ended", file=sys.stderr)
+        return runs, True
+    return runs, False
+
+
+def _oracle_check(runs: list[dict], schemes: list[str]) -> dict[str, list[str]]:
+    """Per scheme, the metrics its graph run and its oracle run disagree on (exactly)."""
+    by = {(r["scheme"], r["mode"]): r for r in runs}
+    none = {"ok": False}
+    return {s: (metric_differences(by[s, GRAPH]["metrics"], by[s, IN_PROCESS]["metrics"])
+                if by.get((s, GRAPH), none)["ok"] and by.get((s, IN_PROCESS), none)["ok"]
+                else ["a run did not complete"])
+            for s in schemes}
+
+
+def _figures(args, shown: list[dict], out: Path, mode: str, failed: list[dict]) -> list[Path]:
+    """The overlaid figures of the runs that flew (a plotting error is added to ``failed``)."""
+    from quad_recording.bag_tools import BagError
+    from quad_studies.plots import plot_overlay
+
+    plotted = [r for r in shown if r["ok"]]
+    if not plotted:
+        return []
+    try:
+        return plot_overlay([_plot_source(r) for r in plotted], out / "figures", labels=[r["scheme"] for r in plotted],
+                            dpi=args.dpi)
+    except BagError as err:
+        print(f"quad: error: cannot plot the runs: {err}", file=sys.stderr)
+        failed.append({"scheme": "figures", "mode": mode, "status": str(err)})
+        return []
+
+
+def _update_docs(results_path: Path, figures: list[Path], section: str) -> None:
+    figure_dir = results_path.parent / FIGURES_SUBDIR
+    figure_dir.mkdir(parents=True, exist_ok=True)
+    for path in figures:
+        shutil.copyfile(path, figure_dir / path.name)
+    write_atomically(results_path, replace_section(results_path.read_text(), section))
+    print(f"quad compare: wrote {results_path} and {len(figures)} figures in {figure_dir}", file=sys.stderr)
 
 
 def add_commands(subparsers) -> None:

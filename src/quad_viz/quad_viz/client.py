@@ -47,6 +47,37 @@ class Session:
         return [m for m in self.messages if m.topic == topic]
 
 
+async def _connect(url: str, stop: threading.Event, connect_timeout_s: float):
+    """A WebSocket connection to the server, retried every 0.1 s until ``connect_timeout_s`` (or ``stop``)."""
+    import websockets
+
+    deadline = time.monotonic() + connect_timeout_s
+    while True:
+        try:
+            return await websockets.connect(url, subprotocols=list(SUBPROTOCOLS), max_size=None, open_timeout=5)
+        except (TimeoutError, OSError, websockets.exceptions.InvalidHandshake):
+            if time.monotonic() > deadline or stop.is_set():
+                raise
+            await asyncio.sleep(0.1)
+
+
+def _on_text(message: dict, session: Session, topics, subscribed: dict[int, str]) -> list[dict]:
+    """Record a JSON message of the server; the subscriptions to send for the wanted channels it advertises."""
+    wanted = []
+    if message.get("op") == "serverInfo":
+        session.server_info = message
+    elif message.get("op") == "status":
+        session.statuses.append(message)
+    elif message.get("op") == "advertise":
+        for channel in message["channels"]:
+            session.channels[channel["topic"]] = channel
+            if channel["topic"] in topics and channel["topic"] not in subscribed.values():
+                sub_id = len(subscribed) + 1
+                subscribed[sub_id] = channel["topic"]
+                wanted.append({"id": sub_id, "channelId": channel["id"]})
+    return wanted
+
+
 async def watch(url: str, topics, stop: threading.Event, session: Session, *, garbage: bool = False,
                 connect_timeout_s: float = 30.0) -> Session:
     """Connect (retrying until ``connect_timeout_s``), subscribe to ``topics`` once advertised, record
@@ -54,15 +85,7 @@ async def watch(url: str, topics, stop: threading.Event, session: Session, *, ga
     binary frames, a subscription to a channel that does not exist) to show it changes nothing."""
     import websockets
 
-    deadline = time.monotonic() + connect_timeout_s
-    while True:
-        try:
-            ws = await websockets.connect(url, subprotocols=list(SUBPROTOCOLS), max_size=None, open_timeout=5)
-            break
-        except (TimeoutError, OSError, websockets.exceptions.InvalidHandshake):
-            if time.monotonic() > deadline or stop.is_set():
-                raise
-            await asyncio.sleep(0.1)
+    ws = await _connect(url, stop, connect_timeout_s)
     session.subprotocol = ws.subprotocol
     subscribed: dict[int, str] = {}
     try:
@@ -88,21 +111,9 @@ async def watch(url: str, topics, stop: threading.Event, session: Session, *, ga
                 elif frame[0] == TIME:
                     session.times += 1
                 continue
-            message = json.loads(frame)
-            if message.get("op") == "serverInfo":
-                session.server_info = message
-            elif message.get("op") == "status":
-                session.statuses.append(message)
-            elif message.get("op") == "advertise":
-                wanted = []
-                for channel in message["channels"]:
-                    session.channels[channel["topic"]] = channel
-                    if channel["topic"] in topics and channel["topic"] not in subscribed.values():
-                        sub_id = len(subscribed) + 1
-                        subscribed[sub_id] = channel["topic"]
-                        wanted.append({"id": sub_id, "channelId": channel["id"]})
-                if wanted:
-                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": wanted}))
+            wanted = _on_text(json.loads(frame), session, topics, subscribed)
+            if wanted:
+                await ws.send(json.dumps({"op": "subscribe", "subscriptions": wanted}))
     finally:
         await ws.close()
     return session
