@@ -16,9 +16,7 @@ from quad_bringup.bag_tools import recover
 
 pytestmark = pytest.mark.graph
 
-# rejected_command_stream is left out: it ended tilt_limit instead of input_rejected in 2 of 5 runs on this
-# machine (once at load 12, once at load 3), the cause not found yet (docs/faults.md); `quad faults` runs it.
-SUBSET = ("bad_messages", "foreign_wrench_flood", "kill_altitude_controller",
+SUBSET = ("bad_messages", "rejected_command_stream", "foreign_wrench_flood", "kill_altitude_controller",
           "kill_plant", "kill_recorder_quiet", "disk_full", "stop_plant", "term_launcher",
           "kill_altitude_controller_realtime", "kill_inner_container")
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import fcntl
+import functools
 import json
 import math
 import os
@@ -52,6 +53,8 @@ DISCOVERY_TIMEOUT_S = 60.0  # a tool (the injector) finding the graph on a loade
 #: Most faults fly at 250/50 Hz (as the real-time test does): half the ticks of the paper's rates, so the
 #: suite's concurrent runs keep up on two cores; nothing they test depends on the rate.
 FAST = ("/**.timing.outer_rate_hz=50", "/**.timing.inner_rate_hz=250")
+#: Simulation time of a run that the fault itself must end (Fault.run_duration_s).
+ENDS_EARLY_DURATION_S = 20.0
 
 
 @dataclass
@@ -75,7 +78,7 @@ class Fault:
     findings: frozenset = frozenset()  # findings that must be present
     may: frozenset = frozenset()  # findings that may be present too
     suspect: str | None = None  # the node the plant must name
-    duration_s: float = 3.0
+    duration_s: float | None = None  # simulation time; None: run_duration_s decides
     at_s: float = 1.0  # applied once the plant reports this simulation time (past the start's transient)
     settings: tuple[str, ...] = FAST
     realtime: bool = False  # `quad run --realtime` (runs alone: it needs the CPU on time)
@@ -91,6 +94,18 @@ class Fault:
     @property
     def solo(self) -> bool:
         return self.realtime
+
+    @property
+    def run_duration_s(self) -> float:
+        """The run's --duration. A fault that must end the run itself (an action, an expected status other
+        than completed) gets a long one: the harness sees the plant's time only in its progress lines (at
+        most one per 0.5 s of wall time), so on a fast machine a lockstep run at RTF 4 is 2 s of simulation
+        further on when the action lands; a 3 s run had ended by then once (kill_inner_container in CI).
+        When the fault works the run ends long before; an action that came too close to the end is a
+        problem of its own (_judge)."""
+        if self.duration_s is not None:
+            return self.duration_s
+        return ENDS_EARLY_DURATION_S if self.action is not None and self.expected != "completed" else 3.0
 
 
 @dataclass
@@ -161,17 +176,41 @@ def quad_argv(*args: str) -> list[str]:
 
 
 def run_argv(fault: Fault, runs_dir: Path, run_id: str) -> list[str]:
-    argv = quad_argv("run", "--duration", str(fault.duration_s), "--runs-dir", str(runs_dir), "--run-id", run_id,
+    argv = quad_argv("run", "--duration", str(fault.run_duration_s), "--runs-dir", str(runs_dir), "--run-id", run_id,
                      "--quiet")
     for setting in fault.settings:
         argv += ["--set", setting]
     if fault.realtime:
         argv.append("--realtime")
+        argv += realtime_scheduling()
     if fault.compose:
         argv.append("--compose")
     if fault.layout:
         argv += ["--layout", fault.layout]
     return argv
+
+
+#: SCHED_FIFO priority of a real-time fault's processes (quad run --priority), where the machine allows it.
+REALTIME_PRIORITY = 20
+
+
+@functools.cache
+def realtime_scheduling() -> tuple[str, ...]:
+    """What a real-time fault runs with: SCHED_FIFO, as a real-time deployment would (docs/architecture.md,
+    real time), where chrt -f is allowed; nothing otherwise. Without it a real-time run on two cores shared
+    with the suite's other job and whatever else runs lost its margin: every tick late by a steady 0.19 s,
+    and the vehicle tipped over (tilt_limit) or one late command ended the run before the fault showed
+    (docs/faults.md). Not graph.realtime_catch_up: param_burst_realtime stops the plant while its tool
+    connects (plant_paused), and catching up those seconds back to back on stale commands tipped the
+    vehicle over (measured: 4.1 s stopped, tilt_limit 0.16 s after it resumed)."""
+    from quad_bringup.errors import LaunchError
+    from quad_bringup.graph_run import check_priority
+
+    try:
+        check_priority(REALTIME_PRIORITY)
+    except LaunchError:
+        return ()
+    return ("--priority", str(REALTIME_PRIORITY))
 
 
 def _namespaced(fault: Fault, runs_dir: Path) -> tuple[list[str], Path]:
@@ -216,8 +255,10 @@ def run_fault(fault: Fault, runs_dir: Path) -> FaultResult:
         if fault.action is not None:
             context.processes = _wait_for(lambda: (read_json(run_dir / "run.json") or {}).get("processes"), 60.0,
                                           "run.json with the process ids", proc)
-            _wait_for(lambda: _plant_time(run_dir) >= fault.at_s, 90.0, f"plant progress to t = {fault.at_s} s",
-                      proc)
+            context.extra["action_at_s"] = _wait_for(
+                lambda: (t := _plant_time(run_dir)) >= fault.at_s and t, 90.0, f"plant progress to t = {fault.at_s} s",
+                proc)
+            result.notes.append(f"action at t = {context.extra['action_at_s']:g} s (the plant's last progress line)")
             fault.action(context)
         proc.wait(timeout=RUN_TIMEOUT_S)
     except (subprocess.TimeoutExpired, TimeoutError, RuntimeError, OSError) as err:
@@ -241,6 +282,12 @@ def _judge(result: FaultResult, run_dir: Path, context: FaultRun) -> None:
     if not metrics:
         result.problems.append("no metrics.json")
     result.status = metrics.get("exit_status", "unknown")
+    acted_at = context.extra.get("action_at_s")
+    end = metrics.get("end_time_s")
+    flew_to_the_end = end is not None and end >= result.fault.run_duration_s - 1e-6
+    if acted_at is not None and flew_to_the_end and end - acted_at < 0.5:  # the action in its last half second
+        result.problems.append(f"the action came at t = {acted_at:g} s, {end - acted_at:.2f} s before the run's "
+                               f"end (t = {end:g} s): too late to judge; give the fault a longer duration_s")
     result.detail = metrics.get("detail", "")
     result.findings = tuple((metrics.get("verdict") or {}).get("findings", ()))
     result.messages_lost = metrics.get("messages_lost")
@@ -749,7 +796,7 @@ def _killed(process: str, realtime: bool = False, item: str = "") -> Fault:
         settings = FAST + (f"plant.failsafe.realtime_deadline_s={OUTER_KILL_REALTIME_DEADLINE_S}",)
     return Fault(f"kill_{process}{'_realtime' if realtime else ''}", f"SIGKILL the {process.replace('_', ' ')}{mode}",
                  "node_lost", item, findings=frozenset({"deaths"}), suspect=process, action=kill(process),
-                 realtime=realtime, duration_s=5.0 if realtime else 3.0, settings=settings,
+                 realtime=realtime, duration_s=5.0 if realtime else None, settings=settings,
                  at_s=AFTER_TRANSIENT_REALTIME_S if realtime else AFTER_TRANSIENT_S,
                  check=_all_of(_death(process), _failsafe_ran_both_phases))
 
@@ -777,7 +824,10 @@ FAULTS: tuple[Fault, ...] = (
     Fault("rejected_command_stream", "an insider answers every state with a NaN command and the attitude "
           "controller hangs: nothing but rejected commands", "input_rejected", "3", suspect="attitude_controller",
           findings=INSIDER - {"undecodable_messages"},
-          action=replace_commands_with_nan, injected=True, check=_failsafe_ran_both_phases, **TOOL),
+          action=replace_commands_with_nan, injected=True, check=_failsafe_ran_both_phases,
+          # Past the start's transient, as the kills: stopped at t = 0.5 s (TOOL's time) the failsafe's hold
+          # and hover ended in tilt_limit in 2 of 5 runs, depending on where in the transient the stop fell.
+          **{**TOOL, "at_s": AFTER_TRANSIENT_S, "duration_s": None}),
     # Outsiders: a program in the run's domain without its partition.
     Fault("foreign_wrench_flood", "a foreign node publishing plausible wrenches at 2 kHz into the run's domain",
           "completed", "4", findings=frozenset({"foreign_publishers"}),
@@ -819,7 +869,7 @@ FAULTS: tuple[Fault, ...] = (
           check=_all_of(_death("io"), _took(["plant", "recorder"]))),
     # Processes that hang, and resume.
     Fault("stop_plant", "SIGSTOP the plant for 2.5 s (lockstep), then SIGCONT", "completed", "2",
-          action=pause("plant", 2.5), check=_all_of(_stalled("plant", 2.0), _bag_counts_match)),
+          action=pause("plant", 2.5), duration_s=6.0, check=_all_of(_stalled("plant", 2.0), _bag_counts_match)),
     Fault("stop_plant_realtime", "SIGSTOP the plant of a real-time run for 0.08 s, then SIGCONT", "completed", "2",
           realtime=True, action=pause("plant", 0.08), check=_bag_counts_match),
     _stopped("attitude_controller", 3.0),

@@ -19,7 +19,7 @@ value = st.floats(allow_nan=False, allow_infinity=False, width=64)
 any_value = st.floats(width=64)  # NaN and inf decode too: rejecting them is the receiver's job
 stamp = st.integers(0, 2**31 - 1).map(lambda s: s * 1_000_000_000) | st.integers(0, 2**62)
 # ROS strings are C strings: rclpy's serializer stops at an embedded NUL, so a frame id never holds one.
-frame = st.text(st.characters(blacklist_characters="\x00"), max_size=12)
+frame = st.text(st.characters(codec="utf-8", exclude_characters="\x00"), max_size=12)  # UTF-8: no lone surrogates
 
 
 def same(a, b) -> bool:
