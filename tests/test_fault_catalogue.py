@@ -23,10 +23,10 @@ def test_an_action_in_the_last_half_second_of_a_full_run_is_a_problem(tmp_path):
                                                        "end_time_s": fault.run_duration_s}))
     late = faults.FaultResult(fault)
     context = faults.FaultRun(fault, tmp_path, {}, None, late.notes, {"action_at_s": fault.run_duration_s - 0.2})
-    faults._judge(late, tmp_path, context)
+    faults.judge(late, tmp_path, context)
     assert any("too late to judge" in p for p in late.problems), late.problems
 
     in_time = faults.FaultResult(fault)
     context = faults.FaultRun(fault, tmp_path, {}, None, in_time.notes, {"action_at_s": 1.5})
-    faults._judge(in_time, tmp_path, context)
+    faults.judge(in_time, tmp_path, context)
     assert not any("too late" in p for p in in_time.problems), in_time.problems
