@@ -161,10 +161,12 @@ def gain_overflow(run: FaultRun) -> None:
 
 def param_burst(run: FaultRun) -> None:
     """A burst of list, get and describe calls on every controller, from one client as fast as they are
-    answered, while a real-time graph flies (the client connects while the plant waits)."""
+    answered, while a real-time graph flies. The client connects while the graph flies too (the run is
+    long enough for that): a real-time plant stopped for the seconds a tool takes to connect is a fault of
+    its own (the stop_plant faults), and after one of 2.6 s the position node lost its reference for 65
+    ticks and the failsafe ended the run (measured)."""
     args = ("faults", "burst", str(run.run_dir), "150")
-    with plant_paused(run):
-        proc, first = _start_tool(run, *args)
+    proc, first = _start_tool(run, *args)
     if first.startswith("connected"):
         proc.stdin.write("go\n")
         proc.stdin.flush()

@@ -55,9 +55,9 @@ def realtime_scheduling() -> tuple[str, ...]:
     real time), where chrt -f is allowed; nothing otherwise. Without it a real-time run on two cores shared
     with the suite's other job and whatever else runs lost its margin: every tick late by a steady 0.19 s,
     and the vehicle tipped over (tilt_limit) or one late command ended the run before the fault showed
-    (docs/faults.md). Not graph.realtime_catch_up: param_burst_realtime stops the plant while its tool
-    connects (plant_paused), and catching up those seconds back to back on stale commands tipped the
-    vehicle over (measured: 4.1 s stopped, tilt_limit 0.16 s after it resumed)."""
+    (docs/faults.md). Not graph.realtime_catch_up: catching up the seconds a stopped plant missed, back to
+    back on stale commands, tipped the vehicle over (measured: param_burst_realtime when it still stopped
+    the plant while its tool connected, 4.1 s, tilt_limit 0.16 s after the plant resumed)."""
     from quad_bringup.errors import LaunchError
     from quad_bringup.graph_run import check_priority
 
