@@ -193,6 +193,13 @@ class QuadNode(Node):
         self._steady = steady
         self._watchdog = self.create_timer(WATCH_PERIOD_S, self._watch, clock=steady)
         self._created_ns = self._last_progress_ns = self._last_watch_ns = steady.now().nanoseconds
+        # Since when the node has been waiting for its tick's inputs, NOT moved on by its own stalls (as
+        # _last_progress_ns is, for the input deadline): the stall report says how long the inputs have
+        # really been missing. A node starved for about the report time otherwise reported only after
+        # the plant's deadline, and the plant named it instead of the dead node upstream
+        # (kill_reference at load 7, the attitude node starved 0.98 s).
+        self._awaited_since_ns = self._last_progress_ns
+        self._stalled_since_last_watch = False  # a real stall: its queued inputs are not handled yet
         self.running = False  # set once the first tick's inputs arrived
 
     # Topics ------------------------------------------------------------------------------------------
@@ -374,7 +381,7 @@ class QuadNode(Node):
         self.running = True
         # time.monotonic_ns() reads the clock of self._steady (CLOCK_MONOTONIC) without building an
         # rclpy Time: this runs every tick.
-        self._last_progress_ns = time.monotonic_ns()
+        self._last_progress_ns = self._awaited_since_ns = time.monotonic_ns()
 
     def stop_by_signal(self, signum: int) -> None:
         """A stop signal arrived (from a signal handler: nothing is published here). The summary says
@@ -418,7 +425,7 @@ class QuadNode(Node):
     def arm_deadline(self) -> None:
         """Start the input deadline now (the plant does so when it publishes tick 0)."""
         self.running = True
-        self._last_progress_ns = self._steady.now().nanoseconds
+        self._last_progress_ns = self._awaited_since_ns = self._steady.now().nanoseconds
 
     def _watch(self) -> None:
         now = time.monotonic_ns()
@@ -447,8 +454,13 @@ class QuadNode(Node):
             return
         self.on_watch()
         if self.lockstep and self.running and self.status is None:
-            idle_s = (self._steady.now().nanoseconds - self._last_progress_ns) * 1e-9
-            if (idle_s > STALL_REPORT_FRACTION * self.params["graph.input_timeout_s"]
+            now = self._steady.now().nanoseconds
+            idle_s = (now - self._last_progress_ns) * 1e-9
+            awaited_s = (now - self._awaited_since_ns) * 1e-9
+            # Right after a stall of its own the node reports nothing: the inputs that came meanwhile wait
+            # in its queue, handled before the next watchdog run, which then reports only what is missing.
+            just_stalled, self._stalled_since_last_watch = self._stalled_since_last_watch, False
+            if (awaited_s > STALL_REPORT_FRACTION * self.params["graph.input_timeout_s"] and not just_stalled
                     and self._stall_reported_tick != self.last_tick):
                 self._stall_reported_tick = self.last_tick
                 self.report("warn", "waiting", tick=self.last_tick + 1, missing=",".join(self.waiting_for()))
@@ -467,6 +479,7 @@ class QuadNode(Node):
         stalled_s = stalled_ns * 1e-9
         if stalled_s < OWN_STALL_S:
             return
+        self._stalled_since_last_watch = True
         self.stalls["count"] += 1
         self.stalls["total_s"] = round(self.stalls["total_s"] + stalled_s, 3)
         self.stalls["max_s"] = round(max(self.stalls["max_s"], stalled_s), 3)

@@ -36,6 +36,17 @@ def pause(process: str, seconds: float):
     return action
 
 
+def starve_while_dead(dead: str, starved: str, after_s: float, for_s: float):
+    """SIGKILL ``dead``; ``after_s`` later, once the lockstep graph stopped on it, stop ``starved`` (a node
+    downstream that now waits) for ``for_s``: long enough that it resumes after the plant's deadline but
+    before the failsafe's end, where the plant names its suspect from the stall reports."""
+    def action(run: FaultRun) -> None:
+        os.kill(run.processes[dead], signal.SIGKILL)
+        time.sleep(after_s)
+        pause(starved, for_s)(run)
+    return action
+
+
 def signal_launcher(sig: int):
     def action(run: FaultRun) -> None:
         run.proc.send_signal(sig)

@@ -16,6 +16,7 @@ from quad_bringup.faults.actions import (
     replace_commands_with_nan,
     replay_into_run,
     signal_launcher,
+    starve_while_dead,
 )
 from quad_bringup.faults.base import FAST, Fault
 from quad_bringup.faults.checks import (
@@ -120,6 +121,14 @@ FAULTS: tuple[Fault, ...] = (
     _killed("position_controller"),
     _killed("disturbance_observer"),
     _killed("reference"),
+    # The dead node named although a node downstream was starved meanwhile for longer than its stall-report
+    # time (1 s): it resumes 0.1 s after the plant's 2 s deadline, 0.45 s before the failsafe's end. Its
+    # report used to wait for another 0.9 s of its own (its deadline moved on by its stall) and came after
+    # the end, so the plant named the starved node (kill_reference at load 7 did it by chance).
+    Fault("kill_reference_attitude_starved", "SIGKILL the reference, and 0.1 s later stop the attitude controller "
+          "(waiting on it) for 2 s", "node_lost", findings=frozenset({"deaths"}), suspect="reference",
+          action=starve_while_dead("reference", "attitude_controller", 0.1, 2.0), at_s=AFTER_TRANSIENT_S,
+          check=all_of(death("reference"), failsafe_ran_both_phases)),
     _killed("attitude_controller", realtime=True),
     _killed("altitude_controller", realtime=True, item="1"),
     Fault("kill_plant", "SIGKILL the plant", "plant_lost", findings=frozenset({"deaths"}), action=kill("plant"),
