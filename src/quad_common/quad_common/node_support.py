@@ -78,6 +78,13 @@ class QuadNode(InputChecks, StartupWatchdog, LawSwitching, Node):
         self._steady = steady
         self._watchdog = self.create_timer(WATCH_PERIOD_S, self._watch, clock=steady)
         self._created_ns = self._last_progress_ns = self._last_watch_ns = steady.now().nanoseconds
+        # Since when the node has been waiting for its tick's inputs, NOT moved on by its own stalls (as
+        # _last_progress_ns is, for the input deadline): the stall report says how long the inputs have
+        # really been missing. A node starved for about the report time otherwise reported only after
+        # the plant's deadline, and the plant named it instead of the dead node upstream
+        # (kill_reference at load 7, the attitude node starved 0.98 s).
+        self._awaited_since_ns = self._last_progress_ns
+        self._stalled_since_last_watch = False  # a real stall: its queued inputs are not handled yet
         self.running = False  # set once the first tick's inputs arrived
 
     def publisher(self, topic: Topic):
@@ -100,7 +107,7 @@ class QuadNode(InputChecks, StartupWatchdog, LawSwitching, Node):
         self.running = True
         # time.monotonic_ns() reads the clock of self._steady (CLOCK_MONOTONIC) without building an
         # rclpy Time: this runs every tick.
-        self._last_progress_ns = time.monotonic_ns()
+        self._last_progress_ns = self._awaited_since_ns = time.monotonic_ns()
 
     def stop_by_signal(self, signum: int) -> None:
         """A stop signal arrived (from a signal handler: nothing is published here). The summary says

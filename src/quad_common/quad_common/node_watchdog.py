@@ -76,7 +76,7 @@ class StartupWatchdog:
     def arm_deadline(self) -> None:
         """Start the input deadline now (the plant does so when it publishes tick 0)."""
         self.running = True
-        self._last_progress_ns = self._steady.now().nanoseconds
+        self._last_progress_ns = self._awaited_since_ns = self._steady.now().nanoseconds
 
     def _watch(self) -> None:
         now = time.monotonic_ns()
@@ -105,8 +105,13 @@ class StartupWatchdog:
             return
         self.on_watch()
         if self.lockstep and self.running and self.status is None:
-            idle_s = (self._steady.now().nanoseconds - self._last_progress_ns) * 1e-9
-            if (idle_s > STALL_REPORT_FRACTION * self.params["graph.input_timeout_s"]
+            now = self._steady.now().nanoseconds
+            idle_s = (now - self._last_progress_ns) * 1e-9
+            awaited_s = (now - self._awaited_since_ns) * 1e-9
+            # Right after a stall of its own the node reports nothing: the inputs that came meanwhile wait
+            # in its queue, handled before the next watchdog run, which then reports only what is missing.
+            just_stalled, self._stalled_since_last_watch = self._stalled_since_last_watch, False
+            if (awaited_s > STALL_REPORT_FRACTION * self.params["graph.input_timeout_s"] and not just_stalled
                     and self._stall_reported_tick != self.last_tick):
                 self._stall_reported_tick = self.last_tick
                 self.report("warn", "waiting", tick=self.last_tick + 1, missing=",".join(self.waiting_for()))
@@ -125,6 +130,7 @@ class StartupWatchdog:
         stalled_s = stalled_ns * 1e-9
         if stalled_s < OWN_STALL_S:
             return
+        self._stalled_since_last_watch = True
         self.stalls["count"] += 1
         self.stalls["total_s"] = round(self.stalls["total_s"] + stalled_s, 3)
         self.stalls["max_s"] = round(max(self.stalls["max_s"], stalled_s), 3)
