@@ -90,14 +90,15 @@ def _js_client(url: str, seconds: float, topics) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def _recorded(bag: Path, topics) -> dict[tuple[str, int], bytes]:
-    """(topic, log time) -> the recorded CDR bytes, read with the mcap reader."""
+def _recorded(bag: Path, topics) -> dict[tuple[str, int], set[bytes]]:
+    """(topic, log time) -> the recorded CDR bytes of every message with that stamp, read with the mcap
+    reader (several nodes report on /diagnostics at one simulation time: the bridge forwards any of them)."""
     from mcap.reader import make_reader
 
-    out = {}
+    out: dict[tuple[str, int], set[bytes]] = {}
     with open(next(bag.glob("*.mcap")), "rb") as f:
         for _schema, channel, message in make_reader(f).iter_messages(topics=list(topics)):
-            out[(channel.topic, message.log_time)] = message.data
+            out.setdefault((channel.topic, message.log_time), set()).add(message.data)
     return out
 
 
@@ -178,7 +179,7 @@ def test_the_python_client_gets_the_bags_bytes_and_decodes_them_with_the_adverti
         got = session.of(topic)
         assert got, f"nothing on {topic}"
         for m in got:
-            assert m.data == recorded[(topic, m.log_time_ns)], (topic, m.log_time_ns)  # the recorded bytes
+            assert m.data in recorded[(topic, m.log_time_ns)], (topic, m.log_time_ns)  # the recorded bytes
             value = decoder(m.data)
             bag = decoded[(topic, m.log_time_ns)]
             if topic == ODOM_OUTER.name:
@@ -346,7 +347,7 @@ def test_a_composed_run_serves_live_too(tmp_path):
     assert code == 0 and metrics["exit_status"] == "completed" and metrics["messages_lost"] == 0, out + err
     recorded = _recorded(tmp_path / "c" / "bag", (SCENE.name,))
     got = session.of(SCENE.name)
-    assert len(got) > 0.5 * 2 * RATE_HZ and all(m.data == recorded[(m.topic, m.log_time_ns)] for m in got)
+    assert len(got) > 0.5 * 2 * RATE_HZ and all(m.data in recorded[(m.topic, m.log_time_ns)] for m in got)
     assert json.loads((tmp_path / "c" / "live.json").read_text())["forwarded"][SCENE.name] == len(got)
 
 
@@ -365,5 +366,5 @@ def test_a_replay_serves_the_recorded_run(live_run, tmp_path):
     recorded = _recorded(live_run["run"] / "bag", (SCENE.name, ODOM_OUTER.name))
     got = session.of(SCENE.name) + session.of(ODOM_OUTER.name)
     assert len(session.of(SCENE.name)) >= 40, (session.error, replay.proc.stderr.read())
-    assert all(m.data == recorded[(m.topic, m.log_time_ns)] for m in got)  # the bag's bytes, its stamps
+    assert all(m.data in recorded[(m.topic, m.log_time_ns)] for m in got)  # the bag's bytes, its stamps
     assert replay.proc.returncode is not None
