@@ -24,7 +24,7 @@ K = a0 + a1 |e| + a2 e'^2, and sigma enters only through S = e' + lambda sigma. 
 its bound) if K is too small to reach the previous output, then sets sigma so that sat(S/phi) gives it
 exactly; with phi = 0 (pure sign) it sets a0 so that K equals the needed magnitude and S to its sign.
 
-Anti-windup (``anti_windup``, not in the paper; docs/paper-notes.md A8): when the inner loop could not
+Anti-windup (``anti_windup``, not in the paper; docs/paper-notes.md X3): when the inner loop could not
 deliver the Vz of the last outer period, the last step of sigma and of each a_i is taken back where it
 pushed Vz further in that direction (quad_common.axis_laws.taken_back). Vz falls as sigma grows (through
 S inside sat(S/phi); -lambda K/phi inside the layer, 0 outside, never positive) and moves by

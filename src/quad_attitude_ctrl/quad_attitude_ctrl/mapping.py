@@ -12,6 +12,18 @@ horizontal demand is scaled down so that the tilt, acos(cos phi_d cos theta_d) =
 never exceeds ``max_tilt``. Scaling the horizontal part keeps the vertical thrust component m (Vz + g)
 exactly, so the altitude loop is not disturbed when the tilt limit is active (clipping phi_d and theta_d
 separately without recomputing u1 made the altitude run away in a sweep).
+
+Tilt reference (``tilt_reference``, not in the paper; docs/paper-notes.md T15). ``vertical`` is eqs (10)-(11)
+as printed: the tilt is atan(|Vxy| / (Vz + g)). Vz is the altitude law's output, which includes what that
+law learned to hold the vehicle up: a vehicle 30 % lighter than the nominal ``mass`` hovers at
+Vz + g = 0.7 g, so the same Vx asks for 1/0.7 = 1.43 times the tilt, and the horizontal loop's gain is
+m / m_true whatever the altitude law does. ``gravity`` (the default) takes the tilt against g instead,
+atan(|Vxy| / g), and keeps the vertical thrust m (Vz + g): the horizontal thrust is then
+m (Vx, Vy) (Vz + g) / g, and since the altitude law makes the true vertical specific force about g
+(u1 cos(tilt) / m_true = g on average), the horizontal acceleration the vehicle gets is (Vx, Vy) whatever
+the true mass. This is PX4's position controller with MPC_ACC_DECOUPLE = 1 (its default): the attitude
+from the acceleration set-point with g, the thrust scaled so that its vertical part is what the vertical
+loop asked for. The tilt limit applies to atan(|Vxy| / reference) in both readings.
 """
 
 from __future__ import annotations
@@ -20,26 +32,46 @@ from dataclasses import dataclass
 
 from quad_common.mathops import SCALAR
 
+# What the tilt of eqs (10)-(11) is taken against: the commanded vertical specific force Vz + g (as printed)
+# or g (decoupled from the altitude law's output; module docstring).
+TILT_REFERENCES = ("vertical", "gravity")
+
 
 @dataclass(frozen=True)
 class MappingLimits:
     vz_min: float = -0.8 * 9.81  # [m/s^2], must exceed -g
     vz_max: float = 2.0 * 9.81  # [m/s^2]
     max_tilt: float = 0.6  # [rad]
+    tilt_reference: str = "gravity"  # one of TILT_REFERENCES
+
+    def __post_init__(self):
+        if self.tilt_reference not in TILT_REFERENCES:
+            raise ValueError(f"tilt_reference must be one of {', '.join(TILT_REFERENCES)}, got {self.tilt_reference!r}")
 
 
 def thrust_and_attitude(mass, gravity, vx, vy, vz, psi_d, limits: MappingLimits, ops=SCALAR):
-    """Return (u1, phi_d, theta_d, vx_applied, vy_applied, vz_applied)."""
+    """Return (u1, phi_d, theta_d, vx_applied, vy_applied, vz_applied). The applied values are in the
+    units of the command (what the outer laws asked for, after the Vz clip and the tilt limit)."""
     vz = ops.clip(vz, limits.vz_min, limits.vz_max)
     vertical = vz + gravity
+    reference = vertical if limits.tilt_reference == "vertical" else gravity
     horizontal = ops.hypot(vx, vy)
-    allowed = vertical * ops.tan(limits.max_tilt)
+    allowed = reference * ops.tan(limits.max_tilt)
     # scale = min(1, allowed / horizontal), written so that horizontal = 0 gives 1 without dividing by 0.
     scale = allowed / ops.maximum(horizontal, allowed)
     vx = vx * scale
     vy = vy * scale
-    u1 = mass * ops.sqrt(vx * vx + vy * vy + vertical * vertical)
     c, s = ops.cos(psi_d), ops.sin(psi_d)
-    theta_d = ops.atan((c * vx + s * vy) / vertical)
-    phi_d = ops.atan(ops.cos(theta_d) * (s * vx - c * vy) / vertical)
+    if limits.tilt_reference == "vertical":  # eqs (9)-(11) as printed
+        u1 = mass * ops.sqrt(vx * vx + vy * vy + vertical * vertical)
+        theta_d = ops.atan((c * vx + s * vy) / vertical)
+        phi_d = ops.atan(ops.cos(theta_d) * (s * vx - c * vy) / vertical)
+        return u1, phi_d, theta_d, vx, vy, vz
+    # gravity: the same angles with g for Vz + g; u1 = m (Vz + g) / cos(tilt), the horizontal thrust
+    # m (Vx, Vy) (Vz + g) / g.
+    theta_d = ops.atan((c * vx + s * vy) / gravity)
+    phi_d = ops.atan(ops.cos(theta_d) * (s * vx - c * vy) / gravity)
+    stretch = vertical / gravity
+    hx, hy = vx * stretch, vy * stretch
+    u1 = mass * ops.sqrt(hx * hx + hy * hy + vertical * vertical)
     return u1, phi_d, theta_d, vx, vy, vz

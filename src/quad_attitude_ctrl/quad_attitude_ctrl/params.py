@@ -7,7 +7,7 @@ psi) triples), the thrust and desired-angle mapping (``mapping.``), the command 
 from quad_attitude_ctrl.allocation import ALLOCATIONS, RotorAllocator
 from quad_attitude_ctrl.command_filter import CommandFilterGains
 from quad_attitude_ctrl.inner_loop import InnerLoop
-from quad_attitude_ctrl.mapping import MappingLimits
+from quad_attitude_ctrl.mapping import TILT_REFERENCES, MappingLimits
 from quad_common.laws import LawRegistry
 from quad_common.mathops import SCALAR
 from quad_common.params import Param, ParamSchema, build
@@ -19,6 +19,9 @@ MAPPING_SCHEMA = ParamSchema(
         Param("mapping.vz_max", float, "upper clip of Vz [m/s^2]"),
         Param("mapping.max_tilt", float, "tilt limit of the desired attitude [rad]", low=0.0, high=1.5,
               low_open=True),
+        Param("mapping.tilt_reference", str, "what the tilt of eqs (10)-(11) is taken against: gravity (g, so the "
+              "horizontal loop's gain does not depend on what the altitude law learned, e.g. a mass mismatch; "
+              "PX4's MPC_ACC_DECOUPLE) or vertical (Vz + g, as printed)", choices=TILT_REFERENCES),
         Param("command_filter.natural_frequency", float, "w_n of the desired-angle filter [rad/s]", low=0.0,
               low_open=True),
         Param("command_filter.damping", float, "zeta of the desired-angle filter", low=0.0, low_open=True),

@@ -2,13 +2,14 @@
 
 import math
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from quad_attitude_ctrl.mapping import MappingLimits, thrust_and_attitude
 
 M, G = 0.486, 9.81
-NO_LIMITS = MappingLimits(vz_min=-0.99 * G, vz_max=100.0, max_tilt=1.5)
+NO_LIMITS = MappingLimits(vz_min=-0.99 * G, vz_max=100.0, max_tilt=1.5, tilt_reference="vertical")  # eqs (9)-(11)
 
 
 def eq8(u1, phi, theta, psi):
@@ -51,3 +52,49 @@ def test_the_paper_raw_step_demand_is_tilt_limited():
     _, phi, theta, vx, vy, _ = thrust_and_attitude(M, G, 129.0, 0.0, 0.0, 0.0, MappingLimits())
     assert math.isclose(theta, 0.6, rel_tol=1e-12) and phi == 0.0
     assert math.isclose(vx, G * math.tan(0.6), rel_tol=1e-12)
+
+
+PRINTED = NO_LIMITS
+DECOUPLED = MappingLimits(vz_min=-0.99 * G, vz_max=100.0, max_tilt=1.5, tilt_reference="gravity")
+
+
+def test_the_shipped_mapping_takes_the_tilt_against_gravity_and_the_printed_one_stays_available():
+    assert MappingLimits().tilt_reference == "gravity"
+    with pytest.raises(ValueError, match="tilt_reference must be one of vertical, gravity"):
+        MappingLimits(tilt_reference="thrust")
+
+
+@settings(max_examples=200, deadline=None)
+@given(vx=st.floats(-6.0, 6.0), vy=st.floats(-6.0, 6.0), vz=st.floats(-0.5 * G, 10.0), psi=st.floats(-math.pi, math.pi))
+def test_decoupled_tilt_is_taken_against_g_and_the_thrust_keeps_the_vertical_demand(vx, vy, vz, psi):
+    u1, phi, theta, vx_applied, vy_applied, vz_applied = thrust_and_attitude(M, G, vx, vy, vz, psi, DECOUPLED)
+    assert (vx_applied, vy_applied, vz_applied) == (vx, vy, vz)  # no limit acted: nothing reads as unrealized
+    ax, ay, az = eq8(u1, phi, theta, psi)
+    tilt = math.atan2(math.hypot(ax, ay), az + G)  # of the thrust direction
+    assert tilt == pytest.approx(math.atan(math.hypot(vx, vy) / G), abs=1e-9)
+    assert az == pytest.approx(vz, abs=1e-9)
+    stretch = (vz + G) / G  # the horizontal thrust is m (Vx, Vy) (Vz + g) / g
+    assert (ax, ay) == (pytest.approx(vx * stretch, abs=1e-9), pytest.approx(vy * stretch, abs=1e-9))
+
+
+@pytest.mark.parametrize("mass_scale", [0.7, 1.0, 1.3])
+def test_decoupled_tilt_gives_a_mismatched_vehicle_the_commanded_horizontal_acceleration(mass_scale):
+    """A vehicle of true mass m_true hovers when the altitude law has learned Vz + g = g m_true / m. Then
+    the horizontal acceleration it gets, u1 sin(...) / m_true, is the commanded Vx against g, but
+    Vx m / m_true (1.43 Vx at 0.7) with the printed tilt: the mass mismatch multiplies the horizontal loop's gain."""
+    vx, vy, psi = 2.0, -1.0, 0.3
+    hover_vz = G * mass_scale - G
+    for limits, gain in ((DECOUPLED, 1.0), (PRINTED, 1.0 / mass_scale)):
+        u1, phi, theta, *_ = thrust_and_attitude(M, G, vx, vy, hover_vz, psi, limits)
+        ax, ay = tuple(eq8(u1, phi, theta, psi)[i] * (1.0 / mass_scale) for i in range(2))
+        assert (ax, ay) == (pytest.approx(vx * gain, rel=1e-12), pytest.approx(vy * gain, rel=1e-12))
+        # and it hovers: the true vertical specific force is g
+        assert math.cos(phi) * math.cos(theta) * u1 / (M * mass_scale) == pytest.approx(G, rel=1e-12)
+
+
+def test_decoupled_tilt_limit_bounds_the_tilt_and_keeps_the_vertical_thrust():
+    limits = MappingLimits()  # max_tilt 0.6, gravity
+    u1, phi, theta, vx, vy, vz = thrust_and_attitude(M, G, 40.0, 30.0, -3.0, 0.2, limits)
+    assert math.acos(math.cos(phi) * math.cos(theta)) == pytest.approx(0.6, rel=1e-12)
+    assert math.hypot(vx, vy) == pytest.approx(G * math.tan(0.6), rel=1e-12) and vx / vy == pytest.approx(4 / 3)
+    assert eq8(u1, phi, theta, 0.2)[2] == pytest.approx(-3.0, abs=1e-12)

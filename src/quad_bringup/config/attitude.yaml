@@ -10,6 +10,9 @@ attitude_controller:
       vz_min: -7.848                # -0.8 g: keeps Vz + g > 0
       vz_max: 19.62                 # 2 g
       max_tilt: 0.6                 # [rad], limits |(Vx, Vy)| so u1 keeps m (Vz + g) vertical
+      tilt_reference: gravity       # tilt atan(|Vxy| / g), thrust keeps m (Vz + g) vertical (PX4's decoupled
+                                    #   acceleration); "vertical" = eqs (10)-(11) as printed, atan(|Vxy| / (Vz + g)),
+                                    #   whose horizontal gain is m / m_true under a mass mismatch
     command_filter:                 # eta_d', eta_d'' of phi_d, theta_d: not stated in the paper
       natural_frequency: 40.0       # [rad/s] (20 diverged in closed loop)
       damping: 0.9

@@ -32,7 +32,8 @@ def test_paper_scenario_completes_with_bounded_states(paper_run):
 
 
 # Bounds set from measurement (docs/results.md): RMSE after the 2 s settling window of the paper run was
-# x 0.0113 m, y 0.0112 m, z 0.0294 m, phi 4.2e-4, theta 4.8e-4, psi 3.2e-5 rad.
+# x 0.0118 m, y 0.0118 m, z 0.0298 m, phi 3.6e-4, theta 3.5e-4, psi 3.2e-5 rad (allocation prioritized,
+# tilt against g; before both: x 0.0113 m, y 0.0112 m, z 0.0294 m, phi 4.2e-4, theta 4.8e-4, psi 3.2e-5 rad).
 BOUNDS = {"x": 0.02, "y": 0.02, "z": 0.04, "phi": 2e-3, "theta": 2e-3, "psi": 2e-4}
 
 
@@ -41,6 +42,18 @@ def test_tracking_errors_after_the_settling_window_are_within_measured_bounds(pa
     for axis, bound in BOUNDS.items():
         assert metrics["tracking"][axis]["rmse"] < bound, axis
         assert metrics["tracking"][axis]["max_abs"] < 3 * bound, axis
+
+
+@pytest.mark.parametrize("tilt_reference,tracked", [("gravity", True), ("vertical", False)])
+def test_a_vehicle_30_percent_lighter_tracks_with_the_tilt_against_g_and_not_with_the_printed_tilt(
+        tilt_reference, tracked):
+    """docs/paper-notes.md T15: the printed tilt makes the horizontal gain m / m_true (1.43); measured over
+    15 s: x RMSE 0.0118 m against 0.227 m and tracking_lost (theta at 2.23 s). 4 s show the difference."""
+    config = load_run_config("paper", ["plant.duration_s=4.0", "plant.uncertainty.mass_scale=0.7",
+                                       f"attitude_controller.mapping.tilt_reference={tilt_reference}"])
+    metrics = compute_metrics(simulate(config).log)
+    worst = max(metrics["tracking"][a]["max_abs"] for a in ("x", "y"))
+    assert (worst < 0.05) == tracked, worst  # max |e| over 2-4 s: measured 0.025 m and 0.23 m
 
 
 def test_observer_estimates_the_attitude_disturbance(paper_run):

@@ -64,6 +64,21 @@ def taken_back(ops, previous, current, effect, excess):
     return ops.where(effect * excess > 0.0, previous, current)
 
 
+def approach_speed(ops, error, gain, acceleration):
+    """The speed a virtual control ``chi_d' - approach_speed(e)`` asks for to close the error ``e``:
+    ``gain * e`` within |e| <= d = acceleration / gain^2 (the linear law, returned exactly), and
+    ``sgn(e) sqrt(2 acceleration (|e| - d / 2))`` beyond, the speed from which a constant deceleration
+    ``acceleration`` stops at the set-point (ArduPilot's sqrt controller). Both pieces and their slopes
+    meet at |e| = d. ``acceleration`` = 0 keeps the linear law everywhere."""
+    linear = gain * error
+    if acceleration <= 0.0:
+        return linear
+    d = acceleration / (gain * gain)
+    magnitude = abs(error)
+    braking = ops.sign(error) * ops.sqrt(2.0 * acceleration * ops.maximum(magnitude - 0.5 * d, 0.0))
+    return ops.where(magnitude > d, braking, linear)
+
+
 def seeded_gain(ops, current, base, previous_output, regressor, low, high):
     """The adaptive gain k in ``output = base - k * regressor`` that reproduces ``previous_output``,
     clipped to [low, high] (the output is linear in k, so the clipped value is the closest achievable);

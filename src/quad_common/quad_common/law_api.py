@@ -16,7 +16,7 @@ Every law of a loop offers (see :class:`OuterLaw`, :class:`AttitudeLaw`):
   ``update`` will get: seed the law's state so that this first output equals ``previous_output``
   (bumpless), or comes as close as the state allows;
 * ``anti_windup(excess)``: ``excess`` = output commanded - delivered over the last period; take back
-  the last state step where it pushed the output further into the saturation (docs/paper-notes.md A8);
+  the last state step where it pushed the output further into the saturation (docs/paper-notes.md X3);
 * ``set_gains(gains)``: new gains, keeping the learned or integrated state where the law allows it
   (each law's docstring says what it keeps);
 * ``gains``: the gains dataclass it was built with (quad_common.gains).

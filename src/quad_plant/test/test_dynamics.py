@@ -156,7 +156,8 @@ def test_eq_9_to_11_invert_eq_8(vx, vy, vz, psi):
        psi=st.floats(-math.pi, math.pi))
 def test_shared_mapping_inverts_the_plants_eq_8(vx, vy, vz, psi):
     mapping = pytest.importorskip("quad_attitude_ctrl.mapping")
-    limits = mapping.MappingLimits(vz_min=-P.gravity + 0.1, vz_max=1e3, max_tilt=1.5707)  # inactive here
+    limits = mapping.MappingLimits(vz_min=-P.gravity + 0.1, vz_max=1e3, max_tilt=1.5707,
+                                   tilt_reference="vertical")  # inactive here; eqs (9)-(11) as printed
     u1, phi, theta, *_ = mapping.thrust_and_attitude(P.mass, P.gravity, vx, vy, vz, psi, limits, SCALAR)
     c = coefficients(dataclasses.replace(P, drag_x=0.0, drag_y=0.0, drag_z=0.0))
     d = derivatives(c, P.mass, P.gravity, [0.0] * 6 + [phi, theta, psi, 0.0, 0.0, 0.0], (u1, 0.0, 0.0, 0.0),

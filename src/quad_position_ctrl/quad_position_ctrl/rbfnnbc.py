@@ -19,7 +19,17 @@ Bumpless switch (``align``, not in the paper): the output is V = -e - K eps - W^
 moved by the smallest change (least norm) that makes W^T xi give the previous output exactly:
 W += xi (target - W^T xi) / ||xi||^2 (xi > 0 always; left alone if ||xi|| underflows).
 
-Anti-windup (``anti_windup``, not in the paper; docs/paper-notes.md P7): when the inner loop could not
+Bounded approach (``approach_acceleration`` a, not in the paper; docs/paper-notes.md P7): the virtual
+control asks for the speed Lambda e only within |e| <= a / Lambda^2 and for sqrt(2 a (|e| - a / (2 Lambda^2)))
+beyond (quad_common.axis_laws.approach_speed), the speed from which a deceleration a stops at the
+reference. Lambda = 8 asks for 8 m/s per metre of error: after a large error (a start transient beyond the
+tilt limit, an initial offset with a strong disturbance) the vehicle gathers a speed that the tilt limit
+(g tan 0.6 = 6.7 m/s^2) cannot take off before the reference, overshoots by tens of centimetres and
+swings the attitude from one tilt limit to the other. a = 0 restores the printed law; with the default
+a = 3 m/s^2 the linear region is |e| <= 4.7 cm, which the paper run never leaves (its largest x, y error
+is 3 cm), so that run is unchanged.
+
+Anti-windup (``anti_windup``, not in the paper; docs/paper-notes.md X3): when the inner loop could not
 deliver an axis's V of the last outer period, that axis's last weight step is taken back if it moved V
 (by -sum_j xi_j dW_j) further in that direction: the network does not learn the saturation as part of
 the plant.
@@ -29,7 +39,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from quad_common.axis_laws import taken_back
+from quad_common.axis_laws import approach_speed, taken_back
 from quad_common.gains import Gains, gain
 from quad_common.law_api import AxisInputs, LawSpec, PositionInputs
 from quad_common.mathops import SCALAR
@@ -49,6 +59,10 @@ class RBFNNBCGains(Gains):
     centres: tuple[float, ...] = gain((0.0, 0.1, 0.2, 0.3, 0.4, 0.5), "RBF centres c_j (the network input (e, eps) "
                                       "is our choice)", source="Table 1", any_length=True)
     width: float = gain(2.0, "RBF width b", source="Table 1", low=0.0, low_open=True)
+    approach_acceleration: float = gain(3.0, "deceleration a of the bounded approach: the virtual control asks "
+                                        "for Lambda e within |e| <= a / Lambda^2 and sqrt(2 a |e|) beyond; 0 = "
+                                        "the printed Lambda e everywhere", unit="m/s^2",
+                                        source="not in the paper (overshoot after a saturated transient)", low=0.0)
 
     rules = (_some_centres,)
 
@@ -64,6 +78,7 @@ class _AxisNetwork:
 
     def configure(self, gains: RBFNNBCGains, axis: int) -> None:
         self.virtual_gain = gains.virtual_gain[axis]
+        self.approach_acceleration = gains.approach_acceleration
         self.error_gain = gains.error_gain[axis]
         self.learning_rate = gains.learning_rate[axis]
         self.leakage = gains.leakage
@@ -71,10 +86,14 @@ class _AxisNetwork:
         self.inv_two_b_sq = 1.0 / (2.0 * gains.width * gains.width)
         self._step = None
 
-    def update(self, a: AxisInputs, dt):
+    def errors(self, a: AxisInputs):
+        """(e, eps): the tracking error and the error to the virtual control alpha."""
         e = a.position - a.reference
-        alpha = a.reference_velocity - self.virtual_gain * e
-        eps = a.velocity - alpha
+        alpha = a.reference_velocity - approach_speed(self.ops, e, self.virtual_gain, self.approach_acceleration)
+        return e, a.velocity - alpha
+
+    def update(self, a: AxisInputs, dt):
+        e, eps = self.errors(a)
         exp, k = self.ops.exp, self.inv_two_b_sq
         basis = [exp(-((e - c) * (e - c) + (eps - c) * (eps - c)) * k) for c in self.centres]
         network = 0.0
@@ -99,8 +118,7 @@ class _AxisNetwork:
 
     def align(self, previous, a: AxisInputs):
         ops = self.ops
-        e = a.position - a.reference
-        eps = a.velocity - (a.reference_velocity - self.virtual_gain * e)
+        e, eps = self.errors(a)
         exp, k = ops.exp, self.inv_two_b_sq
         basis = [exp(-((e - c) * (e - c) + (eps - c) * (eps - c)) * k) for c in self.centres]
         network, norm_sq = 0.0, 0.0

@@ -248,3 +248,40 @@ def test_the_schema_refuses_values_outside_their_rules(param, value, rule):
     values[param] = value
     with pytest.raises(ParameterError, match=rule):
         POSITION_SCHEMA.validate(values, allow_unknown=values.keys())
+
+
+class _TiltLimited:
+    """A position law whose output the vehicle can only deliver up to g tan(0.6) per axis (the mapping's
+    tilt limit), as the plant would."""
+
+    LIMIT = 9.81 * math.tan(0.6)
+
+    def __init__(self, law):
+        self.law = law
+
+    def update(self, args, dt):
+        return tuple(max(-self.LIMIT, min(self.LIMIT, v)) for v in self.law.update(args, dt))
+
+
+def _overshoot_after_a_large_offset(**changes):
+    """Start 0.6 m from a fixed reference, no disturbance, tilt-limited: how far past the reference x goes."""
+    loop = Loop(_TiltLimited(make("rbfnnbc", **changes)), start=(0.6, 0.0), disturbance=lambda t: 0.0,
+                reference=lambda t: ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))).run(4.0)
+    return -min(ex for _, ex, _ in loop.errors), loop
+
+
+def test_rbfnnbc_bounded_approach_does_not_overshoot_a_large_offset_the_printed_law_does():
+    printed, _ = _overshoot_after_a_large_offset(approach_acceleration=0.0)
+    bounded, loop = _overshoot_after_a_large_offset()  # the default, 3 m/s^2
+    assert printed > 0.05  # measured 0.106 m (the bounded approach: 0.0068 m)
+    assert bounded < 0.2 * printed
+    assert loop.late_max(3.0) < 5e-3  # and it still arrives
+
+
+def test_rbfnnbc_bounded_approach_leaves_small_errors_to_the_printed_law_bit_for_bit():
+    # Within |e| <= a / Lambda^2 (4.7 cm for the defaults) the virtual control is Lambda e exactly.
+    for e, e_dot in ((0.04, -0.3), (-0.0468, 0.2), (0.0, 0.0)):
+        args = xy(e, e_dot, -e, e_dot, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        assert make("rbfnnbc").update(args, DT) == make("rbfnnbc", approach_acceleration=0.0).update(args, DT)
+    far = xy(0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert make("rbfnnbc").update(far, DT)[0] > make("rbfnnbc", approach_acceleration=0.0).update(far, DT)[0]
