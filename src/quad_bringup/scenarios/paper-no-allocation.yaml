@@ -1,9 +1,12 @@
-# The paper's scenario (paper.yaml) with the control allocation off: the laws' commands go to the plant
-# as they are and the plant clips each rotor on its own (the paper's setting, and this project's before
-# the allocation existed: docs/paper-notes.md, section 12).
+# The paper's scenario (paper.yaml) with the paper's own inner loop: the control allocation off (the laws'
+# commands go to the plant as they are and the plant clips each rotor on its own: docs/paper-notes.md,
+# section 12) and the tilt of eqs (10)-(11) taken against Vz + g as printed (T15). This is this project's
+# setting before the allocation existed, and it reproduces the figures measured then to the last bit.
 plant:
   ros__parameters:
     duration_s: 15.0
 attitude_controller:
   ros__parameters:
     allocation: none
+    mapping:
+      tilt_reference: vertical
