@@ -29,6 +29,17 @@ swings the attitude from one tilt limit to the other. a = 0 restores the printed
 a = 3 m/s^2 the linear region is |e| <= 4.7 cm, which the paper run never leaves (its largest x, y error
 is 3 cm), so that run is unchanged.
 
+Position filter (``position_filter`` w_c, not in the paper; docs/paper-notes.md P8): e uses the position
+of a complementary filter of the measured position and velocity, x^_k = p + k (x_k - p) with the
+prediction p = x^_{k-1} + dt x'_{k-1} and k = 1 - exp(-w_c dt): the velocity carries the motion, the
+measured position corrects its drift with crossover w_c. Why: the law's gain on the position error is
+1 + K Lambda = 129 m/s^2 per metre, so 2 mm of white position noise becomes 26 mrad of tilt noise at the
+outer rate, which the command filter's eta_d'' passes with gain w_n^2 = 1600; the torques it asks for
+saturate a light vehicle's rotors and the allocation gives up yaw. Without noise the filter changes the
+paper run by round-off of the prediction (x RMSE 0.01179 -> 0.01178 m at w_c = 10 rad/s). The filter
+starts on the first measurement and restarts there after ``align``. w_c = 0: the measured position, as
+printed.
+
 Anti-windup (``anti_windup``, not in the paper; docs/paper-notes.md X3): when the inner loop could not
 deliver an axis's V of the last outer period, that axis's last weight step is taken back if it moved V
 (by -sum_j xi_j dW_j) further in that direction: the network does not learn the saturation as part of
@@ -37,6 +48,7 @@ the plant.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from quad_common.axis_laws import approach_speed, taken_back
@@ -63,6 +75,9 @@ class RBFNNBCGains(Gains):
                                         "for Lambda e within |e| <= a / Lambda^2 and sqrt(2 a |e|) beyond; 0 = "
                                         "the printed Lambda e everywhere", unit="m/s^2",
                                         source="not in the paper (overshoot after a saturated transient)", low=0.0)
+    position_filter: float = gain(10.0, "crossover w_c of the complementary filter of the measured position "
+                                  "and velocity that e uses; 0 = the measured position", unit="rad/s",
+                                  source="not in the paper (sensor noise)", low=0.0)
 
     rules = (_some_centres,)
 
@@ -75,10 +90,12 @@ class _AxisNetwork:
         self.configure(gains, axis)
         self.weights = [0.0] * len(gains.centres)
         self._step = None  # (weights, basis) of the last update
+        self._estimate = None  # (filtered position, measured velocity) of the last update
 
     def configure(self, gains: RBFNNBCGains, axis: int) -> None:
         self.virtual_gain = gains.virtual_gain[axis]
         self.approach_acceleration = gains.approach_acceleration
+        self.position_filter = gains.position_filter
         self.error_gain = gains.error_gain[axis]
         self.learning_rate = gains.learning_rate[axis]
         self.leakage = gains.leakage
@@ -86,14 +103,29 @@ class _AxisNetwork:
         self.inv_two_b_sq = 1.0 / (2.0 * gains.width * gains.width)
         self._step = None
 
-    def errors(self, a: AxisInputs):
-        """(e, eps): the tracking error and the error to the virtual control alpha."""
-        e = a.position - a.reference
+    def position(self, a: AxisInputs, dt):
+        """The position e is taken from (module docstring, position filter); ``dt`` advances the filter,
+        None (``align``) restarts it on the measurement."""
+        if dt is None:
+            self._estimate = None
+            return a.position
+        position = a.position
+        if self.position_filter > 0.0 and self._estimate is not None:
+            previous, velocity = self._estimate
+            predicted = previous + dt * velocity
+            position = predicted + (1.0 - math.exp(-self.position_filter * dt)) * (a.position - predicted)
+        if self.position_filter > 0.0:
+            self._estimate = (position, a.velocity)
+        return position
+
+    def errors(self, a: AxisInputs, dt=None):
+        """(e, eps): the tracking error and the error to the virtual control alpha (``dt``: see position)."""
+        e = self.position(a, dt) - a.reference
         alpha = a.reference_velocity - approach_speed(self.ops, e, self.virtual_gain, self.approach_acceleration)
         return e, a.velocity - alpha
 
     def update(self, a: AxisInputs, dt):
-        e, eps = self.errors(a)
+        e, eps = self.errors(a, dt)
         exp, k = self.ops.exp, self.inv_two_b_sq
         basis = [exp(-((e - c) * (e - c) + (eps - c) * (eps - c)) * k) for c in self.centres]
         network = 0.0

@@ -285,3 +285,27 @@ def test_rbfnnbc_bounded_approach_leaves_small_errors_to_the_printed_law_bit_for
         assert make("rbfnnbc").update(args, DT) == make("rbfnnbc", approach_acceleration=0.0).update(args, DT)
     far = xy(0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     assert make("rbfnnbc").update(far, DT)[0] > make("rbfnnbc", approach_acceleration=0.0).update(far, DT)[0]
+
+
+def _filtered_positions(positions, velocity, **changes):
+    axis = make("rbfnnbc", **changes).axes[0]
+    return [axis.position(AxisInputs(x, velocity, 0.0, 0.0, 0.0), DT) for x in positions]
+
+
+def test_rbfnnbc_position_filter_follows_consistent_motion_and_cuts_white_noise():
+    # Constant velocity, measured exactly: the prediction is exact, so the filter returns the measurement.
+    moving = [0.3 + 0.5 * DT * k for k in range(300)]
+    assert _filtered_positions(moving, 0.5) == pytest.approx(moving, abs=1e-12)
+    # At rest, 2 mm of white position noise: the filtered position's scatter is sqrt(k / (2 - k)) = 0.22 of it.
+    noise = np.random.default_rng(1).normal(0.0, 0.002, 2000)
+    filtered = np.array(_filtered_positions(list(noise), 0.0))
+    assert np.std(filtered[100:]) < 0.3 * np.std(noise)
+    assert _filtered_positions(list(noise), 0.0, position_filter=0.0) == list(noise)  # 0: as printed
+
+
+def test_rbfnnbc_align_restarts_the_position_filter_on_the_measurement():
+    law = make("rbfnnbc")
+    law.update(xy(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), DT)
+    jumped = xy(0.2, 0.0, -0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    law.align((1.0, -2.0), jumped)
+    assert law.update(jumped, DT) == pytest.approx((1.0, -2.0), abs=1e-12)  # bumpless: e from the measurement
