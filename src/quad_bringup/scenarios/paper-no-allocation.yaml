@@ -1,7 +1,8 @@
 # The paper's scenario (paper.yaml) with the paper's own inner loop: the control allocation off (the laws'
 # commands go to the plant as they are and the plant clips each rotor on its own: docs/paper-notes.md,
-# section 12) and the tilt of eqs (10)-(11) taken against Vz + g as printed (T15). This is this project's
-# setting before the allocation existed, and it reproduces the figures measured then to the last bit.
+# section 12), the tilt of eqs (10)-(11) taken against Vz + g as printed (T15) and RBFNNBC on the measured
+# position (P8). This is this project's setting before the allocation existed, and it reproduces the
+# figures measured then to the last bit.
 plant:
   ros__parameters:
     duration_s: 15.0
@@ -10,3 +11,7 @@ attitude_controller:
     allocation: none
     mapping:
       tilt_reference: vertical
+position_controller:
+  ros__parameters:
+    rbfnnbc:
+      position_filter: 0.0
