@@ -30,7 +30,11 @@ def test_the_allocation_carries_the_proposed_scheme_through_the_start_on_rotorpy
     allocated = simulate(load_run_config("rotorpy", duration))
     clipped = simulate(load_run_config("rotorpy", [*duration, "attitude_controller.allocation=none"]))
     assert paper.status == allocated.status == COMPLETED
-    assert clipped.status == "tilt_limit" and clipped.end_time < 1.0
+    # Without the allocation it does not fly the start: with the printed laws it tumbled (tilt_limit at
+    # 0.374 s); with the tilt against g or the bounded approach (paper-notes T15, P7) it stays in the air but
+    # is metres off (measured max |e| after 1.5 s: x 1.4 m, z 2.4 m).
+    clipped_errors = compute_metrics(clipped.log, settle_s=1.5)["tracking"]
+    assert clipped.status == "tilt_limit" or max(clipped_errors[a]["max_abs"] for a in ("x", "y", "z")) > 0.5
     # Same start (same state, same first command), then the models part.
     for name in ("u1", "u2", "u3", "u4"):
         assert allocated.log[name][0] == paper.log[name][0]

@@ -17,7 +17,10 @@ from quad_bringup.graph_config import load_run_config
 from quad_common.law_api import AltitudeInputs, AttitudeInputs, AxisInputs, PositionInputs
 from quad_position_ctrl.params import POSITION_LAWS
 
-CONFIG = load_run_config("paper", ["position_controller.pid.velocity_derivative_gain=[0.0, 0.0]"])
+# RBFNNBC's position filter (docs/paper-notes.md P8) is an estimator of the measured position, not a state
+# anti-windup takes back: off here, so that the last update's state step is the weight step alone.
+CONFIG = load_run_config("paper", ["position_controller.pid.velocity_derivative_gain=[0.0, 0.0]",
+                                   "position_controller.rbfnnbc.position_filter=0.0"])
 # (inputs, dt) of two consecutive samples, far enough from the reference that every state moves.
 OUTER_ARGS = {
     "altitude": [(AltitudeInputs(AxisInputs(1.01, 0.45, 1.0, 0.5, -0.2)), 0.01),
