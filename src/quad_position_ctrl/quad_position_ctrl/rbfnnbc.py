@@ -19,7 +19,28 @@ Bumpless switch (``align``, not in the paper): the output is V = -e - K eps - W^
 moved by the smallest change (least norm) that makes W^T xi give the previous output exactly:
 W += xi (target - W^T xi) / ||xi||^2 (xi > 0 always; left alone if ||xi|| underflows).
 
-Anti-windup (``anti_windup``, not in the paper; docs/paper-notes.md P7): when the inner loop could not
+Bounded approach (``approach_acceleration`` a, not in the paper; docs/paper-notes.md P7): the virtual
+control asks for the speed Lambda e only within |e| <= a / Lambda^2 and for sqrt(2 a (|e| - a / (2 Lambda^2)))
+beyond (quad_common.axis_laws.approach_speed), the speed from which a deceleration a stops at the
+reference. Lambda = 8 asks for 8 m/s per metre of error: after a large error (a start transient beyond the
+tilt limit, an initial offset with a strong disturbance) the vehicle gathers a speed that the tilt limit
+(g tan 0.6 = 6.7 m/s^2) cannot take off before the reference, overshoots by tens of centimetres and
+swings the attitude from one tilt limit to the other. a = 0 restores the printed law; with the default
+a = 3 m/s^2 the linear region is |e| <= 4.7 cm, which the paper run never leaves (its largest x, y error
+is 3 cm), so that run is unchanged.
+
+Position filter (``position_filter`` w_c, not in the paper; docs/paper-notes.md P8): e uses the position
+of a complementary filter of the measured position and velocity, x^_k = p + k (x_k - p) with the
+prediction p = x^_{k-1} + dt x'_{k-1} and k = 1 - exp(-w_c dt): the velocity carries the motion, the
+measured position corrects its drift with crossover w_c. Why: the law's gain on the position error is
+1 + K Lambda = 129 m/s^2 per metre, so 2 mm of white position noise becomes 26 mrad of tilt noise at the
+outer rate, which the command filter's eta_d'' passes with gain w_n^2 = 1600; the torques it asks for
+saturate a light vehicle's rotors and the allocation gives up yaw. Without noise the filter changes the
+paper run by round-off of the prediction (x RMSE 0.01179 -> 0.01178 m at w_c = 10 rad/s). The filter
+starts on the first measurement and restarts there after ``align``. w_c = 0: the measured position, as
+printed.
+
+Anti-windup (``anti_windup``, not in the paper; docs/paper-notes.md X3): when the inner loop could not
 deliver an axis's V of the last outer period, that axis's last weight step is taken back if it moved V
 (by -sum_j xi_j dW_j) further in that direction: the network does not learn the saturation as part of
 the plant.
@@ -27,9 +48,10 @@ the plant.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-from quad_common.axis_laws import taken_back
+from quad_common.axis_laws import approach_speed, taken_back
 from quad_common.gains import Gains, gain
 from quad_common.law_api import AxisInputs, LawSpec, PositionInputs
 from quad_common.mathops import SCALAR
@@ -49,6 +71,13 @@ class RBFNNBCGains(Gains):
     centres: tuple[float, ...] = gain((0.0, 0.1, 0.2, 0.3, 0.4, 0.5), "RBF centres c_j (the network input (e, eps) "
                                       "is our choice)", source="Table 1", any_length=True)
     width: float = gain(2.0, "RBF width b", source="Table 1", low=0.0, low_open=True)
+    approach_acceleration: float = gain(3.0, "deceleration a of the bounded approach: the virtual control asks "
+                                        "for Lambda e within |e| <= a / Lambda^2 and sqrt(2 a |e|) beyond; 0 = "
+                                        "the printed Lambda e everywhere", unit="m/s^2",
+                                        source="not in the paper (overshoot after a saturated transient)", low=0.0)
+    position_filter: float = gain(10.0, "crossover w_c of the complementary filter of the measured position "
+                                  "and velocity that e uses; 0 = the measured position", unit="rad/s",
+                                  source="not in the paper (sensor noise)", low=0.0)
 
     rules = (_some_centres,)
 
@@ -61,9 +90,12 @@ class _AxisNetwork:
         self.configure(gains, axis)
         self.weights = [0.0] * len(gains.centres)
         self._step = None  # (weights, basis) of the last update
+        self._estimate = None  # (filtered position, measured velocity) of the last update
 
     def configure(self, gains: RBFNNBCGains, axis: int) -> None:
         self.virtual_gain = gains.virtual_gain[axis]
+        self.approach_acceleration = gains.approach_acceleration
+        self.position_filter = gains.position_filter
         self.error_gain = gains.error_gain[axis]
         self.learning_rate = gains.learning_rate[axis]
         self.leakage = gains.leakage
@@ -71,10 +103,29 @@ class _AxisNetwork:
         self.inv_two_b_sq = 1.0 / (2.0 * gains.width * gains.width)
         self._step = None
 
+    def position(self, a: AxisInputs, dt):
+        """The position e is taken from (module docstring, position filter); ``dt`` advances the filter,
+        None (``align``) restarts it on the measurement."""
+        if dt is None:
+            self._estimate = None
+            return a.position
+        position = a.position
+        if self.position_filter > 0.0 and self._estimate is not None:
+            previous, velocity = self._estimate
+            predicted = previous + dt * velocity
+            position = predicted + (1.0 - math.exp(-self.position_filter * dt)) * (a.position - predicted)
+        if self.position_filter > 0.0:
+            self._estimate = (position, a.velocity)
+        return position
+
+    def errors(self, a: AxisInputs, dt=None):
+        """(e, eps): the tracking error and the error to the virtual control alpha (``dt``: see position)."""
+        e = self.position(a, dt) - a.reference
+        alpha = a.reference_velocity - approach_speed(self.ops, e, self.virtual_gain, self.approach_acceleration)
+        return e, a.velocity - alpha
+
     def update(self, a: AxisInputs, dt):
-        e = a.position - a.reference
-        alpha = a.reference_velocity - self.virtual_gain * e
-        eps = a.velocity - alpha
+        e, eps = self.errors(a, dt)
         exp, k = self.ops.exp, self.inv_two_b_sq
         basis = [exp(-((e - c) * (e - c) + (eps - c) * (eps - c)) * k) for c in self.centres]
         network = 0.0
@@ -99,8 +150,7 @@ class _AxisNetwork:
 
     def align(self, previous, a: AxisInputs):
         ops = self.ops
-        e = a.position - a.reference
-        eps = a.velocity - (a.reference_velocity - self.virtual_gain * e)
+        e, eps = self.errors(a)
         exp, k = ops.exp, self.inv_two_b_sq
         basis = [exp(-((e - c) * (e - c) + (eps - c) * (eps - c)) * k) for c in self.centres]
         network, norm_sq = 0.0, 0.0
