@@ -149,6 +149,27 @@ def test_colcon_build(tmp_path):
     shipped = [p for p in (SRC / "quad_bringup").glob("config/*") if p.is_file()]
     shipped += (SRC / "quad_bringup").glob("scenarios/*.yaml")
     assert {p.name for p in shipped} <= {p.name for p in bringup_config.iterdir()}
+    for data in ("distributions", "tuned"):
+        installed = {p.name for p in (install / "quad_bringup" / "share" / "quad_bringup" / data).iterdir()}
+        assert {p.name for p in (SRC / "quad_bringup" / data).iterdir() if p.is_file()} <= installed, data
+
+
+def test_data_dirs_come_from_the_share_dir_where_the_source_tree_is_not(monkeypatch, tmp_path):
+    # An installed (not editable) quad_bringup has no config/ beside the package: its share dir's is used.
+    from quad_bringup import graph_config
+
+    assert graph_config.package_data_dir("tuned") == SRC / "quad_bringup" / "tuned"
+    share = tmp_path / "share" / "quad_bringup"
+    (share / "config").mkdir(parents=True)
+    (tmp_path / "share" / "ament_index" / "resource_index" / "packages").mkdir(parents=True)
+    (tmp_path / "share" / "ament_index" / "resource_index" / "packages" / "quad_bringup").touch()
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(tmp_path))
+    monkeypatch.setattr(graph_config, "PACKAGE_DIR", tmp_path / "site-packages" / "quad_bringup")
+    assert graph_config.package_data_dir("config") == share / "config"
+    assert graph_config.package_data_dir("scenarios") == share / "config"  # installed beside the parameters
+    assert graph_config.package_data_dir("tuned") == share / "tuned"
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(tmp_path / "nowhere"))
+    assert graph_config.package_data_dir("config") == tmp_path / "site-packages" / "config"
 
 
 @pytest.mark.parametrize("pkg", PACKAGES)

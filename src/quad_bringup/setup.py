@@ -20,6 +20,10 @@ setup(
         # tests/test_packaging.py checks that their file names don't collide.
         ('share/' + package_name + '/config',
          sorted(f for f in glob('config/*') + glob('scenarios/*.yaml') if os.path.isfile(f))),
+        # The shipped scenario distributions and the distribution-tuned gain files (quad compare
+        # --distribution reads tuned/ through graph_config.package_data_dir).
+        ('share/' + package_name + '/distributions', sorted(glob('distributions/*.yaml'))),
+        ('share/' + package_name + '/tuned', sorted(f for f in glob('tuned/*') if os.path.isfile(f))),
     ],
     zip_safe=True,
     # No console scripts: its processes run as `python -m quad_bringup.container` (the quad CLI is

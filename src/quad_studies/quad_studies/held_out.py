@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quad_bringup.graph_config import PACKAGE_DIR, SCHEMES, load_run_config, parameter_file_layer
+from quad_bringup.graph_config import SCHEMES, load_run_config, package_data_dir, parameter_file_layer
 from quad_common.metrics import COMPLETED, FLOWN
 from quad_common.params import ParameterError
 from quad_studies.results_doc import (
@@ -43,7 +43,7 @@ from quad_studies.results_doc import (
 )
 from quad_studies.study import Job
 
-TUNED_DIR = PACKAGE_DIR.parent / "tuned"
+TUNED_DIR = package_data_dir("tuned")
 SHIPPED, TUNED = "shipped", "tuned"
 
 

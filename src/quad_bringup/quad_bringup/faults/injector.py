@@ -114,15 +114,13 @@ def inject(run_dir: str | Path, ticks_ahead: int = 40, spacing: int = 7, outside
     every subscriber the topic table names. With ``flood``: that kind of message at ``rate_hz`` for
     ``seconds`` (an outsider never matches anyone, so it waits only until it sees the graph's writers),
     or, for ``wrench-nan-now``, one answer to every state it hears. Returns {topic: messages sent}."""
-    import random
-
     import rclpy
 
     from quad_bringup.dds import graph_environment
     from quad_bringup.param_tool import ToolError, join_run_domain
     from quad_common.message_types import messages_type
     from quad_common.messages import stamp_ns
-    from quad_common.topics import CLOCK, ODOM, to_rclpy_qos
+    from quad_common.topics import CLOCK, to_rclpy_qos
 
     join_run_domain(str(run_dir))
     if outsider:  # the run's domain and transports, not its partition
@@ -144,80 +142,123 @@ def inject(run_dir: str | Path, ticks_ahead: int = 40, spacing: int = 7, outside
             if topic.name not in publishers:
                 publishers[topic.name] = (topic, node.create_publisher(messages_type(topic), topic.name,
                                                                        to_rclpy_qos(topic.qos)))
-        deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
-        while time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
-            if outsider:  # it cannot hear /clock: it sees the graph's writers instead
-                if all(node.get_publishers_info_by_topic(name) for name in publishers):
-                    break
-                continue
-            # Every subscriber but the plant's, which the fault suite holds stopped while a tool connects.
-            if all(pub.get_subscription_count() >= len(set(topic.subscribers) - {"plant"})
-                   for topic, pub in publishers.values()):
-                break
-        else:
-            short = [f"{topic.name} ({pub.get_subscription_count()}/{len(topic.subscribers)})"
-                     for topic, pub in publishers.values() if pub.get_subscription_count() < len(topic.subscribers)]
-            raise TimeoutError(f"the graph did not show up within {DISCOVERY_TIMEOUT_S} s (subscribers short: "
-                               f"{', '.join(short) or 'none'})")
-        sent: dict[str, int] = {}
-        if flood == "wrench-nan-now":  # answer every state stamped k with a command stamped k
-            topic, _, make = items[0]
-            pub = publishers[topic.name][1]
-
-            def answer(msg):
-                if not sent:
-                    say("answering")
-                pub.publish(make(stamp_ns(msg.header.stamp), None))
-                sent[topic.name] = sent.get(topic.name, 0) + 1
-
-            node.create_subscription(messages_type(ODOM), ODOM.name, answer, to_rclpy_qos(ODOM.qos))
-            say("connected")
-            deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
-            while not sent and time.monotonic() < deadline:
-                rclpy.spin_once(node, timeout_sec=0.05)
-            end = time.monotonic() + seconds
-            while sent and time.monotonic() < end:
-                rclpy.spin_once(node, timeout_sec=0.05)
-            if not sent:
-                raise TimeoutError(f"no state to answer within {DISCOVERY_TIMEOUT_S} s")
-            pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
-            return sent
+        _wait_for_the_graph(node, publishers, outsider)
+        if flood == "wrench-nan-now":
+            return _answer_every_state(node, items[0], publishers, seconds, say)
         say("connected")
-        if not outsider:  # the current simulation time (the next /clock) and every subscriber, the plant's too
-            now_ns.clear()
-            deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
-            while time.monotonic() < deadline and not (now_ns and all(
-                    pub.get_subscription_count() >= len(topic.subscribers) for topic, pub in publishers.values())):
-                rclpy.spin_once(node, timeout_sec=0.05)
-            if not now_ns:
-                raise TimeoutError(f"no /clock within {DISCOVERY_TIMEOUT_S} s")
+        if not outsider:
+            _wait_for_clock_and_subscribers(node, publishers, now_ns)
         if flood:
-            topic, _, make = items[0]
-            rng, period = random.Random(1), 1.0 / rate_hz
-            base = timing.tick_of_ns(now_ns[-1]) if now_ns else 0
-            start = time.monotonic()
-            i = 0
-            while time.monotonic() - start < seconds:
-                tick = base + int((time.monotonic() - start) * timing.inner_rate_hz)
-                publishers[topic.name][1].publish(make(timing.tick_time_ns(tick + 1), rng))
-                sent[topic.name] = sent.get(topic.name, 0) + 1
-                i += 1
-                time.sleep(max(0.0, start + i * period - time.monotonic()))
-            return sent
-        first = timing.tick_of_ns(now_ns[-1]) + ticks_ahead
-        for i, (topic, _, make) in enumerate(items):
-            tick = first + i * spacing
-            if topic.rate == "outer":
-                tick -= tick % timing.outer_every  # outer topics are stamped at outer ticks
-            publishers[topic.name][1].publish(make(timing.tick_time_ns(tick)))
-            sent[topic.name] = sent.get(topic.name, 0) + 1
-        for _, pub in publishers.values():
-            pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
-        return sent
+            return _flood(items[0], publishers, timing, now_ns, seconds, rate_hz)
+        return _corrupt_once(items, publishers, timing, now_ns, ticks_ahead, spacing)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _wait_for_the_graph(node, publishers: dict, outsider: bool) -> None:
+    """Until the graph shows up: an insider's publishers matched by every subscriber but the plant's (the
+    fault suite holds the plant stopped while a tool connects); an outsider, which cannot hear /clock or
+    match anyone, sees the graph's writers."""
+    import rclpy
+
+    deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+    while time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        if outsider:
+            if all(node.get_publishers_info_by_topic(name) for name in publishers):
+                return
+            continue
+        if all(pub.get_subscription_count() >= len(set(topic.subscribers) - {"plant"})
+               for topic, pub in publishers.values()):
+            return
+    short = [f"{topic.name} ({pub.get_subscription_count()}/{len(topic.subscribers)})"
+             for topic, pub in publishers.values() if pub.get_subscription_count() < len(topic.subscribers)]
+    raise TimeoutError(f"the graph did not show up within {DISCOVERY_TIMEOUT_S} s (subscribers short: "
+                       f"{', '.join(short) or 'none'})")
+
+
+def _answer_every_state(node, item, publishers: dict, seconds: float, say) -> dict:
+    """``wrench-nan-now``: answer every state stamped k with a command stamped k, for ``seconds`` from the
+    first answer."""
+    import rclpy
+
+    from quad_common.message_types import messages_type
+    from quad_common.messages import stamp_ns
+    from quad_common.topics import ODOM, to_rclpy_qos
+
+    topic, _, make = item
+    pub = publishers[topic.name][1]
+    sent: dict[str, int] = {}
+
+    def answer(msg):
+        if not sent:
+            say("answering")
+        pub.publish(make(stamp_ns(msg.header.stamp), None))
+        sent[topic.name] = sent.get(topic.name, 0) + 1
+
+    node.create_subscription(messages_type(ODOM), ODOM.name, answer, to_rclpy_qos(ODOM.qos))
+    say("connected")
+    deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+    while not sent and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    end = time.monotonic() + seconds
+    while sent and time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    if not sent:
+        raise TimeoutError(f"no state to answer within {DISCOVERY_TIMEOUT_S} s")
+    pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
+    return sent
+
+
+def _wait_for_clock_and_subscribers(node, publishers: dict, now_ns: list) -> None:
+    """The current simulation time (the next /clock) and every subscriber, the plant's too."""
+    import rclpy
+
+    now_ns.clear()
+    deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+    while time.monotonic() < deadline and not (now_ns and all(
+            pub.get_subscription_count() >= len(topic.subscribers) for topic, pub in publishers.values())):
+        rclpy.spin_once(node, timeout_sec=0.05)
+    if not now_ns:
+        raise TimeoutError(f"no /clock within {DISCOVERY_TIMEOUT_S} s")
+
+
+def _flood(item, publishers: dict, timing, now_ns: list, seconds: float, rate_hz: float) -> dict:
+    """``rate_hz`` messages a second for ``seconds``, each stamped for the tick after the one due now."""
+    import random
+
+    topic, _, make = item
+    rng, period = random.Random(1), 1.0 / rate_hz
+    base = timing.tick_of_ns(now_ns[-1]) if now_ns else 0
+    sent: dict[str, int] = {}
+    start = time.monotonic()
+    i = 0
+    while time.monotonic() - start < seconds:
+        tick = base + int((time.monotonic() - start) * timing.inner_rate_hz)
+        publishers[topic.name][1].publish(make(timing.tick_time_ns(tick + 1), rng))
+        sent[topic.name] = sent.get(topic.name, 0) + 1
+        i += 1
+        time.sleep(max(0.0, start + i * period - time.monotonic()))
+    return sent
+
+
+def _corrupt_once(items, publishers: dict, timing, now_ns: list, ticks_ahead: int, spacing: int) -> dict:
+    """Each corruption once, ``ticks_ahead + i * spacing`` ticks past the current simulation time; then
+    until every subscriber acknowledged them."""
+    import rclpy
+
+    sent: dict[str, int] = {}
+    first = timing.tick_of_ns(now_ns[-1]) + ticks_ahead
+    for i, (topic, _, make) in enumerate(items):
+        tick = first + i * spacing
+        if topic.rate == "outer":
+            tick -= tick % timing.outer_every  # outer topics are stamped at outer ticks
+        publishers[topic.name][1].publish(make(timing.tick_time_ns(tick)))
+        sent[topic.name] = sent.get(topic.name, 0) + 1
+    for _, pub in publishers.values():
+        pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
+    return sent
 
 
 def burst(run_dir: str | Path, calls: int, say=lambda text: None, wait=lambda: None) -> dict:
