@@ -225,7 +225,11 @@ class PlantNode(QuadNode):
             return
         if not self.lockstep:
             self.count_rejected_command()
-        elif self.tick_of(msg) == self.tick and self._stand_in is None:
+        elif self.tick_of(msg) == self.tick and (self._stand_in is None or self._stand_in[0] != self.tick):
+            # A stand-in of an earlier tick is stale (a plausible command ended that tick before the
+            # watchdog cleared it): this tick's rejected command arms its own. Before, the stale one kept
+            # it unarmed, so the plant waited for a command that never came (rejected_command_stream
+            # ended `completed` once: 2 rejections, then the graph stood until the stopped node resumed).
             self._stand_in = (self.tick, time.monotonic_ns())
 
     def apply_stand_in(self) -> None:

@@ -197,9 +197,15 @@ def _answer_every_state(node, item, publishers: dict, seconds: float, say) -> di
         pub.publish(make(stamp_ns(msg.header.stamp), None))
         sent[topic.name] = sent.get(topic.name, 0) + 1
 
-    node.create_subscription(messages_type(ODOM), ODOM.name, answer, to_rclpy_qos(ODOM.qos))
     say("connected")
+    # Only once every subscriber of the command has matched, the plant's too (it was held stopped while
+    # this tool connected, so it matches only now): an answer the plant does not get leaves it waiting
+    # for a command that never comes, the attitude node stopped (measured: 34 answers reached the
+    # observer only, and the run ended node_lost after the 20 s deadline).
     deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+    while pub.get_subscription_count() < len(topic.subscribers) and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    node.create_subscription(messages_type(ODOM), ODOM.name, answer, to_rclpy_qos(ODOM.qos))
     while not sent and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
     end = time.monotonic() + seconds
