@@ -179,8 +179,10 @@ def test_exclude_topics_and_our_own_clock(tmp_path, recording, run_dir):
     bag_clock = _recorded(recording, "/clock")
     # 0.25 s of wall time at 50 Hz: about a dozen of ours, none of the bag's 101 (every 10 ms of sim time).
     assert 2 <= len(clock) < len(bag_clock) // 2, clock
+    # Not also "some stamp off the bag's 10 ms grid": the clock is never ahead of the next message, so a
+    # replay that runs behind (a loaded machine) publishes the next messages' stamps, all on that grid
+    # (failed so once in a full suite). The count above tells ours from the bag's.
     assert clock == sorted(clock) and clock[-1] == recording.messages[-1][1]
-    assert any(c % 10_000_000 for c in clock)  # replay time at 50 Hz wall x rate 4, not the bag's stamps
 
 
 def test_start_paused_waits_for_the_resume_service(tmp_path, recording, run_dir):
