@@ -84,7 +84,6 @@ class QuadNode(InputChecks, StartupWatchdog, LawSwitching, Node):
         # the plant's deadline, and the plant named it instead of the dead node upstream
         # (kill_reference at load 7, the attitude node starved 0.98 s).
         self._awaited_since_ns = self._last_progress_ns
-        self._stalled_since_last_watch = False  # a real stall: its queued inputs are not handled yet
         self.running = False  # set once the first tick's inputs arrived
 
     def publisher(self, topic: Topic):

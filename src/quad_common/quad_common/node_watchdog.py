@@ -81,8 +81,9 @@ class StartupWatchdog:
     def _watch(self) -> None:
         now = time.monotonic_ns()
         late, self._last_watch_ns = now - self._last_watch_ns - int(WATCH_PERIOD_S * 1e9), now
-        if late > 0:  # the watchdog itself ran late: this node was not running
-            self._own_stall(late)
+        # The watchdog itself ran late: this node was not running. Right after a real stall of its own it
+        # reports no waiting: the inputs that came meanwhile wait in its queue, handled before the next run.
+        just_stalled = late > 0 and self._own_stall(late)
         if self.status is not None:
             return
         gate = getattr(self, "gate", None)
@@ -108,9 +109,6 @@ class StartupWatchdog:
             now = self._steady.now().nanoseconds
             idle_s = (now - self._last_progress_ns) * 1e-9
             awaited_s = (now - self._awaited_since_ns) * 1e-9
-            # Right after a stall of its own the node reports nothing: the inputs that came meanwhile wait
-            # in its queue, handled before the next watchdog run, which then reports only what is missing.
-            just_stalled, self._stalled_since_last_watch = self._stalled_since_last_watch, False
             if (awaited_s > STALL_REPORT_FRACTION * self.params["graph.input_timeout_s"] and not just_stalled
                     and self._stall_reported_tick != self.last_tick):
                 self._stall_reported_tick = self.last_tick
@@ -120,23 +118,23 @@ class StartupWatchdog:
                 self.finish("input_timeout", f"no {missing} for tick {self.last_tick + 1} within "
                             f"{self.params['graph.input_timeout_s']} s", EXIT_FAULT)
 
-    def _own_stall(self, stalled_ns: int) -> None:
+    def _own_stall(self, stalled_ns: int) -> bool:
         """This node did not run for ``stalled_ns`` (its watchdog came that late): the time is not its
         inputs' fault, so the deadlines move on by as much; a stall beyond OWN_STALL_S is also recorded
-        and reported."""
+        and reported. True for such a stall."""
         self._last_progress_ns += stalled_ns
         self._created_ns += stalled_ns
         self.on_own_stall(stalled_ns)
         stalled_s = stalled_ns * 1e-9
         if stalled_s < OWN_STALL_S:
-            return
-        self._stalled_since_last_watch = True
+            return False
         self.stalls["count"] += 1
         self.stalls["total_s"] = round(self.stalls["total_s"] + stalled_s, 3)
         self.stalls["max_s"] = round(max(self.stalls["max_s"], stalled_s), 3)
         self.get_logger().warning(f"this node did not run for {stalled_s:.2f} s (stopped or starved)")
         if rclpy.ok() and self._ready_sent:
             self.report("warn", "stalled", duration_s=round(stalled_s, 3), tick=self.last_tick + 1)
+        return True
 
     def on_own_stall(self, stalled_ns: int) -> None:
         """Hook: the node itself did not run for ``stalled_ns`` (see _own_stall)."""

@@ -156,6 +156,12 @@ def inject(run_dir: str | Path, ticks_ahead: int = 40, spacing: int = 7, outside
         rclpy.try_shutdown()
 
 
+def _matched(publishers: dict, but: tuple[str, ...] = ()) -> bool:
+    """Has every publisher matched every subscriber the topic table names (but those in ``but``)?"""
+    return all(pub.get_subscription_count() >= len(set(topic.subscribers) - set(but))
+               for topic, pub in publishers.values())
+
+
 def _wait_for_the_graph(node, publishers: dict, outsider: bool) -> None:
     """Until the graph shows up: an insider's publishers matched by every subscriber but the plant's (the
     fault suite holds the plant stopped while a tool connects); an outsider, which cannot hear /clock or
@@ -169,8 +175,7 @@ def _wait_for_the_graph(node, publishers: dict, outsider: bool) -> None:
             if all(node.get_publishers_info_by_topic(name) for name in publishers):
                 return
             continue
-        if all(pub.get_subscription_count() >= len(set(topic.subscribers) - {"plant"})
-               for topic, pub in publishers.values()):
+        if _matched(publishers, but=("plant",)):
             return
     short = [f"{topic.name} ({pub.get_subscription_count()}/{len(topic.subscribers)})"
              for topic, pub in publishers.values() if pub.get_subscription_count() < len(topic.subscribers)]
@@ -203,7 +208,7 @@ def _answer_every_state(node, item, publishers: dict, seconds: float, say) -> di
     # for a command that never comes, the attitude node stopped (measured: 34 answers reached the
     # observer only, and the run ended node_lost after the 20 s deadline).
     deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
-    while pub.get_subscription_count() < len(topic.subscribers) and time.monotonic() < deadline:
+    while not _matched({topic.name: (topic, pub)}) and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
     node.create_subscription(messages_type(ODOM), ODOM.name, answer, to_rclpy_qos(ODOM.qos))
     while not sent and time.monotonic() < deadline:
@@ -223,8 +228,7 @@ def _wait_for_clock_and_subscribers(node, publishers: dict, now_ns: list) -> Non
 
     now_ns.clear()
     deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
-    while time.monotonic() < deadline and not (now_ns and all(
-            pub.get_subscription_count() >= len(topic.subscribers) for topic, pub in publishers.values())):
+    while time.monotonic() < deadline and not (now_ns and _matched(publishers)):
         rclpy.spin_once(node, timeout_sec=0.05)
     if not now_ns:
         raise TimeoutError(f"no /clock within {DISCOVERY_TIMEOUT_S} s")
