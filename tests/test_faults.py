@@ -43,7 +43,7 @@ def metrics_of(suite, name):
 
 def test_every_fault_ends_as_expected(suite):
     results, runs, before = suite
-    failed = {n: (r.status, r.findings, r.problems, r.notes[-2:]) for n, r in results.items() if not r.ok}
+    failed = {n: (r.status, r.detail, r.findings, r.problems, r.notes[-3:]) for n, r in results.items() if not r.ok}
     assert not failed, failed
     assert _digest(runs / "earlier") == before
 

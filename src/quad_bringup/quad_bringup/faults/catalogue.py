@@ -57,8 +57,10 @@ AFTER_TRANSIENT_REALTIME_S = 2.5
 #: about the attitude node's stale input (graph.realtime_input_deadline_s), not about the attitude node's
 #: own punctuality, which kill_attitude_controller_realtime checks at the default 50 ms. With 50 ms here a
 #: single late command of the (healthy) attitude node ended the run first, naming it, in 1 of 2 full
-#: suites on a quiet 2-core machine (load 2.5-4.6): every tick of that run was 0.19 s behind schedule.
-OUTER_KILL_REALTIME_DEADLINE_S = 0.15
+#: suites on a quiet 2-core machine (load 2.5-4.6): every tick of that run was 0.19 s behind schedule; with
+#: 0.15 s it still did so once on CI (stop 18, before the kill at 2.5 s). The kill is caught on the stale
+#: input whatever this deadline (the attitude node goes on publishing), so it is long: 0.5 s.
+OUTER_KILL_REALTIME_DEADLINE_S = 0.5
 
 
 def _killed(process: str, realtime: bool = False, item: str = "") -> Fault:

@@ -144,6 +144,10 @@ def judge(result: FaultResult, run_dir: Path, context: FaultRun) -> None:
         result.problems.append(f"the action came at t = {acted_at:g} s, {end - acted_at:.2f} s before the run's "
                                f"end (t = {end:g} s): too late to judge; give the fault a longer duration_s")
     result.detail = metrics.get("detail", "")
+    if result.fault.realtime and metrics:  # what a late or early real-time end needs to be read from outside
+        scheduling = " ".join(realtime_scheduling()) or "SCHED_OTHER (chrt -f not allowed)"
+        failsafe = (metrics.get("failsafe") or {}).get("detail")
+        result.notes.append(f"scheduling {scheduling}; deadlines {metrics.get('deadlines')}; failsafe {failsafe}")
     result.findings = tuple((metrics.get("verdict") or {}).get("findings", ()))
     result.messages_lost = metrics.get("messages_lost")
     result.rejected = sum(sum(per_topic.values()) for per_topic in (metrics.get("rejected_inputs") or {}).values())
