@@ -144,3 +144,41 @@ def test_an_internal_error_is_one_line_naming_the_file_with_the_traceback(tmp_pa
     log = re.search(r"traceback in (\S+)\)", err[0]).group(1)
     assert "ZeroDivisionError" in open(log).read()
     os.unlink(log)
+
+
+def test_a_tool_stopped_by_a_signal_while_it_waits_on_the_graph_says_interrupted(tmp_path):
+    """SIGTERM to `quad faults burst` (and any tool) while it waited for a run's services: rclpy shut its
+    context down and the next rcl call failed, which the user saw as an internal error with a traceback."""
+    import signal
+    import time
+
+    from quad_bringup.dds import allocate_domain_id
+
+    lease = allocate_domain_id()  # a domain of its own: no graph answers there
+    try:
+        run_dir = tmp_path / "waiting_run"
+        run_dir.mkdir()
+        (run_dir / "run.json").write_text(json.dumps({"domain_id": int(lease), "finished": False,
+                                                      "launcher_pid": os.getpid()}))
+        tool = subprocess.Popen([sys.executable, "-m", "quad_cli.cli", "faults", "burst", str(run_dir), "1"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline and tool.poll() is None:  # waiting: its DDS threads exist
+                tasks = os.listdir(f"/proc/{tool.pid}/task")
+                names = [open(f"/proc/{tool.pid}/task/{t}/comm").read() for t in tasks if os.path.exists(
+                    f"/proc/{tool.pid}/task/{t}/comm")]
+                if any(name.startswith("dds.") for name in names):
+                    break
+                time.sleep(0.05)
+            assert tool.poll() is None, tool.communicate()
+            time.sleep(0.5)  # past rclpy's set-up, into the wait
+            tool.send_signal(signal.SIGTERM)
+            out, err = tool.communicate(timeout=30)
+        finally:
+            if tool.poll() is None:
+                tool.kill()
+                tool.wait()
+        assert check(["faults", "burst"], 130, r"^quad: interrupted", tool.returncode, err, out) is None, err
+    finally:
+        lease.release()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 
 import pytest
 
@@ -162,3 +163,18 @@ def test_sigterm_to_quad_run_still_writes_the_summary(suite):
     metrics = metrics_of(suite, "term_launcher")
     assert metrics["detail"] == "SIGTERM to quad run" and metrics["messages_lost"] == 0
     assert json.loads((suite[1] / "term_launcher" / "run.json").read_text())["finished"] is True
+
+
+def test_tools_join_a_run_in_its_partition_over_udp_only(suite):
+    """A tool (here the bad_messages injector) is an ordinary process and the graph may run at real-time
+    priority: over shared memory the two would share the locks of each other's ports (docs/faults.md)."""
+    run = suite[1] / "bad_messages"
+    info = json.loads((run / "run.json").read_text())
+    own, tool = (run / info["profile"]).read_text(), (run / info["tool_profile"]).read_text()
+
+    def transports(text):
+        return re.search(r"<userTransports>(.*?)</userTransports>", text, flags=re.S).group(1)
+
+    assert info["partition"] in own and info["partition"] in tool
+    assert "quad_shm" in transports(own) and "quad_shm" not in transports(tool)
+    assert "quad_udp_loopback" in transports(tool)

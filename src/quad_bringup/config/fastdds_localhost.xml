@@ -60,6 +60,16 @@
           <transport_id>quad_udp_loopback</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
+        <!-- The participant's asynchronous sender (thread dds.asyn.0.0: resends of reliable data, late
+             joiners) at SCHED_OTHER, whatever the process's policy. Under quad run priority (SCHED_FIFO,
+             every thread inherits it) this thread once spun at 100 % in two processes of one run (a
+             known Fast DDS busy loop, eProsima/Fast-DDS#5272, ros2/rmw_fastrtps#666) and, at real-time
+             priority, starved every other thread of the machine for 22 min: the readers it waited on
+             never ran again. At SCHED_OTHER a spin costs one core's share, never the graph. -->
+        <builtin_controllers_sender_thread>
+          <scheduling_policy>0</scheduling_policy>
+          <priority>0</priority>
+        </builtin_controllers_sender_thread>
       </rtps>
     </participant>
     <!-- Default for every writer: rmw_fastrtps applies the ROS QoS on top and keeps these timings.

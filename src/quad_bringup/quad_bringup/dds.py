@@ -77,6 +77,12 @@ PROFILE_NAME = "fastdds_localhost.xml"
 #: A run's own profile (the loopback profile, or Fast DDS's defaults with --network, plus the run's
 #: partition), written into its run directory.
 RUN_PROFILE_NAME = "fastdds.xml"
+#: The profile tools join a running graph with (quad param --run, quad faults inject/burst): the run's, over
+#: UDP only. A tool is an ordinary process (SCHED_OTHER) and the graph may run at real-time priority
+#: (quad run --priority): over shared memory the graph's writers push into the tool's ports and the tool
+#: into theirs, under locks that both sides share, and a tool preempted there held up a real-time process
+#: (measured: a tool that only connected ended 2 of 5 real-time runs in node_lost, docs/faults.md).
+TOOL_PROFILE_NAME = "fastdds-tools.xml"
 LOCK_DIR_ENV = "QUAD_DDS_LOCK_DIR"
 DEFAULT_LOCK_DIR = "/tmp/quad-dds-domains"
 
@@ -325,6 +331,16 @@ def new_partition(domain_id: int) -> str:
     return f"quad-{int(domain_id)}-{secrets.token_hex(8)}"
 
 
+def _sender_thread_xml() -> str:
+    """The asynchronous sender thread's settings of the loopback profile (config/fastdds_localhost.xml says
+    why), for the --network profile too: one place for them."""
+    found = re.search(r"<builtin_controllers_sender_thread>.*?</builtin_controllers_sender_thread>",
+                      fastdds_profile_path().read_text(), flags=re.S)
+    if found is None:
+        raise LaunchError(f"{fastdds_profile_path()} has no builtin_controllers_sender_thread settings")
+    return re.sub(r"\s+", "", found.group(0))
+
+
 def run_profile_xml(network: bool = False, partition: str | None = None, shared_memory: bool = True) -> str:
     """The Fast DDS profile of one run: the loopback profile (or, with ``network``, Fast DDS's own
     transports), with every writer and reader in ``partition`` and, without ``shared_memory``, UDP only.
@@ -337,16 +353,16 @@ def run_profile_xml(network: bool = False, partition: str | None = None, shared_
     isolation between cooperating tools, not security (docs/faults.md, "Security")."""
     qos = (f"<qos><partition><names><name>{partition}</name></names></partition></qos>" if partition else "")
     if network:
-        transports = ("" if shared_memory else
-                      '<participant profile_name="quad_network" is_default_profile="true"><rtps>'
-                      "<userTransports><transport_id>quad_udp</transport_id></userTransports>"
-                      "<useBuiltinTransports>false</useBuiltinTransports></rtps></participant>")
+        transports = ("" if shared_memory else "<userTransports><transport_id>quad_udp</transport_id></userTransports>"
+                      "<useBuiltinTransports>false</useBuiltinTransports>")
+        participant = ('<participant profile_name="quad_network" is_default_profile="true"><rtps>'
+                       f"{transports}{_sender_thread_xml()}</rtps></participant>")
         descriptors = ("" if shared_memory else "<transport_descriptors><transport_descriptor>"
                        "<transport_id>quad_udp</transport_id><type>UDPv4</type></transport_descriptor>"
                        "</transport_descriptors>")
         return ('<?xml version="1.0" encoding="UTF-8" ?>\n'
                 '<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"><profiles>'
-                f"{descriptors}{transports}"
+                f"{descriptors}{participant}"
                 f'<data_writer profile_name="quad_writer" is_default_profile="true">{qos}</data_writer>'
                 f'<data_reader profile_name="quad_reader" is_default_profile="true">{qos}</data_reader>'
                 "</profiles></dds>\n")

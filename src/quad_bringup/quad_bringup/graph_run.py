@@ -41,6 +41,7 @@ from quad_bringup.dds import (
     RUN_PROFILE_NAME,
     RUN_PURPOSE,
     SHM_NEEDED_BYTES,
+    TOOL_PROFILE_NAME,
     allocate_domain_id,
     graph_environment,
     host_profile_xml,
@@ -198,8 +199,8 @@ def _write_start_files(config, run_dir: Path, domain_id: int, network: bool, mod
             profiles[host.name].write_text(host_profile_xml(host.address, layout.hosts.addresses, partition))
         profile = run_dir / RUN_PROFILE_NAME
         shutil.copyfile(profiles[layout.hosts.of_group(layout.process_of("plant")).name], profile)
-        return {"params": params_file, "profile": profile, "partition": partition, "shared_memory": False,
-                "mode": mode, "host_profiles": profiles}
+        return {"params": params_file, "profile": profile, "tool_profile": profile, "partition": partition,
+                "shared_memory": False, "mode": mode, "host_profiles": profiles}
     free = shm_free_bytes()
     shared_memory = free is None or free >= SHM_NEEDED_BYTES
     if not shared_memory:
@@ -207,8 +208,10 @@ def _write_start_files(config, run_dir: Path, domain_id: int, network: bool, mod
               "Fast DDS's shared memory); this run uses UDP on loopback only", file=sys.stderr)
     profile = run_dir / RUN_PROFILE_NAME
     profile.write_text(run_profile_xml(network, partition, shared_memory))
-    return {"params": params_file, "profile": profile, "partition": partition, "shared_memory": shared_memory,
-            "mode": mode}
+    tool_profile = run_dir / TOOL_PROFILE_NAME
+    tool_profile.write_text(run_profile_xml(network, partition, shared_memory=False))
+    return {"params": params_file, "profile": profile, "tool_profile": tool_profile, "partition": partition,
+            "shared_memory": shared_memory, "mode": mode}
 
 
 def _fly(request: RunRequest, config, layout: Layout, run_dir: Path, domain_id: int, network: bool, files: dict,
@@ -227,7 +230,8 @@ def _fly(request: RunRequest, config, layout: Layout, run_dir: Path, domain_id: 
         env = graph_environment(domain_id, network=network, profile=files["profile"])
         # How tools (quad param --run, quad faults) join this run's graph while it is going.
         run_info = {"domain_id": domain_id, "network": network, "partition": files["partition"],
-                    "profile": RUN_PROFILE_NAME, "shared_memory": files["shared_memory"], "launcher_pid": os.getpid(),
+                    "profile": RUN_PROFILE_NAME, "tool_profile": files["tool_profile"].name,
+                    "shared_memory": files["shared_memory"], "launcher_pid": os.getpid(),
                     "finished": False}
         write_json(run_dir / "run.json", run_info)
         try:

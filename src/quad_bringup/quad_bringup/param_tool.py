@@ -52,7 +52,9 @@ def join_run_domain(run_dir: str | None) -> None:
         raise ToolError(f"run {run_dir} has finished: its nodes are gone")
     if "launcher_pid" in info and not _alive(info["launcher_pid"]):
         raise ToolError(f"run {run_dir} is not going: its quad run (pid {info['launcher_pid']}) is gone")
-    profile = Path(run_dir) / info["profile"] if info.get("profile") else None
+    # A run's tool profile (UDP only: quad_bringup.dds.TOOL_PROFILE_NAME says why); a run from before it, its own.
+    chosen = info.get("tool_profile") or info.get("profile")
+    profile = Path(run_dir) / chosen if chosen else None
     os.environ.update(graph_environment(info["domain_id"], info.get("network", False), profile=profile))
 
 

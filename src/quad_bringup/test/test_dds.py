@@ -124,3 +124,37 @@ def test_a_node_binds_loopback_only():
     assert {addr for addr, _ in sockets} == {"127.0.0.1"}, sockets
     base = 7400 + 250 * lease.domain_id
     assert base not in {port for _, port in sockets}  # no multicast discovery socket
+
+
+POLICIES = textwrap.dedent("""
+    import os, time
+    import rclpy
+    rclpy.init()
+    node = rclpy.create_node("policy_probe")
+    time.sleep(0.3)
+    for tid in os.listdir(f"/proc/{os.getpid()}/task"):
+        stat = open(f"/proc/{os.getpid()}/task/{tid}/stat").read()
+        comm, fields = stat[stat.index("(") + 1:stat.rindex(")")], stat[stat.rindex(")") + 2:].split()
+        print(comm, fields[38])  # field 41 of proc(5): the scheduling policy
+""")
+
+
+@pytest.mark.graph
+@pytest.mark.parametrize("network", [False, True])
+def test_the_asynchronous_sender_thread_never_runs_at_real_time_priority(tmp_path, network):
+    """Under quad run --priority every thread inherits SCHED_FIFO; the profile puts Fast DDS's asynchronous
+    sender (dds.asyn.*, which once spun at 100 % and starved the machine) back at SCHED_OTHER, the loopback
+    profile and the --network one alike."""
+    from quad_bringup.dds import run_profile_xml
+
+    if subprocess.run(["chrt", "-f", "10", "true"], capture_output=True).returncode != 0:
+        pytest.skip("chrt -f is not allowed here (it needs root or CAP_SYS_NICE)")
+    profile = tmp_path / "fastdds.xml"
+    profile.write_text(run_profile_xml(network, "quad-test-partition"))
+    with allocate_domain_id() as lease:
+        env = dict(os.environ, **graph_environment(lease.domain_id, network=network, profile=profile))
+        out = subprocess.run(["chrt", "-f", "10", sys.executable, "-c", POLICIES], env=env, capture_output=True,
+                             text=True, timeout=60)
+    policies = dict(line.rsplit(" ", 1) for line in out.stdout.splitlines())
+    assert policies.get("dds.asyn.0.0") == "0", (policies, out.stderr[-500:])  # SCHED_OTHER
+    assert policies.get("python") == "1" and policies.get("dds.ev.0") == "1", policies  # the rest: SCHED_FIFO

@@ -124,9 +124,23 @@ def main(argv=None) -> int:
         where = f": {err.filename}" if err.filename else ""
         print(f"quad: error: {err.strerror or err}{where}", file=sys.stderr)
     except Exception as err:  # a bug: one line here, the traceback in a file
+        if _ros_shut_down(err):
+            print("quad: interrupted (a signal shut ROS down while the command waited on it)", file=sys.stderr)
+            return 130
         print(f"quad: error: internal error {type(err).__name__}: {err} (traceback in {_save_traceback()})",
               file=sys.stderr)
     return 2
+
+
+def _ros_shut_down(err: Exception) -> bool:
+    """rclpy answers SIGINT and SIGTERM by shutting its context down; a tool waiting on the graph then fails
+    with RCLError ("context is invalid") or ExternalShutdownException: an interruption, not a bug."""
+    if "rclpy" not in sys.modules:
+        return False
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    return isinstance(err, ExternalShutdownException) or (not rclpy.ok() and "context" in str(err))
 
 
 def check_rmw_environment() -> None:
