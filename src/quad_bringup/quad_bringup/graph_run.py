@@ -256,9 +256,12 @@ def _fly(request: RunRequest, config, layout: Layout, run_dir: Path, domain_id: 
             run_info["processes"] = {name: group.pid(name) for name in group.names}  # for tools (quad faults)
             run_info["layout"] = layout.describe()
             write_json(run_dir / "run.json", run_info)
+            hang = HangWatch(group.pid(layout.process_of("plant")),
+                             plant_values["graph.startup_timeout_s"] + HANG_GRACE_S,
+                             _failsafe_budget_s(plant_values) + HANG_GRACE_S)
             status, detail, tick_start = _supervise(group, run_dir, layout, request.quiet, deaths,
                                                     _failsafe_budget_s(plant_values),
-                                                    on_started=live.release if live else None)
+                                                    on_started=live.release if live else None, hang=hang)
         except (KeyboardInterrupt, Interrupted) as sig:
             name = str(sig) if isinstance(sig, Interrupted) else "SIGINT"
             status, detail = "interrupted", f"{name} to quad run"
@@ -351,6 +354,51 @@ def _final_status(status: str, detail: str, run_dir: Path, exit_codes: dict, lay
     return status, detail
 
 
+#: How much longer than the nodes' own deadlines quad run's backstop (HangWatch) waits before it ends a run.
+HANG_GRACE_S = 10.0
+
+
+class HangWatch:
+    """quad run's own backstop for a graph whose processes cannot run at all, which the nodes' deadlines
+    (they need their processes to run) never catch: a real-time livelock (two Fast DDS threads spinning at
+    SCHED_FIFO starved every other thread of the machine for 22 min, docs/faults.md), a hang in native code,
+    every process stopped. :meth:`check` answers why the run must end (status ``graph_hung``): the plant did
+    not start ticking within ``start_limit_s``, or, once it ticked, its process's main thread (where the
+    plant's executor runs, in a container too) got no CPU time for ``silence_limit_s``. A plant that waits
+    for commands still runs its watchdog, and its own deadlines end that run first."""
+
+    def __init__(self, plant_pid: int | None, start_limit_s: float, silence_limit_s: float):
+        self.plant_pid, self.start_limit_s, self.silence_limit_s = plant_pid, start_limit_s, silence_limit_s
+        self._started_at = time.monotonic()
+        self._cpu, self._cpu_since = None, self._started_at
+
+    def check(self, now: float, ticking: bool) -> str | None:
+        if not ticking:
+            if now - self._started_at > self.start_limit_s:
+                return (f"the plant did not start ticking within {self.start_limit_s:g} s of wall time and the "
+                        "nodes' own start-up timeout did not end the run: its processes could not run")
+            return None
+        cpu = main_thread_cpu_ticks(self.plant_pid) if self.plant_pid else None
+        if cpu is None or cpu != self._cpu:  # gone (the other checks see to that), or it ran
+            self._cpu, self._cpu_since = cpu, now
+            return None
+        if now - self._cpu_since > self.silence_limit_s:
+            return (f"the plant's process got no CPU time for {now - self._cpu_since:.0f} s of wall time and no "
+                    "node ended the run: its processes could not run (stopped, hung or starved)")
+        return None
+
+
+def main_thread_cpu_ticks(pid: int) -> int | None:
+    """User plus system CPU time of a process's main thread in clock ticks (proc(5) stat fields 14-15);
+    None when it is gone."""
+    try:
+        stat = Path(f"/proc/{pid}/task/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = stat[stat.rindex(")") + 2:].split()
+    return int(fields[11]) + int(fields[12])
+
+
 def _failsafe_budget_s(plant_values) -> float:
     """Wall time the supervisor gives the plant, after a node died, to end the run itself: the failsafe's
     deadline, its two phases (simulation time, run at about real time) and the input deadline as slack."""
@@ -386,7 +434,7 @@ def _run_dir_identity(run_dir: Path):
 
 
 def _supervise(group: ProcessGroup, run_dir: Path, layout: Layout, quiet: bool, deaths: list[dict],
-               failsafe_budget_s: float = 0.0, on_started=None):
+               failsafe_budget_s: float = 0.0, on_started=None, hang: HangWatch | None = None):
     """Wait for the plant to end the run; watch for processes that die (recorded into ``deaths``, with the
     nodes each took) and for the run directory to disappear. A node ended when its own process exited or,
     in a container of several, when it wrote its exit summary (the container writes it as the node ends).
@@ -418,6 +466,9 @@ def _supervise(group: ProcessGroup, run_dir: Path, layout: Layout, quiet: bool, 
             plant_ticking = bool(_log_lines(plant_log, "started:"))
             if plant_ticking and on_started is not None:
                 on_started()
+        hung = hang.check(now, plant_ticking) if hang is not None else None
+        if hung:
+            return "graph_hung", hung, tick_start
         ended = _ended_elsewhere(layout, exited, nodes_dir, plant_process)
         if ended:
             name, how, detail = ended

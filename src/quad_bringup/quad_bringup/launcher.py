@@ -290,6 +290,8 @@ class ProcessGroup:
                 break
             for child in pending:
                 _signal_group(child.pgid, sig)
+                if sig != signal.SIGKILL:  # a stopped child acts on the signal only once it runs (as systemd does)
+                    _signal_group(child.pgid, signal.SIGCONT)
             deadline = time.monotonic() + budget
             while True:
                 pending = self._unfinished(pending)

@@ -70,6 +70,8 @@ STATUSES: tuple[Status, ...] = (
     Status("container_exit_", "layout composed (--compose): the container exited and no node reported a status"),
     Status("interrupted", "quad run got SIGINT, SIGTERM or SIGHUP; the graph was stopped cleanly"),
     Status("run_dir_lost", "the run directory disappeared while the graph ran"),
+    Status("graph_hung", "quad run's backstop: the plant did not start ticking, or got no CPU time, for longer "
+           "than the nodes' own deadlines allow (processes that could not run: a livelock, a hang, all stopped)"),
 )
 
 

@@ -36,6 +36,17 @@ def pause(process: str, seconds: float):
     return action
 
 
+def freeze_all_but(spared: str):
+    """SIGSTOP every process of the run but ``spared``, for good: nothing of the graph can run, so no node's
+    deadline can fire (what a real-time livelock does to it); only quad run's own backstop can end the run."""
+    def action(run: FaultRun) -> None:
+        for name, pid in run.processes.items():
+            if name != spared:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGSTOP)
+    return action
+
+
 def starve_while_dead(dead: str, starved: str, after_s: float, for_s: float):
     """SIGKILL ``dead``; ``after_s`` later, once the lockstep graph stopped on it, stop ``starved`` (a node
     downstream that now waits) for ``for_s``: long enough that it resumes after the plant's deadline but
