@@ -31,7 +31,6 @@ from __future__ import annotations
 import os
 import shutil
 import signal
-import subprocess
 import sys
 import threading
 import time
@@ -57,6 +56,7 @@ from quad_bringup.live import LiveRun
 from quad_bringup.run_report import MODULES, report_run
 from quad_bringup.run_request import RunOutcome, RunRequest
 from quad_bringup.run_status import EXIT_BAD_INPUT, EXIT_NOT_STARTED
+from quad_bringup.scheduling import HANG_GRACE_S, HangWatch, check_priority, enter_real_time
 from quad_common.errors import LaunchError
 from quad_common.params import dump_parameter_file
 from quad_common.shared_params import timing_from_params
@@ -145,17 +145,6 @@ def run_graph(request: RunRequest) -> RunOutcome:
         except Interrupted as sig:  # before anything started
             print(f"quad: interrupted ({sig}) before the graph started", file=sys.stderr)
             return RunOutcome(None, 130)
-
-
-def check_priority(priority: int) -> None:
-    """``chrt -f PRIORITY`` must work here (util-linux, and root or CAP_SYS_NICE), else nothing starts."""
-    chrt = shutil.which("chrt")
-    if chrt is None:
-        raise LaunchError("graph.priority needs chrt (util-linux), which is not installed")
-    tried = subprocess.run([chrt, "-f", str(priority), "true"], capture_output=True, text=True, timeout=10)
-    if tried.returncode != 0:
-        raise LaunchError(f"graph.priority {priority}: chrt -f {priority} failed ({tried.stderr.strip()}); it needs "
-                          "root or CAP_SYS_NICE")
 
 
 def launch_overrides(request: RunRequest) -> list[str]:
@@ -259,9 +248,15 @@ def _fly(request: RunRequest, config, layout: Layout, run_dir: Path, domain_id: 
             hang = HangWatch(group.pid(layout.process_of("plant")),
                              plant_values["graph.startup_timeout_s"] + HANG_GRACE_S,
                              _failsafe_budget_s(plant_values) + HANG_GRACE_S)
+            def on_started() -> None:  # the plant ticks: start-up is over
+                if files["priority"]:
+                    enter_real_time([pid for pid in map(group.pid, group.names) if pid], files["priority"])
+                if live:
+                    live.release()
+
             status, detail, tick_start = _supervise(group, run_dir, layout, request.quiet, deaths,
-                                                    _failsafe_budget_s(plant_values),
-                                                    on_started=live.release if live else None, hang=hang)
+                                                    _failsafe_budget_s(plant_values), on_started=on_started,
+                                                    hang=hang)
         except (KeyboardInterrupt, Interrupted) as sig:
             name = str(sig) if isinstance(sig, Interrupted) else "SIGINT"
             status, detail = "interrupted", f"{name} to quad run"
@@ -293,8 +288,6 @@ def _start(group: ProcessGroup, layout: Layout, process: str, params_file: Path,
     """Start one process of the layout: on this host with the run's environment, or inside its host's network
     namespace with that host's DDS profile."""
     argv = process_argv(layout, process, params_file, bag_dir)
-    if files["priority"]:  # real-time scheduling for every process of the run
-        argv = [shutil.which("chrt") or "chrt", "-f", str(files["priority"]), *argv]
     if layout.hosts is not None:
         host = layout.hosts.of_group(process)
         env = graph_environment(domain_id, profile=files["host_profiles"][host.name])
@@ -352,51 +345,6 @@ def _final_status(status: str, detail: str, run_dir: Path, exit_codes: dict, lay
         if plant.get("status") not in (None, "stopped", "completed"):
             return plant["status"], f"{plant.get('detail', '')} (after {detail})"
     return status, detail
-
-
-#: How much longer than the nodes' own deadlines quad run's backstop (HangWatch) waits before it ends a run.
-HANG_GRACE_S = 10.0
-
-
-class HangWatch:
-    """quad run's own backstop for a graph whose processes cannot run at all, which the nodes' deadlines
-    (they need their processes to run) never catch: a real-time livelock (two Fast DDS threads spinning at
-    SCHED_FIFO starved every other thread of the machine for 22 min, docs/faults.md), a hang in native code,
-    every process stopped. :meth:`check` answers why the run must end (status ``graph_hung``): the plant did
-    not start ticking within ``start_limit_s``, or, once it ticked, its process's main thread (where the
-    plant's executor runs, in a container too) got no CPU time for ``silence_limit_s``. A plant that waits
-    for commands still runs its watchdog, and its own deadlines end that run first."""
-
-    def __init__(self, plant_pid: int | None, start_limit_s: float, silence_limit_s: float):
-        self.plant_pid, self.start_limit_s, self.silence_limit_s = plant_pid, start_limit_s, silence_limit_s
-        self._started_at = time.monotonic()
-        self._cpu, self._cpu_since = None, self._started_at
-
-    def check(self, now: float, ticking: bool) -> str | None:
-        if not ticking:
-            if now - self._started_at > self.start_limit_s:
-                return (f"the plant did not start ticking within {self.start_limit_s:g} s of wall time and the "
-                        "nodes' own start-up timeout did not end the run: its processes could not run")
-            return None
-        cpu = main_thread_cpu_ticks(self.plant_pid) if self.plant_pid else None
-        if cpu is None or cpu != self._cpu:  # gone (the other checks see to that), or it ran
-            self._cpu, self._cpu_since = cpu, now
-            return None
-        if now - self._cpu_since > self.silence_limit_s:
-            return (f"the plant's process got no CPU time for {now - self._cpu_since:.0f} s of wall time and no "
-                    "node ended the run: its processes could not run (stopped, hung or starved)")
-        return None
-
-
-def main_thread_cpu_ticks(pid: int) -> int | None:
-    """User plus system CPU time of a process's main thread in clock ticks (proc(5) stat fields 14-15);
-    None when it is gone."""
-    try:
-        stat = Path(f"/proc/{pid}/task/{pid}/stat").read_text()
-    except OSError:
-        return None
-    fields = stat[stat.rindex(")") + 2:].split()
-    return int(fields[11]) + int(fields[12])
 
 
 def _failsafe_budget_s(plant_values) -> float:

@@ -66,8 +66,8 @@ GRAPH_SCHEMA = ParamSchema(
               item=str),
         Param("graph.layout", str, "which nodes share an OS process: per-node, composed, loops, vehicle, or a "
               "YAML file of groups (quad_bringup.layouts)"),
-        Param("graph.priority", int, "SCHED_FIFO priority of every process of the run (chrt -f; root or "
-              "CAP_SYS_NICE), for real time on a loaded machine; 0 = the normal scheduler", low=0, high=99),
+        Param("graph.priority", int, "SCHED_FIFO priority of every process of the run once the plant ticks "
+              "(root or CAP_SYS_NICE), for real time on a loaded machine; 0 = the normal scheduler", low=0, high=99),
         Param("graph.startup_timeout_s", float, "wall-clock limit for the graph to connect [s]", low=0.0,
               low_open=True),
         Param("graph.input_timeout_s", float, "wall-clock limit for a tick's inputs once running [s]", low=0.0,

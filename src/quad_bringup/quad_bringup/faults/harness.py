@@ -58,7 +58,7 @@ def realtime_scheduling() -> tuple[str, ...]:
     (docs/faults.md). Not graph.realtime_catch_up: catching up the seconds a stopped plant missed, back to
     back on stale commands, tipped the vehicle over (measured: param_burst_realtime when it still stopped
     the plant while its tool connected, 4.1 s, tilt_limit 0.16 s after the plant resumed)."""
-    from quad_bringup.graph_run import check_priority
+    from quad_bringup.scheduling import check_priority
     from quad_common.errors import LaunchError
 
     try:
