@@ -30,16 +30,24 @@ pushed Vz further in that direction (quad_common.axis_laws.taken_back). Vz falls
 S inside sat(S/phi); -lambda K/phi inside the layer, 0 outside, never positive) and moves by
 -w_i sat(S/phi) per unit of a_i: adaptation is frozen in the saturated direction, and the integral
 surface does not wind up.
+
+Hover-thrust estimate (``hover_thrust_time_constant`` tau, not in the paper; docs/paper-notes.md A8,
+quad_altitude_ctrl.hover_thrust): the law's Vz is scaled to (Vz + g) / r - g with r the learned ratio of
+delivered to commanded vertical specific force (m / m_true for a mass mismatch), so that the law acts on
+the vehicle it was designed for. tau = 0 (the paper's law) returns the law's Vz unchanged. ``align`` and
+``anti_windup`` take the scaled output (what the inner loop got) and convert.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from quad_altitude_ctrl.hover_thrust import HoverThrustEstimate
 from quad_common.axis_laws import taken_back
 from quad_common.gains import Gains, exponents, gain
 from quad_common.law_api import AltitudeInputs, LawSpec
 from quad_common.mathops import SCALAR
+from quad_common.model import QuadrotorParams
 
 SURFACE_READINGS = ("corrected", "printed")
 
@@ -65,21 +73,34 @@ class ADIFTSMCGains(Gains):
     surface_reading: str = gain("corrected", "eq (12) reading: corrected (damped) or printed (undamped on the "
                                 "surface)", source="docs/paper-notes.md", choices=SURFACE_READINGS)
 
-    rules = (exponents("exponent_q", "exponent_r", lambda q, r: 0.0 < q < r, "ADIFTSMC needs 0 < q < r"),)
+    hover_thrust_time_constant: float = gain(1.0, "time constant tau of the hover-thrust estimate that scales Vz "
+                                             "(quad_altitude_ctrl.hover_thrust); 0 = off, the law's Vz as printed",
+                                             unit="s", source="not in the paper (mass mismatch)", low=0.0)
+    hover_thrust_range: tuple[float, float] = gain((0.5, 2.0), "bounds of the estimated ratio m / m_true of the "
+                                                   "hover-thrust estimate", source="not in the paper", low=0.0,
+                                                   low_open=True)
+
+    rules = (exponents("exponent_q", "exponent_r", lambda q, r: 0.0 < q < r, "ADIFTSMC needs 0 < q < r"),
+             lambda g: None if g.hover_thrust_range[0] <= 1.0 <= g.hover_thrust_range[1] else (
+                 "hover_thrust_range", "must hold 1 (the nominal vehicle): low <= 1 <= high"))
 
 
 class AltitudeADIFTSMC:
     """The altitude law. ``update`` is called once per outer-loop sample and returns Vz [m/s^2].
     ``set_gains`` keeps sigma and the adaptive gains a_i (clipped to the new ``gain_limits``)."""
 
-    def __init__(self, gains: ADIFTSMCGains, drag_coefficient_b3: float, ops=SCALAR):
+    def __init__(self, gains: ADIFTSMCGains, drag_coefficient_b3: float, ops=SCALAR,
+                 gravity: float = QuadrotorParams.gravity):
         self.gains = gains
         self.b3 = drag_coefficient_b3
         self.ops = ops
+        self.hover_thrust = HoverThrustEstimate(gains.hover_thrust_time_constant, gains.hover_thrust_range, gravity,
+                                                drag_coefficient_b3, ops)
         self.reset()
 
     def set_gains(self, gains: ADIFTSMCGains) -> None:
         self.gains = gains
+        self.hover_thrust.configure(gains.hover_thrust_time_constant, gains.hover_thrust_range)
         self.adaptive_gains = tuple(self.ops.clip(a, 0.0, limit)
                                     for a, limit in zip(self.adaptive_gains, gains.gain_limits))
         self._step = None
@@ -89,6 +110,7 @@ class AltitudeADIFTSMC:
         self.adaptive_gains = tuple(self.gains.initial_gains)
         self.surface = 0.0
         self._step = None  # (sigma, gains, direction, regressors) of the last update: what anti_windup may take back
+        self.hover_thrust.reset()
 
     def update(self, inputs: AltitudeInputs, dt):
         g, ops, a = self.gains, self.ops, inputs.z
@@ -113,10 +135,12 @@ class AltitudeADIFTSMC:
             for a, rate, w, limit in zip(self.adaptive_gains, g.adaptation_rates, regressors, g.gain_limits)
         )
         self.surface = surface
-        return vz
+        return self.hover_thrust.scale(vz, z_dot, dt)
 
     def anti_windup(self, excess) -> None:
-        """``excess`` = Vz commanded - Vz delivered over the last outer period (see the module docstring)."""
+        """``excess`` = Vz commanded - Vz delivered over the last outer period (see the module docstring).
+        The hover-thrust scale (r > 0) keeps its sign, so the law's own test needs no conversion."""
+        self.hover_thrust.delivered(excess)
         if self._step is None:
             return
         sigma, gains, direction, regressors = self._step
@@ -136,7 +160,8 @@ class AltitudeADIFTSMC:
         shaped = g.beta_z * ops.sig(e, g.exponent_q / g.exponent_r)
         sigma_rate = (e_dot if g.surface_reading == "corrected" else e) + shaped
         base = z_d_ddot - g.lambda_z * sigma_rate - self.b3 * z_dot
-        needed = base - previous_vz  # = K * direction(S)
+        self.hover_thrust.restart()  # the next update scales with the current estimate, uncorrected
+        needed = base - self.hover_thrust.unscale(previous_vz)  # = K * direction(S)
         a0, a1, a2 = self.adaptive_gains
         state_part = a1 * abs(e) + a2 * e_dot * e_dot
         a0_needed = abs(needed) - state_part
@@ -155,4 +180,5 @@ class AltitudeADIFTSMC:
 
 
 LAW = LawSpec("adiftsmc", "adaptive double-loop integral fast terminal SMC (proposed, eqs 12-17)", ADIFTSMCGains,
-              lambda gains, context: AltitudeADIFTSMC(gains, context.coefficients.b3, context.ops))
+              lambda gains, context: AltitudeADIFTSMC(gains, context.coefficients.b3, context.ops,
+                                                      context.model.gravity))

@@ -24,10 +24,22 @@ m (Vx, Vy) (Vz + g) / g, and since the altitude law makes the true vertical spec
 the true mass. This is PX4's position controller with MPC_ACC_DECOUPLE = 1 (its default): the attitude
 from the acceleration set-point with g, the thrust scaled so that its vertical part is what the vertical
 loop asked for. The tilt limit applies to atan(|Vxy| / reference) in both readings.
+
+Low-thrust tilt (``max_tilt_low_thrust``, not in the paper; docs/paper-notes.md T16). At a given tilt the
+horizontal acceleration the vehicle gets is (Vz + g) tan(tilt): when the vertical loop asks for less than
+g (an upward disturbance, a descent), the limit ``max_tilt`` leaves less than the g tan(max_tilt) the
+horizontal loop has at hover (4.2 instead of 6.7 m/s^2 at Vz + g = 0.63 g). With ``max_tilt_low_thrust``
+above ``max_tilt`` the tilt may then rise, up to that bound, as far as keeps the hover budget
+g tan(max_tilt) available: tan(limit) = min(max(tan(max_tilt), g tan(max_tilt) / (Vz + g)),
+tan(max_tilt_low_thrust)). Nothing changes where Vz + g >= g; ``max_tilt_low_thrust`` = 0 (the default) keeps
+the tilt limit of a fixed angle, bit for bit. The vertical thrust stays m (Vz + g) either way: altitude
+keeps its priority, the horizontal loop gets the acceleration the thrust allows within the bound (this
+vehicle's rotors give 25 times the hover thrust, so the bound, not the rotors, is what limits it).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from quad_common.mathops import SCALAR
@@ -43,10 +55,22 @@ class MappingLimits:
     vz_max: float = 2.0 * 9.81  # [m/s^2]
     max_tilt: float = 0.6  # [rad]
     tilt_reference: str = "gravity"  # one of TILT_REFERENCES
+    max_tilt_low_thrust: float = 0.0  # [rad], 0 (off) or >= max_tilt: the bound the limit may rise to when Vz + g < g
 
     def __post_init__(self):
         if self.tilt_reference not in TILT_REFERENCES:
             raise ValueError(f"tilt_reference must be one of {', '.join(TILT_REFERENCES)}, got {self.tilt_reference!r}")
+        if self.max_tilt_low_thrust != 0.0 and not self.max_tilt <= self.max_tilt_low_thrust < 0.5 * math.pi:
+            raise ValueError(f"max_tilt_low_thrust must be 0 (off) or lie in [max_tilt, pi/2), got "
+                             f"{self.max_tilt_low_thrust!r} (max_tilt {self.max_tilt!r})")
+
+
+def tilt_limit_tangent(vertical, gravity, limits: MappingLimits, ops=SCALAR):
+    """tan of the tilt limit at the vertical specific force ``vertical`` = Vz + g (module docstring)."""
+    tangent = ops.tan(limits.max_tilt)
+    if limits.max_tilt_low_thrust <= limits.max_tilt:  # 0: off
+        return tangent
+    return ops.minimum(ops.maximum(tangent, gravity * tangent / vertical), ops.tan(limits.max_tilt_low_thrust))
 
 
 def thrust_and_attitude(mass, gravity, vx, vy, vz, psi_d, limits: MappingLimits, ops=SCALAR):
@@ -56,7 +80,7 @@ def thrust_and_attitude(mass, gravity, vx, vy, vz, psi_d, limits: MappingLimits,
     vertical = vz + gravity
     reference = vertical if limits.tilt_reference == "vertical" else gravity
     horizontal = ops.hypot(vx, vy)
-    allowed = reference * ops.tan(limits.max_tilt)
+    allowed = reference * tilt_limit_tangent(vertical, gravity, limits, ops)
     # scale = min(1, allowed / horizontal), written so that horizontal = 0 gives 1 without dividing by 0.
     scale = allowed / ops.maximum(horizontal, allowed)
     vx = vx * scale

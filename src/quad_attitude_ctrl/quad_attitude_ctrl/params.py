@@ -19,6 +19,9 @@ MAPPING_SCHEMA = ParamSchema(
         Param("mapping.vz_max", float, "upper clip of Vz [m/s^2]"),
         Param("mapping.max_tilt", float, "tilt limit of the desired attitude [rad]", low=0.0, high=1.5,
               low_open=True),
+        Param("mapping.max_tilt_low_thrust", float, "the bound the tilt limit may rise to when Vz + g < g, so that "
+              "the horizontal acceleration g tan(max_tilt) of hover stays available [rad]; 0 = off (a fixed "
+              "tilt limit)", low=0.0, high=1.5),
         Param("mapping.tilt_reference", str, "what the tilt of eqs (10)-(11) is taken against: gravity (g, so the "
               "horizontal loop's gain does not depend on what the altitude law learned, e.g. a mass mismatch; "
               "PX4's MPC_ACC_DECOUPLE) or vertical (Vz + g, as printed)", choices=TILT_REFERENCES),
@@ -35,6 +38,8 @@ MAPPING_SCHEMA = ParamSchema(
         ("mapping.vz_min", f"must exceed -g = {-v['model.gravity']!r} so that Vz + g > 0 (eqs 10-11)"),
         lambda v: None if v["mapping.vz_max"] > v["mapping.vz_min"] else
         ("mapping.vz_max", "must exceed mapping.vz_min"),
+        lambda v: None if v["mapping.max_tilt_low_thrust"] == 0.0 or v["mapping.max_tilt_low_thrust"] >= v[
+            "mapping.max_tilt"] else ("mapping.max_tilt_low_thrust", "must be 0 (off) or >= mapping.max_tilt"),
     ),
 )
 

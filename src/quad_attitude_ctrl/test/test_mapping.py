@@ -98,3 +98,44 @@ def test_decoupled_tilt_limit_bounds_the_tilt_and_keeps_the_vertical_thrust():
     assert math.acos(math.cos(phi) * math.cos(theta)) == pytest.approx(0.6, rel=1e-12)
     assert math.hypot(vx, vy) == pytest.approx(G * math.tan(0.6), rel=1e-12) and vx / vy == pytest.approx(4 / 3)
     assert eq8(u1, phi, theta, 0.2)[2] == pytest.approx(-3.0, abs=1e-12)
+
+
+LOW_THRUST = MappingLimits(max_tilt_low_thrust=0.785)  # max_tilt 0.6, gravity
+
+
+@settings(max_examples=200, deadline=None)
+@given(vx=st.floats(-60.0, 60.0), vy=st.floats(-60.0, 60.0), vz=st.floats(-0.75 * G, 10.0),
+       psi=st.floats(-math.pi, math.pi))
+def test_the_low_thrust_tilt_keeps_the_hover_horizontal_budget_within_its_bound(vx, vy, vz, psi):
+    """T16: where Vz + g < g the tilt limit rises, up to max_tilt_low_thrust, as far as keeps the horizontal
+    acceleration (Vz + g) tan(tilt) at g tan(max_tilt); where Vz + g >= g it is max_tilt. The vertical
+    thrust is m (Vz + g) either way, and a demand within the fixed limit is not touched."""
+    u1, phi, theta, *_ = thrust_and_attitude(M, G, vx, vy, vz, psi, LOW_THRUST)
+    fixed = thrust_and_attitude(M, G, vx, vy, vz, psi, MappingLimits())
+    ax, ay, az = eq8(u1, phi, theta, psi)
+    tilt = math.atan2(math.hypot(ax, ay), az + G)  # of the thrust axis (acos(cos cos) loses small tilts)
+    vertical = vz + G
+    limit = math.atan(min(max(math.tan(0.6), G * math.tan(0.6) / vertical), math.tan(0.785)))
+    assert tilt <= limit + 1e-9
+    demanded = math.atan(math.hypot(vx, vy) / G)  # the tilt against g the demand asks for
+    assert tilt == pytest.approx(min(demanded, limit), abs=1e-9)
+    assert az == pytest.approx(vz, abs=1e-9)
+    if demanded <= 0.6 or vertical >= G:
+        assert (u1, phi, theta) == fixed[:3]
+
+
+def test_the_low_thrust_tilt_is_off_by_default_and_checked():
+    """The shipped limit is a fixed angle (0 = off); a bound below max_tilt is refused."""
+    assert MappingLimits().max_tilt_low_thrust == 0.0
+    def tilt(vz, limits):
+        _, phi, theta, *_ = thrust_and_attitude(M, G, 30.0, 0.0, vz, 0.0, limits)
+        return math.acos(math.cos(phi) * math.cos(theta))
+
+    # An upward-disturbed vehicle (Vz + g = 0.8 g) asking for more than the limit: off, 0.6 rad and
+    # 0.8 g tan 0.6 = 5.4 m/s^2 of horizontal acceleration; on, the hover budget g tan 0.6 = 6.7 m/s^2.
+    assert tilt(-0.2 * G, MappingLimits()) == pytest.approx(0.6, rel=1e-12)
+    assert 0.8 * G * math.tan(tilt(-0.2 * G, LOW_THRUST)) == pytest.approx(G * math.tan(0.6), rel=1e-9)
+    # At 0.63 g the budget would need 0.83 rad: the bound holds it at 0.785.
+    assert tilt(-0.37 * G, LOW_THRUST) == pytest.approx(0.785, rel=1e-9)
+    with pytest.raises(ValueError, match="max_tilt_low_thrust"):
+        MappingLimits(max_tilt_low_thrust=0.5)

@@ -10,6 +10,8 @@ attitude_controller:
       vz_min: -7.848                # -0.8 g: keeps Vz + g > 0
       vz_max: 19.62                 # 2 g
       max_tilt: 0.6                 # [rad], limits |(Vx, Vy)| so u1 keeps m (Vz + g) vertical
+      max_tilt_low_thrust: 0.0      # [rad], 0 = off (a fixed limit), else >= max_tilt: the limit may rise to it
+                                    #   where Vz + g < g, keeping the horizontal acceleration g tan(max_tilt) of hover
       tilt_reference: gravity       # tilt atan(|Vxy| / g), thrust keeps m (Vz + g) vertical (PX4's decoupled
                                     #   acceleration); "vertical" = eqs (10)-(11) as printed, atan(|Vxy| / (Vz + g)),
                                     #   whose horizontal gain is m / m_true under a mass mismatch
