@@ -42,8 +42,8 @@ class HoverThrustEstimate:
     def __init__(self, time_constant: float, ratio_range: tuple[float, float], gravity: float, b3: float,
                  ops=SCALAR):
         self.gravity, self.b3, self.ops = gravity, b3, ops
-        self.configure(time_constant, ratio_range)
         self.ratio = 1.0
+        self.configure(time_constant, ratio_range)
         self.restart()
 
     @property
@@ -54,8 +54,7 @@ class HoverThrustEstimate:
         """New settings; the estimate is kept (clipped to the new range)."""
         self.time_constant = time_constant
         self.ratio_range = tuple(ratio_range)
-        if hasattr(self, "ratio"):
-            self.ratio = self.ops.clip(self.ratio, *self.ratio_range)
+        self.ratio = self.ops.clip(self.ratio, *self.ratio_range)
 
     def reset(self) -> None:
         self.ratio = 1.0

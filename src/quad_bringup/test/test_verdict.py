@@ -27,6 +27,9 @@ from quad_common.params import ParameterError
 from quad_studies.batch import BatchSpec, simulate_batch
 
 SHORT = ["plant.duration_s=2.6"]
+# The verdict tests need a run whose z error after 2 s is known to pass 1-3 cm: the proposed scheme's with
+# ADIFTSMC's Vz as printed (the hover-thrust estimate, paper-notes A8, takes most of that error away).
+PRINTED_ALTITUDE = "altitude_controller.adiftsmc.hover_thrust_time_constant=0"
 
 
 def flat_log(n=11, dt=0.5, **errors):
@@ -87,7 +90,8 @@ def test_rotor_saturation_counts_ticks_at_either_limit():
 
 def test_an_in_process_run_that_loses_track_exits_3_and_says_where(tmp_path, capsys):
     code = cli.main(["run", "--in-process", "--runs-dir", str(tmp_path), "--run-id", "lost", "--quiet",
-                     "--duration", "2.6", "--set", "/**.graph.tracking.max_position_error_m=[0.25, 0.25, 0.01]"])
+                     "--duration", "2.6", "--set", "/**.graph.tracking.max_position_error_m=[0.25, 0.25, 0.01]",
+                     "--set", PRINTED_ALTITUDE])
     metrics = json.loads((tmp_path / "lost" / "metrics.json").read_text())
     assert code == 3 and metrics["exit_status"] == TRACKING_LOST
     assert metrics["tracking_verdict"]["axis"] == "z" and metrics["tracking_verdict"]["time_s"] >= 2.0
@@ -96,7 +100,8 @@ def test_an_in_process_run_that_loses_track_exits_3_and_says_where(tmp_path, cap
 
 
 def test_the_batch_judges_each_member_as_the_single_run_does():
-    config = load_run_config("paper", [*SHORT, "/**.graph.tracking.max_position_error_m=[0.25, 0.25, 0.03]"])
+    config = load_run_config("paper", [*SHORT, PRINTED_ALTITUDE,
+                                       "/**.graph.tracking.max_position_error_m=[0.25, 0.25, 0.03]"])
     single = simulate(config, message_roundtrip=False)
     verdict = tracking_verdict(single.log, TrackingBounds.from_params(config.node("plant")))
     batch = simulate_batch(config, BatchSpec(), size=2, seed=0)
