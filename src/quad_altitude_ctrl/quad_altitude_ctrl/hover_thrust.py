@@ -17,9 +17,12 @@ last period (the output minus the allocation's unallocated part):
 so that the vehicle's vertical acceleration is the law's Vz again (r_k = r). The estimate is a
 first-order low-pass (time constant tau) of the ratio of measured to commanded specific force, the
 differences of the measured velocity telescoping under it (white velocity noise of std s moves r by
-about k s / (dt c), 5e-4 for 5 mm/s at tau = 1 s). It absorbs whatever acts like a thrust error: the mass
-mismatch and the slow part of a vertical disturbance. ``range`` bounds r (a mass between 1 / range[1] and
-1 / range[0] of the nominal). tau = 0 turns the estimate off: the law's Vz passes unchanged, bit for bit.
+about k s / (dt c), 5e-4 for 5 mm/s at tau = 1 s). A velocity exactly equal to the previous one is a
+stale sample (a real-time graph flying on late odometry), not a vehicle without acceleration: it does not
+correct the estimate, and the next fresh sample's difference is taken over both periods. It absorbs
+whatever acts like a thrust error: the mass mismatch and the slow part of a vertical disturbance.
+``range`` bounds r (a mass between 1 / range[1] and 1 / range[0] of the nominal). tau = 0 turns the
+estimate off: the law's Vz passes unchanged, bit for bit.
 
 A restart (``restart``: on reset and on a bumpless switch) forgets the previous sample but keeps r, so the
 first output after it uses the current estimate without a correction. Every value may be a float or an
@@ -61,7 +64,7 @@ class HoverThrustEstimate:
         self.restart()
 
     def restart(self) -> None:
-        self._previous = None  # (velocity, output) of the last scaled tick
+        self._previous = None  # (velocity sample, output, time since that sample) of the last scaled tick
         self._delivered = None  # the inner loop's unallocated part of that output, if it reported one
 
     def delivered(self, excess) -> None:
@@ -73,19 +76,26 @@ class HoverThrustEstimate:
         if not self.active:
             return vz
         ops, g = self.ops, self.gravity
+        kept_velocity, elapsed = velocity, 0.0
         if self._previous is not None:
-            previous_velocity, previous_output = self._previous
+            previous_velocity, previous_output, previous_elapsed = self._previous
             unallocated = 0.0 if self._delivered is None else self._delivered
             force = previous_output - unallocated + g  # c_{k-1} >= 0 (the allocation only cuts thrust)
-            measured = (velocity - previous_velocity) / dt + g - self.b3 * previous_velocity
+            span = previous_elapsed + dt  # since the sample the difference is taken from
+            measured = (velocity - previous_velocity) / span + g - self.b3 * previous_velocity
             gain = 1.0 - math.exp(-dt / self.time_constant)
             # Near zero delivered thrust the ratio says nothing (and would divide by ~0): keep the estimate.
-            informative = force > MIN_FORCE_FRACTION * g
+            # The very same velocity again is a stale sample (a real-time graph's late odometry), not a
+            # vehicle without acceleration: it corrects nothing, and the next difference spans both ticks.
+            fresh = velocity != previous_velocity
+            informative = fresh & (force > MIN_FORCE_FRACTION * g)
             ratio = self.ratio + gain * (measured / ops.where(informative, force, g) - self.ratio)
             ratio = ops.where(informative & ops.isfinite(ratio), ratio, self.ratio)
             self.ratio = ops.clip(ratio, *self.ratio_range)
+            kept_velocity = ops.where(fresh, velocity, previous_velocity)
+            elapsed = ops.where(fresh, 0.0, span)
         output = (vz + g) / self.ratio - g
-        self._previous = (velocity, output)
+        self._previous = (kept_velocity, output, elapsed)
         self._delivered = None
         return output
 

@@ -125,3 +125,15 @@ def test_array_backend_matches_the_scalar_one():
 def test_bad_settings_are_refused(changes, match):
     with pytest.raises(ValueError, match=match):
         dataclasses.replace(ADIFTSMCGains(), **changes)
+
+
+def test_a_stale_velocity_sample_is_not_read_as_zero_acceleration():
+    """A real-time graph can see the same odometry twice: that sample corrects nothing, and the next
+    difference spans both periods, so a nominal vehicle keeps r = 1 (without the guard the stale sample
+    reads as no acceleration, and the next as twice the true one)."""
+    estimate = HoverThrustEstimate(0.5, (0.5, 2.0), G, 0.0)
+    estimate.scale(2.0, 0.0, 0.01)
+    rising = [0.0, 0.02, 0.02, 0.06]  # accelerating at 2 m/s^2 on Vz = 2, the second 0.02 stale
+    for v in rising[1:]:
+        estimate.scale(2.0, v, 0.01)
+        assert estimate.ratio == pytest.approx(1.0, abs=1e-12)
