@@ -115,9 +115,14 @@ def test_a_missing_command_ends_the_plant_with_a_named_timeout(tmp_path):
 def test_realtime_mode_flies_without_lockstep(tmp_path):
     """Wall-clock paced, nobody waits: the run still completes, is recorded whole, and tracks. At 250/50 Hz
     (the study's slowest supported pair), so that seven processes keep up on a loaded 2-core machine: at
-    500 Hz a real-time graph falls behind the wall clock there and flies on stale commands."""
+    500 Hz a real-time graph falls behind the wall clock there and flies on stale commands. Under SCHED_FIFO
+    where the machine allows it, as a real-time deployment runs (the fault suite's real-time faults too):
+    at SCHED_OTHER on a busy machine (this session's other work beside it) it ended tilt_limit in 3 of 9 runs."""
+    from quad_bringup.faults.harness import realtime_scheduling
+
     code = cli.main(["run", "--realtime", "--duration", "2.5", "--runs-dir", str(tmp_path), "--run-id", "rt",
-                     "--quiet", "--set", "/**.timing.outer_rate_hz=50", "--set", "/**.timing.inner_rate_hz=250"])
+                     "--quiet", "--set", "/**.timing.outer_rate_hz=50", "--set", "/**.timing.inner_rate_hz=250",
+                     *realtime_scheduling()])
     metrics = json.loads((tmp_path / "rt" / "metrics.json").read_text())
     assert code == 0 and metrics["exit_status"] == "completed", metrics.get("detail")
     assert metrics["messages_lost"] == 0
