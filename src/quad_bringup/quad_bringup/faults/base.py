@@ -57,6 +57,10 @@ class Fault:
     bag: bool = True  # a valid (or recoverable) bag is expected; False: the fault takes it away
 
     @property
+    def solo(self) -> bool:
+        return self.realtime
+
+    @property
     def run_duration_s(self) -> float:
         """The run's --duration. A fault that must end the run itself (an action, an expected status other
         than completed) gets a long one: the harness sees the plant's time only in its progress lines (at

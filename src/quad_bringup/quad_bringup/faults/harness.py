@@ -12,6 +12,7 @@ import signal
 import subprocess
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from quad_bringup.faults.actions import replay_into_run
@@ -223,61 +224,28 @@ def _replay_source(runs_dir: Path) -> None:
 
 
 def run_suite(faults, runs_dir: Path, jobs: int = 2, progress=lambda text: None) -> list[FaultResult]:
-    """Run ``faults``, ``jobs`` at a time, results in the order given. Real-time faults never share the
-    machine with each other: two graphs at SCHED_FIFO on two cores take each other's margin. Beside a
-    lockstep fault they do where they run at SCHED_FIFO (realtime_scheduling): the lockstep graph is at
-    SCHED_OTHER, starts there, and gives way at once; without it they run alone, after the others. The
-    real-time ones come first (each worker takes the first fault it may run), so that they are not the
-    tail of the suite."""
+    """Run ``faults``: the ones that may share the machine ``jobs`` at a time, then the real-time ones alone.
+    Results in the order given."""
     runs_dir = Path(runs_dir)
     runs_dir.mkdir(parents=True, exist_ok=True)
     faults = list(faults)
     if any(f.action is replay_into_run for f in faults):
         _replay_source(runs_dir)
     results: dict[str, FaultResult] = {}
-    beside_others = bool(realtime_scheduling())
-    waiting = [f for f in faults if f.realtime] + [f for f in faults if not f.realtime]
-    state = {"realtime": False, "running": 0}
-    changed = threading.Condition()
+    lock = threading.Lock()
 
-    def next_fault() -> Fault | None:
-        """The first waiting fault this worker may start now (None: nothing left), marked as running."""
-        with changed:
-            while waiting:
-                for fault in waiting:
-                    alone = fault.realtime and not beside_others
-                    if fault.realtime and state["realtime"] or alone and state["running"]:
-                        continue
-                    if not fault.realtime and state["realtime"] and not beside_others:
-                        continue
-                    waiting.remove(fault)
-                    state["running"] += 1
-                    state["realtime"] = state["realtime"] or fault.realtime
-                    return fault
-                changed.wait()
-            return None
-
-    def worker() -> None:
-        while (fault := next_fault()) is not None:
-            progress(f"  {fault.name}: {fault.description} ...")
-            try:
-                result = run_fault(fault, runs_dir)
-            except Exception as err:  # noqa: BLE001 - the harness's own failure is this fault's result, not a lost job
-                result = FaultResult(fault, run_dir=runs_dir / fault.name,
-                                     problems=[f"the harness failed: {type(err).__name__}: {err}"])
-            finally:
-                with changed:
-                    state["running"] -= 1
-                    state["realtime"] = state["realtime"] and not fault.realtime
-                    changed.notify_all()
+    def one(fault: Fault) -> None:
+        progress(f"  {fault.name}: {fault.description} ...")
+        result = run_fault(fault, runs_dir)
+        with lock:
             results[fault.name] = result
-            progress(f"  {fault.name}: {result.status} ({'ok' if result.ok else 'FAILED'}, {result.wall_s:.0f} s)")
+        progress(f"  {fault.name}: {result.status} ({'ok' if result.ok else 'FAILED'}, {result.wall_s:.0f} s)")
 
-    threads = [threading.Thread(target=worker, name=f"fault-job-{i}") for i in range(max(1, jobs))]
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        thread.join()
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        list(pool.map(one, [f for f in faults if not f.solo]))
+    for fault in faults:
+        if fault.solo:
+            one(fault)
     return [results[f.name] for f in faults]
 
 
