@@ -56,7 +56,13 @@ from quad_bringup.live import LiveRun
 from quad_bringup.run_report import MODULES, report_run
 from quad_bringup.run_request import RunOutcome, RunRequest
 from quad_bringup.run_status import EXIT_BAD_INPUT, EXIT_NOT_STARTED
-from quad_bringup.scheduling import HANG_GRACE_S, HangWatch, check_priority, enter_real_time
+from quad_bringup.scheduling import (
+    HANG_GRACE_S,
+    HangWatch,
+    check_priority,
+    enter_real_time,
+    supervising_in_real_time,
+)
 from quad_common.errors import LaunchError
 from quad_common.params import dump_parameter_file
 from quad_common.shared_params import timing_from_params
@@ -215,7 +221,7 @@ def _fly(request: RunRequest, config, layout: Layout, run_dir: Path, domain_id: 
     tick_start = None
     deaths: list[dict] = []
     # ProcessGroup leaves SIGTERM to us (it only takes it over while it is at its default).
-    with ProcessGroup(run_dir / "logs") as group:
+    with ProcessGroup(run_dir / "logs") as group, supervising_in_real_time(files["priority"]):
         env = graph_environment(domain_id, network=network, profile=files["profile"])
         # How tools (quad param --run, quad faults) join this run's graph while it is going.
         run_info = {"domain_id": domain_id, "network": network, "partition": files["partition"],

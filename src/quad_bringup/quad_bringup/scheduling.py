@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import subprocess
@@ -34,6 +35,23 @@ def check_priority(priority: int) -> None:
     if tried.returncode != 0:
         raise LaunchError(f"graph.priority {priority}: chrt -f {priority} failed ({tried.stderr.strip()}); it needs "
                           "root or CAP_SYS_NICE")
+
+
+@contextlib.contextmanager
+def supervising_in_real_time(priority: int):
+    """The launcher's own thread at SCHED_FIFO ``priority`` while it supervises a run (0: unchanged), with
+    SCHED_RESET_ON_FORK: the processes it starts begin at SCHED_OTHER all the same, and its look at the
+    plant (the move to real time once it ticks, the backstop) is not held up behind their start-ups and
+    whatever else runs (an ordinary launcher waited up to hundreds of ms for the CPU on a busy machine, and
+    the graph flew its first ticks at SCHED_OTHER meanwhile). Back to SCHED_OTHER afterwards."""
+    if not priority:
+        yield
+        return
+    os.sched_setscheduler(0, os.SCHED_FIFO | os.SCHED_RESET_ON_FORK, os.sched_param(priority))
+    try:
+        yield
+    finally:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
 
 def enter_real_time(pids: Iterable[int], priority: int) -> int:
