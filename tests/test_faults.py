@@ -134,15 +134,20 @@ def test_a_recorder_killed_after_a_quiet_flush_period_loses_nothing_published_be
     assert not report["corrupt"] and report["lost_bytes"] == 0
     recovered = topic_counts(tmp_path / "again")
     summaries = {p.stem: json.loads(p.read_text()) for p in (run_dir / "nodes").glob("*.json")}
-    # The plant was stopped to quiet the graph; quad run's stop resumes it (SIGCONT with SIGINT) to shut down.
-    assert summaries.pop("plant")["status"] == "stopped"
+    # The plant was stopped to quiet the graph; quad run's stop resumes it (SIGCONT with SIGINT) to shut down,
+    # and it may first finish the tick the stop interrupted (measured: one IMU message), which no recorder took.
+    plant = summaries.pop("plant")
+    assert plant["status"] == "stopped"
+    resumed_odom = plant["published"]["/quad/odom"] - recovered["/quad/odom"]
+    assert 0 <= resumed_odom <= 1
     checked = 0
     for node, summary in summaries.items():
         for topic, count in summary["published"].items():
             if topic != "/diagnostics":  # stall reports come during the quiet period itself
                 assert recovered.get(topic, 0) == count, (node, topic)
                 checked += 1
-    assert recovered["/quad/odom"] == summaries["disturbance_observer"]["received"]["/quad/odom"] > 50
+    observed = summaries["disturbance_observer"]["received"]["/quad/odom"]
+    assert recovered["/quad/odom"] <= observed <= recovered["/quad/odom"] + resumed_odom and observed > 50
     assert checked >= 5
 
 

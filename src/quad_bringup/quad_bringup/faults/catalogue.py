@@ -140,7 +140,7 @@ FAULTS: tuple[Fault, ...] = (
           action=kill("recorder"), check=all_of(death("recorder"), recovered_loss(zero=False))),
     Fault("kill_recorder_quiet", "SIGKILL the recorder 1.5 s after the graph fell quiet (plant stopped)",
           "recorder_lost", findings=frozenset({"deaths"}), action=quiesce_then_kill_recorder,
-          check=recovered_loss(zero=True)),
+          check=recovered_loss(zero=True, resumed="plant")),
     Fault("kill_container", "SIGKILL the container of a --compose run", "container_exit_-9",
           findings=frozenset({"deaths"}), compose=True, action=kill("container"), check=death("container")),
     Fault("kill_inner_container", "SIGKILL the inner-loop container (observer + attitude) of a --layout loops run",

@@ -80,10 +80,16 @@ def shared_memory_off(result, metrics, run_dir):
     return [] if info.get("shared_memory") is False else ["the run did not fall back to UDP"]
 
 
-def recovered_loss(zero: bool):
+def recovered_loss(zero: bool, resumed: str | None = None):
+    """The recover report's loss: none (``zero``) or some. ``resumed``: a node the fault had stopped, which quad
+    run's stop resumes (SIGCONT) after the recorder's death; what it publishes then (the rest of the tick the
+    stop interrupted: one IMU message, measured) no recorder could take, so its topics are not counted."""
+    from quad_common.topics import BY_NAME
+
     def check(result, metrics, run_dir):
         # /diagnostics aside: the nodes report their stall during the quiet period itself.
-        data = {t: n for t, n in (result.lost_per_topic or {}).items() if t != "/diagnostics" and n}
+        data = {t: n for t, n in (result.lost_per_topic or {}).items() if t != "/diagnostics" and n
+                and (resumed is None or t not in BY_NAME or BY_NAME[t].publisher != resumed)}
         if zero and (result.lost_per_topic is None or data):
             return [f"messages lost after a quiet flush period: {data or 'not counted'}"]
         if not zero and not result.messages_lost:
