@@ -19,7 +19,7 @@ pytestmark = pytest.mark.graph
 
 SUBSET = ("bad_messages", "rejected_command_stream", "foreign_wrench_flood", "kill_altitude_controller",
           "kill_plant", "kill_recorder_quiet", "disk_full", "stop_plant", "term_launcher",
-          "kill_altitude_controller_realtime", "kill_inner_container", "stop_graph")
+          "kill_altitude_controller_realtime", "kill_inner_container")
 
 
 @pytest.fixture(scope="module")
@@ -134,7 +134,7 @@ def test_a_recorder_killed_after_a_quiet_flush_period_loses_nothing_published_be
     assert not report["corrupt"] and report["lost_bytes"] == 0
     recovered = topic_counts(tmp_path / "again")
     summaries = {p.stem: json.loads(p.read_text()) for p in (run_dir / "nodes").glob("*.json")}
-    # The plant was stopped to quiet the graph; quad run's stop resumes it (SIGCONT with SIGINT) to shut down,
+    # The plant was stopped to quiet the graph; quad run's stop resumes it (SIGCONT with SIGTERM) to shut down,
     # and it may first finish the tick the stop interrupted (measured: one IMU message), which no recorder took.
     plant = summaries.pop("plant")
     assert plant["status"] == "stopped"

@@ -290,7 +290,10 @@ class ProcessGroup:
                 break
             for child in pending:
                 _signal_group(child.pgid, sig)
-                if sig != signal.SIGKILL:  # a stopped child acts on the signal only once it runs (as systemd does)
+                # A stopped child acts on a signal only once it runs (systemd sends SIGCONT too). Only with SIGTERM,
+                # once the grace for SIGINT is over: the others have stopped by then, so a stopped node's
+                # resumption (the rest of its interrupted tick) no longer makes them publish after the recorder.
+                if sig == signal.SIGTERM:
                     _signal_group(child.pgid, signal.SIGCONT)
             deadline = time.monotonic() + budget
             while True:
