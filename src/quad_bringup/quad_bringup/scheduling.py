@@ -43,15 +43,16 @@ def supervising_in_real_time(priority: int):
     SCHED_RESET_ON_FORK: the processes it starts begin at SCHED_OTHER all the same, and its look at the
     plant (the move to real time once it ticks, the backstop) is not held up behind their start-ups and
     whatever else runs (an ordinary launcher waited up to hundreds of ms for the CPU on a busy machine, and
-    the graph flew its first ticks at SCHED_OTHER meanwhile). Back to SCHED_OTHER afterwards."""
+    the graph flew its first ticks at SCHED_OTHER meanwhile). Back to its own policy afterwards."""
     if not priority:
         yield
         return
+    before = os.sched_getscheduler(0), os.sched_getparam(0)
     os.sched_setscheduler(0, os.SCHED_FIFO | os.SCHED_RESET_ON_FORK, os.sched_param(priority))
     try:
         yield
     finally:
-        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        os.sched_setscheduler(0, *before)
 
 
 def enter_real_time(pids: Iterable[int], priority: int) -> int:
