@@ -136,10 +136,13 @@ def test_a_recorder_killed_after_a_quiet_flush_period_loses_nothing_published_be
     summaries = {p.stem: json.loads(p.read_text()) for p in (run_dir / "nodes").glob("*.json")}
     # The plant was stopped to quiet the graph; quad run's stop resumes it (SIGCONT with SIGTERM) to shut down,
     # and it may first finish the tick the stop interrupted (measured: one IMU message), which no recorder took.
-    plant = summaries.pop("plant")
-    assert plant["status"] == "stopped"
-    resumed_odom = plant["published"]["/quad/odom"] - recovered["/quad/odom"]
-    assert 0 <= resumed_odom <= 1
+    # Or the stop's SIGKILL comes first (the plant resumed only with the SIGTERM, 2 s before it): no summary.
+    plant = summaries.pop("plant", None)
+    resumed_odom = 0
+    if plant is not None:
+        assert plant["status"] == "stopped"
+        resumed_odom = plant["published"]["/quad/odom"] - recovered["/quad/odom"]
+        assert 0 <= resumed_odom <= 1
     checked = 0
     for node, summary in summaries.items():
         for topic, count in summary["published"].items():
