@@ -170,7 +170,7 @@ def _bag_metrics(result: dict, config, timing, bag_dir: Path, status: str, plant
         try:
             undecodable: dict[str, int] = {}
             log = signal_log(bag_dir, timing, model_from_params(config.node("plant")).arm_length,
-                             ticks=plant.get("ticks") or None, hold_missing=hold,
+                             ticks=plant.get("ticks") or None, hold_missing=hold, drop_unrecorded=hold and not realtime,
                              bounds=Bounds.from_params(config.node("plant")), undecodable=undecodable)
             if undecodable:  # recorded from a foreign or broken publisher; left out of the signals
                 result["undecodable_messages"] = undecodable
@@ -186,7 +186,9 @@ def _bag_metrics(result: dict, config, timing, bag_dir: Path, status: str, plant
                     result["exit_status"], result["detail"] = status, lost
                 if hold and not realtime:
                     result["metrics_note"] = ("the bag misses messages of some ticks (see messages_lost): the "
-                                              "metrics hold each signal's last value across them")
+                                              "metrics and the tracking verdict leave out the ticks whose state, "
+                                              "attitude setpoint or reference was not recorded and hold the "
+                                              "other signals' last values")
             result.pop("metrics_error", None)
             break
         except IncompleteBag as err:

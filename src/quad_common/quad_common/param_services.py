@@ -51,8 +51,12 @@ class ParameterServer:
     def __init__(self, context=None):
         import rclpy
 
+        # Without the process's arguments: its parameter file's ``/**: use_sim_time: true`` made the helper
+        # subscribe to /clock, so this thread ran the executor once per tick in every process (5-6 % of a
+        # core each, measured) and the plant published each /clock to one more reader per process.
         self._helper = rclpy.create_node(HELPER_NODE.format(pid=os.getpid()), context=context,
-                                         start_parameter_services=False, enable_rosout=False)
+                                         start_parameter_services=False, enable_rosout=False,
+                                         use_global_arguments=False)
         self._hosts: list[tuple[_Host, ParameterService]] = []
         self._executor = SingleThreadedExecutor(context=context)
         self._executor.add_node(self._helper)

@@ -72,6 +72,7 @@ class WriterWatch:
         self.seen: dict[str, ForeignWriter] = {}  # gid -> writer
         self._named: set[str] = set()  # gids seen under an allowed name: the graph's own writers
         self._unnamed_since: dict[str, float] = {}  # gid -> when it was first seen without a node name
+        self._unconfirmed: dict[str, set[str]] = {}  # topic -> gids seen nameless, not yet judged
 
     def check(self, topics=None) -> list[ForeignWriter]:
         """The foreign writers not reported before, of ``topics`` (default: all). One graph query per topic
@@ -84,6 +85,7 @@ class WriterWatch:
             nameless = [i for i in infos if i.node_name == UNKNOWN_NODE]
             subscription = self.subscriptions.get(name)
             unmatched = len(infos) - subscription.get_publisher_count() if subscription is not None else len(infos)
+            self._unconfirmed.pop(name, None)
             for info in infos:
                 gid = bytes(info.endpoint_gid).hex()
                 if info.node_name in allowed and info.node_namespace in ("/", ""):
@@ -96,6 +98,7 @@ class WriterWatch:
                     age = now - self._unnamed_since.setdefault(gid, now)
                     outside = unmatched >= len(nameless)  # none of the nameless ones can be matched
                     if age < (UNNAMED_CONFIRM_S if outside else UNNAMED_LAST_S):
+                        self._unconfirmed.setdefault(name, set()).add(gid)
                         continue  # maybe a writer whose node name has not been discovered yet
                 writer = ForeignWriter(name, info.node_name, info.node_namespace, gid)
                 self.seen[gid] = writer
@@ -103,9 +106,15 @@ class WriterWatch:
         return new
 
     def next_topics(self, run: int) -> list[str]:
-        """The topic to look at on the ``run``-th call, round robin (none when no topic has an owner)."""
+        """The topics to look at on the ``run``-th call: one in turn (none when no topic has an owner), and
+        every topic with a nameless writer not judged yet, so that it is judged as soon as its wait is over
+        rather than a whole round later (a node reading six topics looked at each only every 0.6 s; a
+        foreign flood of the last 1.3 s of a loaded run went unreported, measured)."""
         names = list(self.allowed)
-        return [names[run % len(names)]] if names else []
+        if not names:
+            return []
+        turn = names[run % len(names)]
+        return [turn, *(name for name in self._unconfirmed if name != turn)]
 
     @property
     def found(self) -> list[dict]:

@@ -88,12 +88,17 @@ def _ticks_recorded(odom: dict, wrench: dict, hold_missing: bool) -> int:
 
 
 def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, ticks: int | None = None,
-               hold_missing: bool = False, bounds=None, undecodable: dict[str, int] | None = None) -> dict:
+               hold_missing: bool = False, bounds=None, undecodable: dict[str, int] | None = None,
+               drop_unrecorded: bool = False) -> dict:
     """Arrays over ticks 0..ticks-1 (default: every tick that has a state and a command).
 
     A lockstep run has every message of every tick, and a gap is an error (IncompleteBag). In a
     real-time run nodes skip ticks; ``hold_missing`` then holds each signal's last value (as the
     plant holds the last command) and leaves out the ticks before every signal has a first value.
+    ``drop_unrecorded`` (with ``hold_missing``) also leaves out every tick whose state, attitude setpoint or
+    reference the bag lacks: a lockstep run whose recorder missed messages (stopped, starved) flew those
+    ticks, and a held value would make up an error the vehicle never had (measured: a recorder stopped
+    for 5 s held the state of t = 1.0 s against a reference that went on, a 0.29 m "error" at t = 2 s).
 
     With ``bounds`` (quad_common.validation.Bounds), a message the nodes would reject as implausible is
     skipped and, as in the nodes' tick gates, the first plausible message of a tick is the one used: a
@@ -135,6 +140,8 @@ def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, tic
         elif not hold_missing:
             speeds = _NO_ROTORS
         reference = held[REFERENCE.name]
+        if drop_unrecorded and not _recorded(k, by_topic, truth, k - reference_tick < len(reference.points)):
+            continue
         ref = messages.reference_point(reference, min(k - reference_tick, len(reference.points) - 1))
         setpoint = held[ATTITUDE_SETPOINT.name].vector
         command = wrench_to_inputs(plant_arm_length, messages.wrench_fields(held[WRENCH.name]))
@@ -146,6 +153,12 @@ def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, tic
                      dist.force.x, dist.force.y, dist.force.z, dist.torque.x, dist.torque.y, dist.torque.z, *speeds))
     columns = np.array(rows, dtype=float).T if rows else np.zeros((len(SIGNALS), 0))
     return {name: columns[i] for i, name in enumerate(SIGNALS)}
+
+
+def _recorded(k: int, by_topic: dict, truth: dict, reference_covers: bool) -> bool:
+    """Whether the bag has tick k's own state, attitude setpoint and reference (not held ones)."""
+    state = truth if truth else by_topic[ODOM.name]
+    return reference_covers and k in state and k in by_topic[ATTITUDE_SETPOINT.name]
 
 
 # -- The signal log of a bag -------------------------------------------------------------------------

@@ -202,6 +202,37 @@ def test_export_npz_holds_the_signal_log_and_raw_topics(run_dir, expected_log, t
 
 
 @pytest.mark.graph
+def test_a_recording_gap_is_left_out_not_held(run_dir, expected_log, monkeypatch):
+    """A lockstep bag whose recorder missed ticks 100-179 of the odometry and the attitude setpoint (as a
+    stopped recorder does): holding them makes up errors; drop_unrecorded leaves exactly those ticks out
+    and every other tick equals the complete log."""
+    import quad_recording.bag_signals as bag_signals
+    from quad_common import messages
+
+    plant = read_parameter_file(run_dir / "params.yaml")["plant"]
+    timing, arm = timing_from_params(plant), model_from_params(plant).arm_length
+    gap = range(100, 180)
+    complete_reader = bag_signals.read_messages
+
+    def lossy_reader(*args, **kwargs):
+        for topic, log_time, msg in complete_reader(*args, **kwargs):
+            lost = topic in ("/quad/odom", "/quad/attitude_setpoint")
+            if not (lost and timing.tick_of_ns(messages.stamp_ns(msg.header.stamp)) in gap):
+                yield topic, log_time, msg
+
+    monkeypatch.setattr(bag_signals, "read_messages", lossy_reader)
+    with pytest.raises(bag_signals.IncompleteBag, match="/quad/odom"):
+        signal_log(run_dir / "bag", timing, arm, ticks=TICKS)
+    held = signal_log(run_dir / "bag", timing, arm, ticks=TICKS, hold_missing=True)
+    assert held["t"].size == TICKS and np.all(held["x"][gap.start:gap.stop] == expected_log["x"][gap.start - 1])
+    dropped = signal_log(run_dir / "bag", timing, arm, ticks=TICKS, hold_missing=True, drop_unrecorded=True)
+    kept = np.array([k not in gap for k in range(TICKS)])
+    assert dropped["t"].size == TICKS - len(gap)
+    for name in SIGNALS:
+        assert np.array_equal(dropped[name], expected_log[name][kept], equal_nan=True), name
+
+
+@pytest.mark.graph
 def test_export_csv_round_trips(run_dir, expected_log, tmp_path):
     out = tmp_path / "csv"
     report = export(run_dir, out, "csv")

@@ -86,6 +86,10 @@ def _stopped(process: str, seconds: float) -> Fault:
 #: other nodes' input deadline and the plant's failsafe deadline are long enough for that wait.
 TOOL = {"duration_s": 4.0, "at_s": 0.5, "settings": FAST + ("plant.failsafe.deadline_s=20",
                                                               "/**.graph.input_timeout_s=60")}
+#: An outsider's flood: 2 s more than TOOL. The flood starts only once the injector (a process of its own)
+#: is up, 1-2.5 s of wall time after the action on a loaded machine; in a 4 s run at 0.5x real time it
+#: overlapped the graph's last 1.3 s, too short for a node to see the foreign writer and judge it (measured).
+OUTSIDER = {**TOOL, "duration_s": 6.0}
 #: What an insider's bad messages leave: rejections, the injected messages beyond what the graph published,
 #: the injector as a writer the topic table does not name, and its undecodable bytes in the bag.
 INSIDER = frozenset({"rejected_inputs", "messages_surplus", "foreign_publishers", "undecodable_messages"})
@@ -107,15 +111,15 @@ FAULTS: tuple[Fault, ...] = (
     Fault("foreign_wrench_flood", "a foreign node publishing plausible wrenches at 2 kHz into the run's domain",
           "completed", "4", findings=frozenset({"foreign_publishers"}),
           action=injector("--outsider", "--flood", "wrench", "--seconds", "4", "--rate", "2000"),
-          check=all_of(nothing_reached_the_graph, tracking_within(0.2)), **TOOL),
+          check=all_of(nothing_reached_the_graph, tracking_within(0.2)), **OUTSIDER),
     Fault("foreign_nan_odometry", "a foreign node sending NaN odometry stamped for the coming ticks",
           "completed", "5", findings=frozenset({"foreign_publishers"}),
           action=injector("--outsider", "--flood", "odom-nan", "--seconds", "4", "--rate", "500"),
-          check=nothing_reached_the_graph, **TOOL),
+          check=nothing_reached_the_graph, **OUTSIDER),
     Fault("foreign_future_flood", "a foreign node sending plausible odometry with random future stamps at 3 kHz",
           "completed", "5", findings=frozenset({"foreign_publishers"}),
           action=injector("--outsider", "--flood", "odom-future", "--seconds", "4", "--rate", "3000"),
-          check=nothing_reached_the_graph, **TOOL),
+          check=nothing_reached_the_graph, **OUTSIDER),
     Fault("replay_into_live_run", "quad replay --domain-id of the live run's leased domain", "completed", "4",
           action=replay_into_run, **TOOL),
     # Processes killed.

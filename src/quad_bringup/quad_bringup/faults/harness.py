@@ -15,6 +15,8 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+import numpy as np
+
 from quad_bringup.faults.actions import replay_into_run
 from quad_bringup.faults.base import (
     INJECTED_FRAME,
@@ -190,18 +192,6 @@ def count_non_finite(bag_dir: Path) -> int:
     """Messages in a bag (outside the injected ones) with a NaN or infinite float field."""
     from quad_recording.bag import read_messages
 
-    def floats(obj, depth=0):
-        if isinstance(obj, float):
-            yield obj
-        elif depth < 8 and hasattr(obj, "__dataclass_fields__"):
-            for name in obj.__dataclass_fields__:
-                yield from floats(getattr(obj, name), depth + 1)
-        elif isinstance(obj, (list, tuple)):
-            for item in obj:
-                yield from floats(item, depth + 1)
-        elif hasattr(obj, "dtype") and obj.dtype.kind == "f":
-            yield from (float(v) for v in obj.ravel())
-
     bad = 0
     undecodable: dict[str, int] = {}  # the injected broken bytes: not a value anyone forwarded
     for topic, _, msg in read_messages(bag_dir, None, undecodable):
@@ -209,10 +199,28 @@ def count_non_finite(bag_dir: Path) -> int:
             continue
         if getattr(getattr(msg, "header", None), "frame_id", None) == INJECTED_FRAME:
             continue
-        if any(not math.isfinite(v) for v in floats(msg)):
+        if not _all_finite(msg):
             bad += 1
     return bad
 
+
+def _all_finite(obj, depth: int = 0) -> bool:
+    """Every float of a decoded message (nested messages, sequences, NumPy arrays) is finite. Plain loops
+    that stop at the first bad value: the generator chain this replaced cost more CPU than the run it
+    judged (every float passed up through each level of nesting)."""
+    if isinstance(obj, float):
+        return math.isfinite(obj)
+    if hasattr(obj, "dtype"):
+        return obj.dtype.kind != "f" or bool(np.isfinite(obj).all())
+    if depth < 8 and hasattr(obj, "__dataclass_fields__"):
+        for name in obj.__dataclass_fields__:
+            if not _all_finite(getattr(obj, name), depth + 1):
+                return False
+    elif depth < 8 and isinstance(obj, (list, tuple)):
+        for item in obj:
+            if not _all_finite(item, depth + 1):
+                return False
+    return True
 
 
 def _replay_source(runs_dir: Path) -> None:
