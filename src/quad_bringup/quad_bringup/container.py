@@ -47,10 +47,10 @@ from rclpy.task import Future
 
 from quad_bringup.graph_config import NODES
 from quad_bringup.layouts import RECORDER
-from quad_common.node_runner import EXIT_OK, EXIT_PARAMETERS
+from quad_common.node_runner import EXIT_OK, EXIT_PARAMETERS, StopSignals
 from quad_common.param_services import ParameterServer
 from quad_common.params import ParameterError
-from quad_recording.recorder_node import SPIN_SLICE_S, Recorder, RecorderError, SpinUntilStopped, _drain, _StopRequest
+from quad_recording.recorder_node import SPIN_SLICE_S, Recorder, RecorderError, SpinUntilStopped, _drain
 
 # The graph's nodes as "module:class", in the order the bring-up starts their processes (graph_config.NODES).
 COMPONENTS = {spec.name: spec.component for spec in NODES}
@@ -84,7 +84,7 @@ class _EndOfSpin:
     """The spin of a container without the recorder: ends on a signal or once every node has ended (the
     recorder's container uses recorder_node.SpinUntilStopped, which also flushes the bag)."""
 
-    def __init__(self, stop: _StopRequest, ends=()):
+    def __init__(self, stop: StopSignals, ends=()):
         self.future = Future()
         self.stop = stop
         self.pending = 0
@@ -136,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
     names, live = parse_options(argv)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop = _StopRequest()
+    stop = StopSignals()
     end_of_spin = None if RECORDER in names else _EndOfSpin(stop, ())
     handler = stop if end_of_spin is None else end_of_spin.on_signal
     signal.signal(signal.SIGINT, handler)

@@ -3,11 +3,43 @@ ends with."""
 
 from __future__ import annotations
 
+import signal
 import sys
+import time
 
 import rclpy
 
 from quad_common.params import ParameterError
+
+#: Stop signals this close together are one request: a process stopped (SIGSTOP) while quad run sent
+#: SIGINT and then SIGCONT with SIGTERM gets both at once when it resumes, and "a second signal stops at
+#: once" then raised KeyboardInterrupt wherever the tick was: once between a publish and its count, one
+#: /clock in the bag more than the plant's summary said (stop_graph, measured); a resumed recorder
+#: skipped its drain.
+SIGNALS_TOGETHER_S = 0.5
+
+
+class StopSignals:
+    """The handler of SIGINT and SIGTERM in every graph process: it only counts stop requests (the spin
+    loops poll ``count``). The first signal is a request to stop cleanly; a later one, unless it came with
+    the first (within SIGNALS_TOGETHER_S), a request to stop at once. ``reason``: the first one's name."""
+
+    def __init__(self, clock=time.monotonic):
+        self.count = 0
+        self.first: int | None = None
+        self._first_at = 0.0
+        self._clock = clock
+
+    def __call__(self, signum, frame) -> None:
+        now = self._clock()
+        if self.first is None:
+            self.first, self._first_at, self.count = signum, now, 1
+        elif now - self._first_at >= SIGNALS_TOGETHER_S:
+            self.count += 1
+
+    @property
+    def reason(self) -> str | None:
+        return signal.Signals(self.first).name if self.first is not None else None
 
 EXIT_OK = 0
 EXIT_PARAMETERS = 2
@@ -22,8 +54,8 @@ def run_node(node_class, argv=None) -> int:
     SIGINT and SIGTERM end the spin without shutting the ROS context down first (rclpy's own handlers
     would), so a node stopped by Ctrl-C still hands its last messages to the recorder: nothing it
     counted as published is lost. The summary says which signal stopped it. A second signal stops at
-    once. The parameter services run on a thread of their own (quad_common.param_services)."""
-    import signal
+    once, unless it came with the first (StopSignals). The parameter services run on a thread of their
+    own (quad_common.param_services)."""
 
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
@@ -34,12 +66,12 @@ def run_node(node_class, argv=None) -> int:
     node = None
     server = None
     code = EXIT_OK
-    signals: list[int] = []
+    stop = StopSignals()
 
     def on_signal(signum, frame):
-        if signals:
+        stop(signum, frame)
+        if stop.count > 1:
             raise KeyboardInterrupt
-        signals.append(signum)
         if node is not None and not node.done.done():
             node.stop_by_signal(signum)
 
@@ -57,7 +89,7 @@ def run_node(node_class, argv=None) -> int:
         try:
             # With no timeout, the EventsExecutor of rclpy 7.1 never returns and busy-waits even after
             # the future completes (measured); a bounded wait in a loop returns as soon as it does.
-            while rclpy.ok() and not node.done.done() and not signals:
+            while rclpy.ok() and not node.done.done() and not stop.count:
                 executor.spin_until_future_complete(node.done, timeout_sec=0.5)
         except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
             pass

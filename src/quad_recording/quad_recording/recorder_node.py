@@ -22,7 +22,8 @@ publishers happens after the publishers appear, so a publisher that must not los
 Shutdown: on SIGINT or SIGTERM the recorder stops taking new work, drains what DDS has already
 delivered (until no message arrived for ``drain_quiet_s``, and never longer than ``drain_max_s``, even
 while messages keep coming), closes the bag and writes ``<output_dir>/../recorder.json`` with per-topic
-counts and the signal that stopped it (``stop_reason``); a second signal skips the drain.
+counts and the signal that stopped it (``stop_reason``); a second signal skips the drain (one that came with
+the first is the same request: quad_common.node_runner.StopSignals).
 
 Watching itself and its topics: the recorder's wall-clock watch (every ``SPIN_SLICE_S``) notices when it
 did not run for a while (SIGSTOP, starved of CPU: ``stalls`` in recorder.json) and, every
@@ -56,6 +57,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from quad_common.message_types import message_class
+from quad_common.node_runner import StopSignals
 from quad_common.shared_params import GRAPH_NODE_NAMES
 from quad_common.topics import ALL_TOPICS, BY_NAME, QosSpec, Topic, to_rclpy_qos
 from quad_common.writers import WriterWatch
@@ -189,23 +191,6 @@ class Recorder(Node):
         return summary
 
 
-class _StopRequest:
-    """Set by SIGINT/SIGTERM; the spin loop polls it (a Python handler only sets flags)."""
-
-    def __init__(self):
-        self.count = 0
-        self.first: int | None = None
-
-    def __call__(self, signum, frame) -> None:
-        self.count += 1
-        if self.first is None:
-            self.first = signum
-
-    @property
-    def reason(self) -> str | None:
-        return signal.Signals(self.first).name if self.first is not None else None
-
-
 SPIN_SLICE_S = 0.1  # how often the spin looks for a signal and whether the bag flush is due
 WRITER_CHECK_S = 0.1  # how often the recorder lists the writers of one of its topics, in turn (once the graph ticks)
 #: A gap between two watch runs longer than this is the recorder itself not running (stopped, starved).
@@ -225,7 +210,7 @@ class SpinUntilStopped:
     bookkeeping (``rclpy.ok()``, the clock, the flush check) was 10-15 % of the recorder's CPU (py-spy).
     """
 
-    def __init__(self, recorder: Recorder, stop: _StopRequest, ends=()):
+    def __init__(self, recorder: Recorder, stop: StopSignals, ends=()):
         self.future = Future()
         self.recorder = recorder
         self.stop = stop
@@ -271,7 +256,7 @@ class SpinUntilStopped:
         self.recorder.destroy_timer(self.timer)
 
 
-def _drain(node: Recorder, executor, stop: _StopRequest) -> None:
+def _drain(node: Recorder, executor, stop: StopSignals) -> None:
     """Take what DDS has delivered already: spin until quiet for drain_quiet_s, and never longer than
     drain_max_s (a graph that keeps publishing must not keep the recorder from closing its bag)."""
     start = last_change = time.monotonic()
@@ -289,7 +274,7 @@ def _drain(node: Recorder, executor, stop: _StopRequest) -> None:
 
 def main(args: list[str] | None = None) -> int:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = _StopRequest()
+    stop = StopSignals()
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
     try:

@@ -164,13 +164,19 @@ FAULTS: tuple[Fault, ...] = (
     # Every process but the recorder stopped for good: no node's deadline can fire (they need their processes
     # to run), as in the real-time livelock of docs/faults.md; quad run's backstop ends the run, and its stop
     # (SIGTERM with SIGCONT) lets the stopped nodes shut down cleanly.
-    # In 1 of 4 runs the bag held 3 messages more than the resumed nodes counted (one /clock, attitude_setpoint
-    # and scene message): allowed here, cause not found (docs/faults.md).
+    # A resumed node gets the stop's SIGINT and SIGTERM at once: one request (node_runner.StopSignals). As two,
+    # the second raised KeyboardInterrupt mid-tick, between a publish and its count (3 messages more in the
+    # bag than the nodes counted, 1 run of 4 in session 19). A 1 s input deadline shortens the failsafe
+    # budget the backstop waits for: frozen for budget + 10 s + the stop's 5 s SIGINT grace, the graph's
+    # participants outlived DDS's 20 s liveliness lease, the recorder dropped them, and the last messages
+    # of their interrupted tick went nowhere (2 lost at 22.6 s frozen, measured); a loss is allowed for a
+    # machine slow enough to reach the lease all the same.
     Fault("stop_graph", "SIGSTOP every process but the recorder, for good", "graph_hung", "2",
-          may=frozenset({"messages_surplus"}), action=freeze_all_but("recorder"), at_s=AFTER_TRANSIENT_S,
+          settings=FAST + ("/**.graph.input_timeout_s=1",), may=frozenset({"messages_lost"}),
+          action=freeze_all_but("recorder"), at_s=AFTER_TRANSIENT_S,
           check=detail_names("no CPU time")),
     # Whether the writers' histories (1000 messages) overflow in 5 s depends on how fast the graph ticks
-    # meanwhile: a loss is counted when there is one, and the metrics hold across the gap.
+    # meanwhile: a loss is counted when there is one, and the metrics leave out the ticks the bag lacks.
     Fault("stop_recorder", "SIGSTOP the recorder for 5 s, then SIGCONT", "completed", "8",
           may=frozenset({"messages_lost"}), action=pause("recorder", 5.0), duration_s=8.0,
           check=all_of(stalled("recorder", 4.0), metrics_despite_the_gap)),

@@ -205,9 +205,8 @@ def count_non_finite(bag_dir: Path) -> int:
 
 
 def _all_finite(obj, depth: int = 0) -> bool:
-    """Every float of a decoded message (nested messages, sequences, NumPy arrays) is finite. Plain loops
-    that stop at the first bad value: the generator chain this replaced cost more CPU than the run it
-    judged (every float passed up through each level of nesting)."""
+    """Every float of a decoded message (nested messages, sequences, NumPy arrays) is finite; stops at the
+    first that is not."""
     if isinstance(obj, float):
         return math.isfinite(obj)
     if hasattr(obj, "dtype"):
