@@ -155,21 +155,37 @@ def test_colcon_build(tmp_path):
 
 
 def test_data_dirs_come_from_the_share_dir_where_the_source_tree_is_not(monkeypatch, tmp_path):
-    # An installed (not editable) quad_bringup has no config/ beside the package: its share dir's is used.
-    from quad_bringup import graph_config
+    """One lookup (quad_bringup.data_files) for the parameter files, scenarios, tuned files and the DDS
+    profile: the source tree, then the prefix's share dir (a wheel's data_files), then the ament index."""
+    from quad_bringup import data_files, dds
 
-    assert graph_config.package_data_dir("tuned") == SRC / "quad_bringup" / "tuned"
-    share = tmp_path / "share" / "quad_bringup"
-    (share / "config").mkdir(parents=True)
-    (tmp_path / "share" / "ament_index" / "resource_index" / "packages").mkdir(parents=True)
-    (tmp_path / "share" / "ament_index" / "resource_index" / "packages" / "quad_bringup").touch()
-    monkeypatch.setenv("AMENT_PREFIX_PATH", str(tmp_path))
-    monkeypatch.setattr(graph_config, "PACKAGE_DIR", tmp_path / "site-packages" / "quad_bringup")
-    assert graph_config.package_data_dir("config") == share / "config"
-    assert graph_config.package_data_dir("scenarios") == share / "config"  # installed beside the parameters
-    assert graph_config.package_data_dir("tuned") == share / "tuned"
+    assert data_files.package_data_dir("tuned") == SRC / "quad_bringup" / "tuned"
+    assert dds.fastdds_profile_path() == SRC / "quad_bringup" / "config" / dds.PROFILE_NAME
+    # An installed (not editable) quad_bringup has no config/ beside the package.
+    monkeypatch.setattr(data_files, "PACKAGE_DIR", tmp_path / "site-packages" / "quad_bringup")
+    monkeypatch.setattr(data_files.sys, "prefix", str(tmp_path / "prefix"))
+    colcon = tmp_path / "install" / "share" / "quad_bringup"
+    (colcon / "config").mkdir(parents=True)
+    (colcon / "config" / dds.PROFILE_NAME).write_text("<dds/>")
+    (tmp_path / "install" / "share" / "ament_index" / "resource_index" / "packages").mkdir(parents=True)
+    (tmp_path / "install" / "share" / "ament_index" / "resource_index" / "packages" / "quad_bringup").touch()
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(tmp_path / "install"))
+    assert data_files.package_data_dir("config") == colcon / "config"
+    assert data_files.package_data_dir("scenarios") == colcon / "config"  # installed beside the parameters
+    assert data_files.package_data_dir("tuned") == tmp_path / "site-packages" / "tuned"  # nowhere: the source path
+    assert dds.fastdds_profile_path() == colcon / "config" / dds.PROFILE_NAME
+    # A wheel's data_files under the running Python's prefix come before the ament index.
+    wheel = tmp_path / "prefix" / "share" / "quad_bringup"
+    (wheel / "config").mkdir(parents=True)
+    (wheel / "config" / dds.PROFILE_NAME).write_text("<dds/>")
+    assert data_files.package_data_dir("config") == wheel / "config"
+    assert dds.fastdds_profile_path() == wheel / "config" / dds.PROFILE_NAME
+    # Nowhere at all: the source path (so the error names it), and the profile's error names every place.
     monkeypatch.setenv("AMENT_PREFIX_PATH", str(tmp_path / "nowhere"))
-    assert graph_config.package_data_dir("config") == tmp_path / "site-packages" / "config"
+    monkeypatch.setattr(data_files.sys, "prefix", str(tmp_path / "empty"))
+    assert data_files.package_data_dir("config") == tmp_path / "site-packages" / "config"
+    with pytest.raises(FileNotFoundError, match="looked in: .*site-packages/config.*empty/share"):
+        dds.fastdds_profile_path()
 
 
 @pytest.mark.parametrize("pkg", PACKAGES)

@@ -21,7 +21,7 @@ setup(
         ('share/' + package_name + '/config',
          sorted(f for f in glob('config/*') + glob('scenarios/*.yaml') if os.path.isfile(f))),
         # The shipped scenario distributions and the distribution-tuned gain files (quad compare
-        # --distribution reads tuned/ through graph_config.package_data_dir).
+        # --distribution reads tuned/ through data_files.package_data_dir).
         ('share/' + package_name + '/distributions', sorted(glob('distributions/*.yaml'))),
         ('share/' + package_name + '/tuned', sorted(f for f in glob('tuned/*') if os.path.isfile(f))),
     ],

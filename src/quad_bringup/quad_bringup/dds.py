@@ -292,23 +292,10 @@ def lease_domain_id(domain_id: int, purpose: str = "") -> DomainLease:
 
 
 def fastdds_profile_path() -> Path:
-    """The loopback-only Fast DDS profile shipped with quad_bringup.
+    """The loopback-only Fast DDS profile shipped with quad_bringup (config/, quad_bringup.data_files)."""
+    from quad_bringup.data_files import package_data_file
 
-    Looked up in the source tree (``src/quad_bringup/config``), then where ``setup.py`` installs data
-    files (``<prefix>/share/quad_bringup/config``), then through the ament index (colcon install).
-    """
-    candidates = [Path(__file__).resolve().parent.parent / "config" / PROFILE_NAME,
-                  Path(sys.prefix) / "share" / "quad_bringup" / "config" / PROFILE_NAME]
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        candidates.append(Path(get_package_share_directory("quad_bringup")) / "config" / PROFILE_NAME)
-    except Exception:  # not installed through colcon, or ament_index missing: fine
-        pass
-    for c in candidates:
-        if c.is_file():
-            return c
-    raise FileNotFoundError(f"{PROFILE_NAME} not found; looked in: " + ", ".join(map(str, candidates)))
+    return package_data_file("config", PROFILE_NAME)
 
 
 #: Shared memory (/dev/shm) a run needs free before its participants may use the SHM transport: Fast DDS

@@ -23,6 +23,7 @@ import yaml
 
 from quad_altitude_ctrl.params import altitude_schema
 from quad_attitude_ctrl.params import attitude_schema
+from quad_bringup.data_files import package_data_dir
 from quad_common.params import (
     ParameterError,
     ParamSchema,
@@ -39,27 +40,6 @@ from quad_position_ctrl.params import position_schema
 from quad_reference.feasibility import Envelope, first_violation, tick_times
 from quad_reference.params import REFERENCE_SCHEMA, reference_from_params
 from quad_viz.params import SCENE_SCHEMA
-
-PACKAGE_DIR = Path(__file__).resolve().parent
-
-
-def package_data_dir(name: str) -> Path:
-    """A data directory of quad_bringup (``config``, ``scenarios``, ``tuned``, ``distributions``): the source
-    tree's, beside the package, where it is there (``make venv`` installs the packages editable), else the
-    installed share directory (a colcon workspace or a wheel: setup.py's data_files, which put the
-    scenarios beside the parameter files in share/quad_bringup/config). Without either, the source path,
-    so that the error that follows names where the files were expected."""
-    source = PACKAGE_DIR.parent / name
-    if source.is_dir():
-        return source
-    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-
-    try:
-        share = Path(get_package_share_directory("quad_bringup"))
-    except (PackageNotFoundError, ValueError):  # not installed, or AMENT_PREFIX_PATH unset
-        return source
-    return share / ("config" if name == "scenarios" else name)
-
 
 CONFIG_DIR = package_data_dir("config")
 SCENARIO_DIR = package_data_dir("scenarios")

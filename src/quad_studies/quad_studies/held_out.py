@@ -29,7 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from quad_bringup.graph_config import SCHEMES, load_run_config, package_data_dir, parameter_file_layer
+from quad_bringup.data_files import package_data_dir
+from quad_bringup.graph_config import SCHEMES, load_run_config, parameter_file_layer
 from quad_common.metrics import COMPLETED, FLOWN
 from quad_common.params import ParameterError
 from quad_studies.results_doc import (
