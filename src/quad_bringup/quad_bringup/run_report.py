@@ -170,8 +170,9 @@ def _bag_metrics(result: dict, config, timing, bag_dir: Path, status: str, plant
         try:
             undecodable: dict[str, int] = {}
             log = signal_log(bag_dir, timing, model_from_params(config.node("plant")).arm_length,
-                             ticks=plant.get("ticks") or None, hold_missing=hold, drop_unrecorded=hold and not realtime,
-                             bounds=Bounds.from_params(config.node("plant")), undecodable=undecodable)
+                             ticks=plant.get("ticks") or None, hold_missing=hold, drop_unrecorded=hold,
+                             realtime=realtime, bounds=Bounds.from_params(config.node("plant")),
+                             undecodable=undecodable)
             if undecodable:  # recorded from a foreign or broken publisher; left out of the signals
                 result["undecodable_messages"] = undecodable
             if log["t"].size:

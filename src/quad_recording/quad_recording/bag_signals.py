@@ -89,7 +89,7 @@ def _ticks_recorded(odom: dict, wrench: dict, hold_missing: bool) -> int:
 
 def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, ticks: int | None = None,
                hold_missing: bool = False, bounds=None, undecodable: dict[str, int] | None = None,
-               drop_unrecorded: bool = False) -> dict:
+               drop_unrecorded: bool = False, realtime: bool = False) -> dict:
     """Arrays over ticks 0..ticks-1 (default: every tick that has a state and a command).
 
     A lockstep run has every message of every tick, and a gap is an error (IncompleteBag). In a
@@ -99,6 +99,8 @@ def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, tic
     reference the bag lacks: a lockstep run whose recorder missed messages (stopped, starved) flew those
     ticks, and a held value would make up an error the vehicle never had (measured: a recorder stopped
     for 5 s held the state of t = 1.0 s against a reference that went on, a 0.29 m "error" at t = 2 s).
+    In a ``realtime`` run only a missing state leaves a tick out: the plant publishes every tick, the
+    other nodes may skip one (and what they last sent is what the vehicle flew).
 
     With ``bounds`` (quad_common.validation.Bounds), a message the nodes would reject as implausible is
     skipped and, as in the nodes' tick gates, the first plausible message of a tick is the one used: a
@@ -140,7 +142,8 @@ def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, tic
         elif not hold_missing:
             speeds = _NO_ROTORS
         reference = held[REFERENCE.name]
-        if drop_unrecorded and not _recorded(k, by_topic, truth, k - reference_tick < len(reference.points)):
+        if drop_unrecorded and not _recorded(k, by_topic, truth, k - reference_tick < len(reference.points),
+                                             realtime):
             continue
         ref = messages.reference_point(reference, min(k - reference_tick, len(reference.points) - 1))
         setpoint = held[ATTITUDE_SETPOINT.name].vector
@@ -155,10 +158,11 @@ def signal_log(bag_dir: str | Path, timing: Timing, plant_arm_length: float, tic
     return {name: columns[i] for i, name in enumerate(SIGNALS)}
 
 
-def _recorded(k: int, by_topic: dict, truth: dict, reference_covers: bool) -> bool:
-    """Whether the bag has tick k's own state, attitude setpoint and reference (not held ones)."""
-    state = truth if truth else by_topic[ODOM.name]
-    return reference_covers and k in state and k in by_topic[ATTITUDE_SETPOINT.name]
+def _recorded(k: int, by_topic: dict, truth: dict, reference_covers: bool, realtime: bool) -> bool:
+    """Whether the bag has tick k's own state and (lockstep) attitude setpoint and reference, not held ones."""
+    if k not in (truth if truth else by_topic[ODOM.name]):
+        return False
+    return realtime or (reference_covers and k in by_topic[ATTITUDE_SETPOINT.name])
 
 
 # -- The signal log of a bag -------------------------------------------------------------------------

@@ -213,11 +213,11 @@ def test_a_recording_gap_is_left_out_not_held(run_dir, expected_log, monkeypatch
     timing, arm = timing_from_params(plant), model_from_params(plant).arm_length
     gap = range(100, 180)
     complete_reader = bag_signals.read_messages
+    lost_topics = ["/quad/odom", "/quad/attitude_setpoint"]
 
     def lossy_reader(*args, **kwargs):
         for topic, log_time, msg in complete_reader(*args, **kwargs):
-            lost = topic in ("/quad/odom", "/quad/attitude_setpoint")
-            if not (lost and timing.tick_of_ns(messages.stamp_ns(msg.header.stamp)) in gap):
+            if not (topic in lost_topics and timing.tick_of_ns(messages.stamp_ns(msg.header.stamp)) in gap):
                 yield topic, log_time, msg
 
     monkeypatch.setattr(bag_signals, "read_messages", lossy_reader)
@@ -230,6 +230,16 @@ def test_a_recording_gap_is_left_out_not_held(run_dir, expected_log, monkeypatch
     assert dropped["t"].size == TICKS - len(gap)
     for name in SIGNALS:
         assert np.array_equal(dropped[name], expected_log[name][kept], equal_nan=True), name
+    # In real time the other nodes may skip a tick (the vehicle flew what they last sent): only a missing
+    # state leaves a tick out.
+    realtime = signal_log(run_dir / "bag", timing, arm, ticks=TICKS, hold_missing=True, drop_unrecorded=True,
+                          realtime=True)
+    assert np.array_equal(realtime["t"], dropped["t"])
+    lost_topics.remove("/quad/odom")  # the attitude node's setpoint alone
+    assert signal_log(run_dir / "bag", timing, arm, ticks=TICKS, hold_missing=True, drop_unrecorded=True,
+                      realtime=True)["t"].size == TICKS
+    assert signal_log(run_dir / "bag", timing, arm, ticks=TICKS, hold_missing=True,
+                      drop_unrecorded=True)["t"].size == TICKS - len(gap)
 
 
 @pytest.mark.graph
