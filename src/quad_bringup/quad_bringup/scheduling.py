@@ -110,12 +110,18 @@ class HangWatch:
         return None
 
 
+def thread_stat(pid: int, tid: int | str) -> tuple[str, list[str]] | None:
+    """(name, fields) of a thread's /proc/<pid>/task/<tid>/stat, ``fields[0]`` being proc(5)'s field 3 (the
+    state; field n is ``fields[n - 3]``); None when it is gone. The name may hold spaces and parentheses."""
+    try:
+        stat = Path(f"/proc/{pid}/task/{tid}/stat").read_text()
+    except OSError:
+        return None
+    return stat[stat.index("(") + 1:stat.rindex(")")], stat[stat.rindex(")") + 2:].split()
+
+
 def main_thread_cpu_ticks(pid: int) -> int | None:
     """User plus system CPU time of a process's main thread in clock ticks (proc(5) stat fields 14-15);
     None when it is gone."""
-    try:
-        stat = Path(f"/proc/{pid}/task/{pid}/stat").read_text()
-    except OSError:
-        return None
-    fields = stat[stat.rindex(")") + 2:].split()
-    return int(fields[11]) + int(fields[12])
+    stat = thread_stat(pid, pid)
+    return None if stat is None else int(stat[1][11]) + int(stat[1][12])

@@ -8,10 +8,11 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
-from quad_bringup.scheduling import HangWatch, main_thread_cpu_ticks
+from quad_bringup.scheduling import HangWatch, main_thread_cpu_ticks, thread_stat
 
 
 def _child(code: str) -> subprocess.Popen:
@@ -57,11 +58,9 @@ def _policies(pid: int) -> dict[str, set[str]]:
     """{thread name: its scheduling policies (proc(5) stat field 41)} of a process."""
     out: dict[str, set[str]] = {}
     for tid in os.listdir(f"/proc/{pid}/task"):
-        try:
-            stat = open(f"/proc/{pid}/task/{tid}/stat").read()
-        except OSError:
-            continue
-        out.setdefault(stat[stat.index("(") + 1:stat.rindex(")")], set()).add(stat[stat.rindex(")") + 2:].split()[38])
+        stat = thread_stat(pid, tid)
+        if stat is not None:
+            out.setdefault(stat[0], set()).add(stat[1][41 - 3])
     return out
 
 
@@ -96,3 +95,12 @@ def test_a_priority_run_moves_every_thread_but_the_asynchronous_sender_to_sched_
     for name, threads in seen.items():
         assert threads.pop("dds.asyn.0.0") == {"0"}, (name, threads)  # SCHED_OTHER
         assert all(policy == {"1"} for policy in threads.values()), (name, threads)  # SCHED_FIFO
+
+
+def test_thread_stat_reads_a_thread_by_proc5_field_numbers():
+    pid = os.getpid()
+    name, fields = thread_stat(pid, pid)
+    assert name == Path(f"/proc/{pid}/comm").read_text().strip()
+    assert fields[3 - 3] in "RSDTtZI"  # field 3: the state
+    assert int(fields[4 - 3]) == os.getppid()  # field 4: the parent
+    assert thread_stat(pid, 2**22 + 1) is None  # no such thread
