@@ -129,13 +129,13 @@ def test_a_node_binds_loopback_only():
 POLICIES = textwrap.dedent("""
     import os, time
     import rclpy
+    from quad_bringup.scheduling import thread_stat
     rclpy.init()
     node = rclpy.create_node("policy_probe")
     time.sleep(0.3)
     for tid in os.listdir(f"/proc/{os.getpid()}/task"):
-        stat = open(f"/proc/{os.getpid()}/task/{tid}/stat").read()
-        comm, fields = stat[stat.index("(") + 1:stat.rindex(")")], stat[stat.rindex(")") + 2:].split()
-        print(comm, fields[38])  # field 41 of proc(5): the scheduling policy
+        comm, fields = thread_stat(os.getpid(), tid)
+        print(comm, fields[41 - 3])  # field 41 of proc(5): the scheduling policy
 """)
 
 
