@@ -253,16 +253,15 @@ def _fly(request: RunRequest, config, layout: Layout, run_dir: Path, domain_id: 
             write_json(run_dir / "run.json", run_info)
             hang = HangWatch(group.pid(layout.process_of("plant")),
                              plant_values["graph.startup_timeout_s"] + HANG_GRACE_S,
-                             _failsafe_budget_s(plant_values) + HANG_GRACE_S)
+                             (budget_s := _failsafe_budget_s(plant_values)) + HANG_GRACE_S)
             def on_started() -> None:  # the plant ticks: start-up is over
                 if files["priority"]:
                     enter_real_time([pid for pid in map(group.pid, group.names) if pid], files["priority"])
                 if live:
                     live.release()
 
-            status, detail, tick_start = _supervise(group, run_dir, layout, request.quiet, deaths,
-                                                    _failsafe_budget_s(plant_values), on_started=on_started,
-                                                    hang=hang)
+            status, detail, tick_start = _supervise(group, run_dir, layout, request.quiet, deaths, budget_s,
+                                                    on_started=on_started, hang=hang)
         except (KeyboardInterrupt, Interrupted) as sig:
             name = str(sig) if isinstance(sig, Interrupted) else "SIGINT"
             status, detail = "interrupted", f"{name} to quad run"
