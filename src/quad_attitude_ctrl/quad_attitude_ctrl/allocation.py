@@ -99,6 +99,15 @@ class RotorAllocator:
         return Allocation(inputs, excess, infeasible)
 
 
+def roll_pitch_authority(model: QuadrotorParams, u1, ops=SCALAR):
+    """The roll and pitch angular accelerations [rad/s^2] the rotors can give at the collective thrust ``u1``
+    [N] without raising it, on the nominal model: a rotor pair's differential thrust is at most
+    min(u1 / 2, Kp w_max^2) (step 2 of :class:`RotorAllocator`: neither rotor below 0 nor above w_max),
+    times l / Ix and l / Iy (eqs 4-5). Yaw gets nothing of it when this is used up (yaw is given up first)."""
+    span = ops.minimum(0.5 * ops.maximum(u1, 0.0), model.thrust_factor * model.rotor_speed_max * model.rotor_speed_max)
+    return model.arm_length / model.inertia_x * span, model.arm_length / model.inertia_y * span
+
+
 def unallocated_acceleration(commanded, applied, commanded_thrust, delivered_thrust, gravity):
     """(Vx, Vy, Vz) commanded minus realized. ``applied`` is what eqs (9)-(11) could honour (after the Vz
     clip and the tilt limit); a thrust change keeps the thrust direction, so the realized accelerations

@@ -11,13 +11,17 @@ could not get in the same tick, and the outer loops' share, the part of (Vx, Vy,
 (the Vz clip and tilt limit of eqs 9-11 and a thrust the allocation changed), is averaged over each
 outer period for :meth:`InnerLoop.outer_feedback`. Without one (``none``) the command is the law's and
 the feedback is zero, as the paper has it.
+
+The desired-angle filters' accelerations are bounded by the roll and pitch authority the commanded thrust
+leaves (``command_filter.authority_share``, docs/paper-notes.md T17): the attitude law is given set-points
+the rotors can follow.
 """
 
 from __future__ import annotations
 
 from typing import NamedTuple
 
-from quad_attitude_ctrl.allocation import unallocated_acceleration
+from quad_attitude_ctrl.allocation import roll_pitch_authority, unallocated_acceleration
 from quad_attitude_ctrl.command_filter import CommandFilter, CommandFilterGains
 from quad_attitude_ctrl.mapping import MappingLimits, thrust_and_attitude
 from quad_common.law_api import AttitudeInputs
@@ -43,7 +47,8 @@ class InnerLoop:
         self.allocator = allocator  # a RotorAllocator, or None (allocation: none)
         self.ops = ops
         self.dt = dt
-        self.filters = (CommandFilter(filter_gains, dt), CommandFilter(filter_gains, dt))
+        self.filter_gains = filter_gains
+        self.filters = (CommandFilter(filter_gains, dt, ops), CommandFilter(filter_gains, dt, ops))
         self.reset()
 
     def reset(self) -> None:
@@ -74,13 +79,14 @@ class InnerLoop:
         psi_d, psi_d_dot, psi_d_ddot = psi_reference
         u1, phi_cmd, theta_cmd, vx, vy, vz = thrust_and_attitude(m.mass, m.gravity, vx, vy, vz, psi_d,
                                                                  self.limits, self.ops)
-        phi_d, phi_d_dot, phi_d_ddot = self.filters[0].update(phi_cmd)
-        theta_d, theta_d_dot, theta_d_ddot = self.filters[1].update(theta_cmd)
+        if not self.use_observer:
+            disturbance_estimate = (0.0, 0.0, 0.0)
+        roll_limit, pitch_limit = self._angular_acceleration_limits(u1, disturbance_estimate)
+        phi_d, phi_d_dot, phi_d_ddot = self.filters[0].update(phi_cmd, roll_limit)
+        theta_d, theta_d_dot, theta_d_ddot = self.filters[1].update(theta_cmd, pitch_limit)
         self.setpoint = AttitudeSetpoint((phi_d, theta_d, psi_d), (phi_d_dot, theta_d_dot, psi_d_dot),
                                          (phi_d_ddot, theta_d_ddot, psi_d_ddot))
         self.applied_acceleration = (vx, vy, vz)
-        if not self.use_observer:
-            disturbance_estimate = (0.0, 0.0, 0.0)
         law_inputs = self.law_inputs = AttitudeInputs(
             tuple(eta), tuple(omega), self.setpoint.angles, self.setpoint.rates, self.setpoint.accelerations,
             tuple(disturbance_estimate), self.rotor_relative_speed)
@@ -95,6 +101,18 @@ class InnerLoop:
             command = self._allocate(command, acceleration_command)
         self.rotor_relative_speed = commanded_rotor_relative_speed(m, *command, self.ops)
         return command
+
+    def _angular_acceleration_limits(self, u1, disturbance_estimate):
+        """The bounds of the roll and pitch filters' accelerations (None, None: unbounded), docs/paper-notes.md
+        T17: a share of what the rotors can give at the commanded thrust, less the disturbance estimate the
+        law compensates, and never below a quarter of that share (a disturbance estimate beyond the rotors'
+        authority must not freeze the set-point)."""
+        share = self.filter_gains.authority_share
+        if share == 0.0:
+            return None, None
+        ops = self.ops
+        return tuple(ops.maximum(share * authority - abs(d), 0.25 * share * authority)
+                     for authority, d in zip(roll_pitch_authority(self.model, u1, ops), disturbance_estimate[:2]))
 
     def _allocate(self, command, acceleration_command):
         ops = self.ops

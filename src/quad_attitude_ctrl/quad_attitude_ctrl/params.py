@@ -28,6 +28,9 @@ MAPPING_SCHEMA = ParamSchema(
         Param("command_filter.natural_frequency", float, "w_n of the desired-angle filter [rad/s]", low=0.0,
               low_open=True),
         Param("command_filter.damping", float, "zeta of the desired-angle filter", low=0.0, low_open=True),
+        Param("command_filter.authority_share", float, "share of the roll / pitch angular acceleration the rotors can "
+              "give at the commanded thrust (less the disturbance estimate) that the desired-angle filters' "
+              "accelerations may use; 0 = unbounded (the linear filter)", low=0.0, high=1.0),
         Param("use_observer", bool, "compensate the observer's disturbance estimate"),
         Param("allocation", str, "control allocation: prioritized (the command is kept within the rotor limits, "
               "yaw given up first, then thrust; the laws' anti-windup sees what was not delivered) or none "

@@ -18,6 +18,9 @@ attitude_controller:
     command_filter:                 # eta_d', eta_d'' of phi_d, theta_d: not stated in the paper
       natural_frequency: 40.0       # [rad/s] (20 diverged in closed loop)
       damping: 0.9
+      authority_share: 1.0          # the filters' accelerations within the roll / pitch authority the commanded
+                                    #   thrust leaves, less the disturbance estimate (not in the paper: set-points
+                                    #   the rotors can follow); 0 = unbounded
     use_observer: true              # compensate the FDO estimate mu1
     allocation: prioritized         # not in the paper: keep the command within the rotor limits (yaw given up
                                     #   first, then thrust) and feed back what was not delivered (anti-windup);

@@ -112,16 +112,21 @@ NODE_BY_NAME = {n.name: n for n in NODES}
 
 # Schemes: which law runs in each loop, and whether the attitude law compensates the observer's
 # estimate. The paper compares its scheme against [40] (AB / ABFTSMC) and [45] (ISMC / BSMC); PID is the
-# cascade practitioners would pick. Presets are plain overrides, applied before the user's --set.
+# cascade practitioners would pick. Presets are plain overrides, applied before the user's --set. The
+# baselines fly the unbounded desired-angle filter their gains were tuned with (docs/paper-notes.md T17:
+# the authority bound cost AB/ABFTSMC and ISMC/BSMC Monte Carlo members).
+_LINEAR_COMMAND_FILTER = "attitude_controller.command_filter.authority_share=0.0"
 SCHEMES: dict[str, tuple[str, ...]] = {
     "proposed": ("altitude_controller.controller=adiftsmc", "position_controller.controller=rbfnnbc",
                  "attitude_controller.controller=nftsmc", "attitude_controller.use_observer=true"),
     "ab-abftsmc": ("altitude_controller.controller=ab", "position_controller.controller=ab",
-                   "attitude_controller.controller=abftsmc", "attitude_controller.use_observer=false"),
+                   "attitude_controller.controller=abftsmc", "attitude_controller.use_observer=false",
+                   _LINEAR_COMMAND_FILTER),
     "ismc-bsmc": ("altitude_controller.controller=ismc", "position_controller.controller=ismc",
-                  "attitude_controller.controller=bsmc", "attitude_controller.use_observer=false"),
+                  "attitude_controller.controller=bsmc", "attitude_controller.use_observer=false",
+                  _LINEAR_COMMAND_FILTER),
     "pid": ("altitude_controller.controller=pid", "position_controller.controller=pid",
-            "attitude_controller.controller=pid", "attitude_controller.use_observer=false"),
+            "attitude_controller.controller=pid", "attitude_controller.use_observer=false", _LINEAR_COMMAND_FILTER),
 }
 
 

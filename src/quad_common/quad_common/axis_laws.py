@@ -69,9 +69,10 @@ def approach_speed(ops, error, gain, acceleration):
     ``gain * e`` within |e| <= d = acceleration / gain^2 (the linear law, returned exactly), and
     ``sgn(e) sqrt(2 acceleration (|e| - d / 2))`` beyond, the speed from which a constant deceleration
     ``acceleration`` stops at the set-point (ArduPilot's sqrt controller). Both pieces and their slopes
-    meet at |e| = d. ``acceleration`` = 0 keeps the linear law everywhere."""
+    meet at |e| = d. ``acceleration`` = 0 (a number) keeps the linear law everywhere; an array of
+    accelerations (one per batch member, the command filter's bound of docs/paper-notes.md T17) must be > 0."""
     linear = gain * error
-    if acceleration <= 0.0:
+    if isinstance(acceleration, float | int) and acceleration <= 0.0:
         return linear
     d = acceleration / (gain * gain)
     magnitude = abs(error)
