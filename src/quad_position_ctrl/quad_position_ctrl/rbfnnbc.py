@@ -26,8 +26,10 @@ reference. Lambda = 8 asks for 8 m/s per metre of error: after a large error (a 
 tilt limit, an initial offset with a strong disturbance) the vehicle gathers a speed that the tilt limit
 (g tan 0.6 = 6.7 m/s^2) cannot take off before the reference, overshoots by tens of centimetres and
 swings the attitude from one tilt limit to the other. a = 0 restores the printed law; with the default
-a = 3 m/s^2 the linear region is |e| <= 4.7 cm, which the paper run never leaves (its largest x, y error
-is 3 cm), so that run is unchanged.
+a = 2 m/s^2 the linear region is |e| <= 3.1 cm, which the paper run never leaves (its largest x, y error
+is 3.0 cm), so that run is unchanged. 2 m/s^2 is about the braking the tilt limit leaves in the worst case of
+the robustness Monte Carlo ((g - 3) tan 0.6 - 3 = 1.7 m/s^2 against a disturbance of 3 m/s^2 on every axis);
+3 m/s^2, the value before, overshot where the disturbance took more of the budget (docs/paper-notes.md P7).
 
 Position filter (``position_filter`` w_c, not in the paper; docs/paper-notes.md P8): e uses the position
 of a complementary filter of the measured position and velocity, x^_k = p + k (x_k - p) with the
@@ -71,7 +73,7 @@ class RBFNNBCGains(Gains):
     centres: tuple[float, ...] = gain((0.0, 0.1, 0.2, 0.3, 0.4, 0.5), "RBF centres c_j (the network input (e, eps) "
                                       "is our choice)", source="Table 1", any_length=True)
     width: float = gain(2.0, "RBF width b", source="Table 1", low=0.0, low_open=True)
-    approach_acceleration: float = gain(3.0, "deceleration a of the bounded approach: the virtual control asks "
+    approach_acceleration: float = gain(2.0, "deceleration a of the bounded approach: the virtual control asks "
                                         "for Lambda e within |e| <= a / Lambda^2 and sqrt(2 a |e|) beyond; 0 = "
                                         "the printed Lambda e everywhere", unit="m/s^2",
                                         source="not in the paper (overshoot after a saturated transient)", low=0.0)

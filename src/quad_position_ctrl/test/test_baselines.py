@@ -272,15 +272,15 @@ def _overshoot_after_a_large_offset(**changes):
 
 def test_rbfnnbc_bounded_approach_does_not_overshoot_a_large_offset_the_printed_law_does():
     printed, _ = _overshoot_after_a_large_offset(approach_acceleration=0.0)
-    bounded, loop = _overshoot_after_a_large_offset()  # the default, 3 m/s^2
-    assert printed > 0.05  # measured 0.106 m (the bounded approach: 0.0068 m)
+    bounded, loop = _overshoot_after_a_large_offset()  # the default, 2 m/s^2
+    assert printed > 0.05  # measured 0.110 m (the bounded approach: 0.0033 m; 0.0051 m with 3 m/s^2)
     assert bounded < 0.2 * printed
     assert loop.late_max(3.0) < 5e-3  # and it still arrives
 
 
 def test_rbfnnbc_bounded_approach_leaves_small_errors_to_the_printed_law_bit_for_bit():
-    # Within |e| <= a / Lambda^2 (4.7 cm for the defaults) the virtual control is Lambda e exactly.
-    for e, e_dot in ((0.04, -0.3), (-0.0468, 0.2), (0.0, 0.0)):
+    # Within |e| <= a / Lambda^2 (3.1 cm for the defaults) the virtual control is Lambda e exactly.
+    for e, e_dot in ((0.03, -0.3), (-0.0312, 0.2), (0.0, 0.0)):
         args = xy(e, e_dot, -e, e_dot, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         assert make("rbfnnbc").update(args, DT) == make("rbfnnbc", approach_acceleration=0.0).update(args, DT)
     far = xy(0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
