@@ -1,5 +1,6 @@
-"""A node process: :func:`run_node` (init, spin, deliver, summary, shutdown) and the exit codes a node
-ends with."""
+"""A node process: :func:`run_node` (init, spin, deliver, summary, shutdown), the exit codes a node ends
+with, and :class:`StopSignals`, how every graph process (nodes, recorder, containers) reads its stop
+signals."""
 
 from __future__ import annotations
 
@@ -40,6 +41,7 @@ class StopSignals:
     @property
     def reason(self) -> str | None:
         return signal.Signals(self.first).name if self.first is not None else None
+
 
 EXIT_OK = 0
 EXIT_PARAMETERS = 2
