@@ -66,12 +66,13 @@ def enter_real_time(pids: Iterable[int], priority: int) -> int:
         except OSError:
             continue
         for tid in tids:
+            stat = thread_stat(pid, tid)
+            if stat is None or stat[0].startswith(KEPT_ORDINARY):  # gone, or left ordinary
+                continue
             try:
-                if Path(f"/proc/{pid}/task/{tid}/comm").read_text().startswith(KEPT_ORDINARY):
-                    continue
                 os.sched_setscheduler(int(tid), os.SCHED_FIFO, param)
                 moved += 1
-            except (ProcessLookupError, FileNotFoundError):
+            except ProcessLookupError:
                 continue
     return moved
 
