@@ -321,7 +321,9 @@ class ProcessGroup:
         """Those whose leader is not reaped yet or whose group still has a live process."""
         for child in children:
             cls._reap(child)
-        live = _live_groups({c.pgid for c in children if not c.group_done})
+        # A group whose leader runs is live: only those with a reaped leader need the scan of /proc (one
+        # scan reads every process's stat; at 100 polls a second it cost the launcher 0.4 s of CPU a stop).
+        live = _live_groups({c.pgid for c in children if not c.group_done and c.popen.returncode is not None})
         pending = []
         for child in children:
             if child.group_done:
