@@ -273,11 +273,31 @@ def read_messages(bag_dir: str | Path, topics: list[str] | None = None,
 
 
 def topic_counts(bag_dir: str | Path) -> dict[str, int]:
-    """Messages per topic, as ``metadata.yaml`` of the bag states them."""
-    from rosbags.rosbag2 import Reader
+    """Messages per topic, as ``metadata.yaml`` of the bag states them.
 
-    with Reader(Path(bag_dir)) as reader:
+    Read with libyaml, not by opening the bag with rosbags' Reader: that parses the file with a pure-Python
+    YAML library and reads the MCAP index too, 0.1-0.4 s of CPU a call, and every run's report and the fault
+    judge call this. Raises BagError for a bag without readable metadata or without the files it lists."""
+    import yaml
+
+    from quad_common.params import load_yaml
+    from quad_recording.mcap_files import BagError
+
+    bag_dir = Path(bag_dir)
+    meta_path = bag_dir / "metadata.yaml"
+    try:
+        info = load_yaml(meta_path.read_text())["rosbag2_bagfile_information"]
+        listed = info["topics_with_message_count"] or []
+        files = info["relative_file_paths"] or []
         counts: dict[str, int] = {}
-        for conn in reader.connections:
-            counts[conn.topic] = counts.get(conn.topic, 0) + conn.msgcount
-        return counts
+        for entry in listed:
+            topic = entry["topic_metadata"]["name"]
+            counts[topic] = counts.get(topic, 0) + int(entry["message_count"])
+    except OSError as err:
+        raise BagError(f"{meta_path}: cannot be read: {err.strerror or err}") from None
+    except (yaml.YAMLError, KeyError, TypeError, ValueError) as err:
+        raise BagError(f"{meta_path}: not rosbag2 metadata ({type(err).__name__}: {err})") from None
+    missing = [name for name in files if not (bag_dir / name).is_file()]
+    if missing:
+        raise BagError(f"{bag_dir}: metadata.yaml lists {', '.join(missing)}, which the bag lacks")
+    return counts

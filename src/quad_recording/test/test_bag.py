@@ -84,6 +84,10 @@ def test_stamp_from_cdr_rejects(data):
 
 def test_rosbags_reads_counts_and_log_times(bag_dir):
     assert topic_counts(bag_dir) == {"/clock": N, "/quad/odom": N}
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag_dir) as reader:  # the counts as rosbags' own reader of the metadata states them
+        assert topic_counts(bag_dir) == {c.topic: c.msgcount for c in reader.connections}
     seen = {"/clock": [], "/quad/odom": []}
     for topic, log_time, msg in read_messages(bag_dir):
         stamp = msg.clock if topic == "/clock" else msg.header.stamp
@@ -197,6 +201,25 @@ def _read_leniently(mcap_path: Path) -> tuple[list[Schema], list[Channel], list[
         except EndOfFile:
             pass  # the incomplete tail: the chunk being filled when the writer died
     return schemas, channels, messages
+
+
+def test_topic_counts_refuses_a_bag_it_cannot_vouch_for(bag_dir, tmp_path):
+    import shutil
+
+    from quad_recording.mcap_files import BagError
+
+    broken = tmp_path / "broken"
+    shutil.copytree(bag_dir, broken)
+    for data in broken.glob("*.mcap"):
+        data.unlink()  # the metadata names a file the bag lacks
+    with pytest.raises(BagError, match="lacks"):
+        topic_counts(broken)
+    (broken / "metadata.yaml").write_text("rosbag2_bagfile_information: {files: []}\n")
+    with pytest.raises(BagError, match="not rosbag2 metadata"):
+        topic_counts(broken)
+    (broken / "metadata.yaml").unlink()
+    with pytest.raises(BagError, match="cannot be read"):
+        topic_counts(broken)
 
 
 def test_flush_closes_the_open_chunk(tmp_path):
