@@ -12,6 +12,21 @@ import rclpy
 
 from quad_common.params import ParameterError
 
+
+def _skip_message_code_generator() -> None:
+    """Keep rclpy's first type-support check from importing ROS's message code generator.
+
+    That check imports rosidl_generator_py, whose ``__init__`` also imports its generator
+    (``generate_py_impl``: rosidl_parser and the lark parser library) inside ``try/except ImportError``, for
+    generating message code at build time, which no process of a run does: 60 ms of CPU in every node process
+    (measured; a run starts nine, the fault suite hundreds). Marking the module absent makes that import fail
+    the way the package allows for; the type support itself (``import_type_support``) loads as before. A
+    process that has imported the generator already keeps it."""
+    sys.modules.setdefault("rosidl_generator_py.generate_py_impl", None)
+
+
+_skip_message_code_generator()
+
 #: Stop signals this close together are one request: a process stopped (SIGSTOP) while quad run sent
 #: SIGINT and then SIGCONT with SIGTERM gets both at once when it resumes, and "a second signal stops at
 #: once" then raised KeyboardInterrupt wherever the tick was: once between a publish and its count, one
