@@ -30,7 +30,7 @@ endif
 
 .PHONY: venv run test bench lint colcon clean distclean js-client
 
-venv: $(VENV)/.stamp
+venv: $(VENV)/.stamp $(VENV)/.pyc-stamp
 
 # Two steps, so that adding a config file does not rerun pip:
 #  .pip-stamp: the venv and its packages. Rebuilt only when a requirements file or a package's
@@ -67,6 +67,15 @@ $(VENV)/.stamp: $(VENV)/.pip-stamp $(BRINGUP_DATA_DIRS)
 	@rm -rf $(SHARE)/quad_bringup/config && mkdir -p $(SHARE)/quad_bringup/config
 	@for f in $(BRINGUP_DATA); do if [ -f $$f ]; then ln -sfn $(CURDIR)/$$f $(SHARE)/quad_bringup/config/; fi; done
 	touch $@
+
+# Bytecode of the quad_* packages, written once here: editable installs are not compiled by pip, and where
+# PYTHONDONTWRITEBYTECODE is set (as on these machines) Python never caches it, so every process of every run
+# compiled ~30 modules again (80 ms of CPU a process, measured). compileall writes whatever that variable says
+# and rewrites only what changed; a stale file is still compiled in memory, so correctness never rests on this.
+PKG_SOURCES := $(foreach d,$(PKG_DIRS),$(wildcard $(d)/$(notdir $(d))/*.py $(d)/$(notdir $(d))/*/*.py))
+$(VENV)/.pyc-stamp: $(VENV)/.pip-stamp $(PKG_SOURCES)
+	@$(PY) -m compileall -q $(foreach d,$(PKG_DIRS),$(d)/$(notdir $(d))) >/dev/null
+	@touch $@
 
 run: venv
 	scripts/quad run --scenario paper
