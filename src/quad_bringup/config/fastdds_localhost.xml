@@ -38,6 +38,15 @@
     <participant profile_name="quad_localhost" is_default_profile="true">
       <rtps>
         <builtin>
+          <!-- A participant announces itself 5 times in its first 0.5 s, then every leaseAnnouncement
+               (Fast DDS default 3 s). The processes of a run start within a second or two of each other,
+               and a pair that missed each other's first announcements met only at the next periodic one:
+               the plant started ticking about 2 s later in 4 of 7 runs (measured from quad run to the
+               first tick: 7.1-7.5 s against 5.1-5.6 s). Every 1 s bounds that wait (4 of 4 runs 5.0-5.4 s);
+               the liveliness lease stays at its 20 s default. -->
+          <discovery_config>
+            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+          </discovery_config>
           <!-- An explicit unicast metatraffic locator and no multicast one: Fast DDS then opens no
                multicast discovery socket. The port is left to the RTPS port formula. -->
           <metatrafficUnicastLocatorList>
