@@ -3,9 +3,13 @@
 The plant knows when each tick should have happened in real time:
 
 * **real time** (``paced``): tick k is due at ``t0 + k * period``, t0 the wall time of tick 0. Its
-  lateness is how much later the plant published it. The plant catches up after a late tick (it runs the
-  ticks that are due back to back: the vehicle's world does not pause), so one hiccup makes the ticks
-  until it caught up late, not every tick after it;
+  lateness is how much later the plant published it. With ``catch_up`` (graph.realtime_catch_up) the plant
+  runs the ticks that are due back to back after a late one (the vehicle's world does not pause), so one
+  hiccup makes the ticks until it caught up late, not every tick after it. Without it the plant's timer
+  skips the periods it missed (rcl's timers keep their phase), so a tick later than a whole period moves
+  the schedule on by the periods skipped (``skipped_periods``; the world paused that long): measured
+  against the unmoved schedule every later tick read as late (5000 misses of 5000 ticks in a 20 s run
+  with one early skip, measured);
 * **lockstep**: nothing is due on the wall clock; a tick's lateness is how much longer its round trip
   (state out, command back, integration) took than one period, i.e. by how much it would have missed its
   deadline had the graph been paced. A lockstep run faster than real time on average can still miss.
@@ -22,10 +26,12 @@ from array import array
 
 
 class DeadlineMonitor:
-    def __init__(self, period_ns: int, threshold_ns: int, paced: bool):
+    def __init__(self, period_ns: int, threshold_ns: int, paced: bool, catch_up: bool = True):
         self.period_ns = int(period_ns)
         self.threshold_ns = int(threshold_ns)
         self.paced = paced
+        self.catch_up = catch_up
+        self.skipped_periods = 0
         self.start_ns: int | None = None
         self._previous_ns: int | None = None
         self.misses = 0
@@ -47,6 +53,10 @@ class DeadlineMonitor:
             return 0
         if self.paced:
             late = now_ns - self.due_ns(tick)
+            if not self.catch_up and late >= self.period_ns:
+                skipped = late // self.period_ns  # the timer's next call is a period after the latest it missed
+                self.skipped_periods += skipped
+                self.start_ns += skipped * self.period_ns
         else:
             late = now_ns - self._previous_ns - self.period_ns
         self._previous_ns = now_ns
@@ -69,4 +79,5 @@ class DeadlineMonitor:
         """For the plant's summary and /diagnostics (seconds, rounded to the microsecond)."""
         return {"paced": self.paced, "ticks": len(self._lateness), "threshold_s": self.threshold_ns * 1e-9,
                 "misses": self.misses, "max_lateness_s": round(self.max_ns * 1e-9, 6),
-                "p99_lateness_s": round(self.percentile_ns(99.0) * 1e-9, 6)}
+                "p99_lateness_s": round(self.percentile_ns(99.0) * 1e-9, 6),
+                **({"skipped_periods": self.skipped_periods} if self.paced and not self.catch_up else {})}

@@ -23,6 +23,26 @@ def test_paced_ticks_are_late_against_their_due_time_and_catching_up_ends_it():
                      "p99_lateness_s": 0.006}
 
 
+def test_without_catch_up_a_skipped_period_moves_the_schedule_on():
+    """rcl's timer keeps its phase and skips the periods it missed: the tick after a skip runs one period after
+    the one it would have had, and is not late for it."""
+    monitor = DeadlineMonitor(2 * MS, 1 * MS, paced=True, catch_up=False)
+    monitor.tick(0, 100 * MS)
+    assert monitor.tick(1, 102 * MS) == 0
+    assert monitor.tick(2, 106 * MS + 600_000) == 2 * MS + 600_000  # due at 104 ms: one period skipped
+    assert monitor.tick(3, 108 * MS + 100_000) == 100_000  # the timer's next call, 108 ms: on time
+    assert monitor.tick(4, 110 * MS + 200_000) == 200_000
+    assert monitor.tick(5, 119 * MS) == 7 * MS  # due at 112 ms: three more periods skipped
+    assert monitor.tick(6, 120 * MS) == 0
+    stats = monitor.stats()
+    assert stats["misses"] == 2 and stats["skipped_periods"] == 4 and stats["max_lateness_s"] == 0.007
+    # With catch-up the plant runs the due ticks itself: nothing is skipped and the schedule stays.
+    caught = DeadlineMonitor(2 * MS, 1 * MS, paced=True)
+    caught.tick(0, 100 * MS)
+    caught.tick(1, 106 * MS)
+    assert caught.tick(2, 106 * MS + 100_000) == 2 * MS + 100_000 and "skipped_periods" not in caught.stats()
+
+
 def test_lockstep_lateness_is_the_round_trip_beyond_one_period():
     monitor = DeadlineMonitor(2 * MS, 1 * MS, paced=False)
     monitor.tick(0, 0)

@@ -109,7 +109,7 @@ class PlantNode(QuadNode):
         # How late each tick ran against the wall clock (quad_common.deadlines): in real time against its due
         # time, in lockstep against one period per round trip.
         self.deadlines = DeadlineMonitor(self.timing.tick_time_ns(1), round(v["graph.deadline_miss_s"] * 1e9),
-                                         paced=not self.lockstep)
+                                         paced=not self.lockstep, catch_up=v["graph.realtime_catch_up"])
 
     # Start-up ----------------------------------------------------------------------------------------
 
