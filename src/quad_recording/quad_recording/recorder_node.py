@@ -64,6 +64,8 @@ from quad_common.writers import WriterWatch
 from quad_recording.bag import DEFAULT_CHUNK_BYTES, BagWriter, stamp_ns_from_cdr
 
 READY_FILE = "recorder.ready"
+#: Default of ``flush_period_s``: the open chunk goes to the kernel at least this often [s of wall time].
+DEFAULT_FLUSH_PERIOD_S = 1.0
 SUMMARY_FILE = "recorder.json"
 
 
@@ -100,7 +102,7 @@ class Recorder(Node):
         output_dir = self.declare_parameter("output_dir", "").value
         requested = self.declare_parameter("topics", Parameter.Type.STRING_ARRAY).value
         chunk_bytes = self.declare_parameter("chunk_bytes", DEFAULT_CHUNK_BYTES).value
-        self.flush_period_s = float(self.declare_parameter("flush_period_s", 1.0).value)
+        self.flush_period_s = float(self.declare_parameter("flush_period_s", DEFAULT_FLUSH_PERIOD_S).value)
         self.drain_quiet_s = float(self.declare_parameter("drain_quiet_s", 0.2).value)
         self.drain_max_s = float(self.declare_parameter("drain_max_s", 5.0).value)
 

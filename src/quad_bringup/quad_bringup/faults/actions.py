@@ -65,11 +65,37 @@ def signal_launcher(sig: int):
 
 
 def quiesce_then_kill_recorder(run: FaultRun) -> None:
-    """SIGSTOP the plant (the lockstep graph falls quiet), wait longer than the recorder's flush period,
-    then SIGKILL the recorder: what it loses can be told apart from what was published after its death."""
+    """SIGSTOP the plant (the lockstep graph falls quiet), wait until the recorder has flushed what the others
+    still published, then SIGKILL the recorder: what it loses can be told apart from what was published after
+    its death.
+
+    Quiet is the bag's file unchanged for two flush periods (at least 1.5 s after the stop, at most 10 s): a
+    fixed 1.5 s was not enough on a loaded machine, where the reference node, starved for 0.98 s, published its
+    last message of the stopped tick late and the recorder's next flush had not come before the kill (one
+    /quad/reference and one /quad/cmd/accel_z lost with three suite jobs on two cores, measured)."""
+    from quad_recording.recorder_node import DEFAULT_FLUSH_PERIOD_S  # fault runs keep the default
+
     os.kill(run.processes["plant"], signal.SIGSTOP)
-    time.sleep(1.5)
+    mcap = run.run_dir / "bag" / "bag.mcap"
+    stopped = time.monotonic()
+    size, changed = _size(mcap), stopped
+    while time.monotonic() - stopped < 10.0:
+        time.sleep(0.1)
+        now, current = time.monotonic(), _size(mcap)
+        if current != size:
+            size, changed = current, now
+        elif now - stopped >= 1.5 and now - changed >= 2 * DEFAULT_FLUSH_PERIOD_S:
+            break
+    else:
+        _problem(run, f"the bag still grew 10 s after the plant stopped (last at {changed - stopped:.1f} s)")
     os.kill(run.processes["recorder"], signal.SIGKILL)
+
+
+def _size(path) -> int:
+    try:
+        return path.stat().st_size
+    except OSError:
+        return -1
 
 
 def cap_recorder_file_size(run: FaultRun) -> None:
