@@ -78,6 +78,7 @@ def cases(root):
         (["compare", "--out", f"{r}/compare_out", "--in-process"], 2, r"not an empty directory"),
         # quad faults
         (["faults", "--only", "no_such_fault"], 2, r"unknown fault"),
+        (["faults", "--jobs", "0"], 2, r"at least 1 fault must run at a time"),
         (["faults", "inject"], 2, r"needs the run directory"),
         (["faults", "inject", f"{r}/finished_run"], 2, r"has finished"),
         (["faults", "inject", f"{r}/orphan_run", "--flood", "confetti"], 2, r"is gone|unknown flood"),

@@ -15,8 +15,9 @@ itself. Each is judged by what it left behind:
     quad faults [--only NAME ...] [--runs-dir DIR] [--jobs N] [--json]
     quad faults inject RUN_DIR [--outsider] [--flood KIND --seconds S --rate HZ]   (the injector)
 
-Faults run ``--jobs`` at a time (default 2; each run has its own DDS domain and partition, so they do not
-see each other), the real-time ones afterwards, one at a time (they need the CPU on time). The tests run a
+Faults run ``--jobs`` at a time (default: the cores and one more; each run has its own DDS domain and
+partition, so they do not see each other), the real-time ones afterwards, one at a time (they need the CPU
+on time). The tests run a
 subset through :func:`run_suite`. docs/faults.md describes the fault model and shows the last table.
 
 The package, by concern: ``base`` (the fault model), ``catalogue`` (the faults), ``actions`` (what a fault

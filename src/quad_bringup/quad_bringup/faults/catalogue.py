@@ -194,7 +194,7 @@ FAULTS: tuple[Fault, ...] = (
     Fault("gain_overflow", "quad param set nftsmc.exponent_q 1.0e+308 and nftsmc.rho [1e308]*3 on a live run",
           "completed", "3", action=gain_overflow, **TOOL),
     Fault("param_burst_realtime", "a burst of list, get and describe calls during a real-time run", "completed",
-          "12", realtime=True, action=param_burst, duration_s=10.0, at_s=0.1),
+          "12", realtime=True, action=param_burst, duration_s=12.0, at_s=0.1),
     # Files and the environment.
     Fault("run_dir_deleted", "the run directory deleted while the graph flies", "run_dir_lost", "7",
           action=delete_run_dir, may=frozenset({"messages_lost", "metrics_error"}), bag=False),

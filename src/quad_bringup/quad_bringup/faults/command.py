@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import tempfile
 import time
@@ -63,6 +64,23 @@ def cmd_faults(args) -> int:
     return 0 if all(r.ok for r in results) else 3
 
 
+def default_jobs() -> int:
+    """The cores and one more, at most 8: a fault waits much of its time (a tool connecting, a process
+    stopped, a drain), so one job more than the cores keeps them busy. Measured on 2 cores, the suite of 45:
+    341 s with 2 jobs, 259 and 303 s with 3 (docs/faults.md)."""
+    return min(8, (os.cpu_count() or 1) + 1)
+
+
+def _job_count(text: str) -> int:
+    try:
+        jobs = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if jobs < 1:
+        raise argparse.ArgumentTypeError(f"at least 1 fault must run at a time, not {jobs}")
+    return jobs
+
+
 def add_commands(sub) -> None:
     """Register ``quad faults`` on ``quad``'s subparsers."""
     p = sub.add_parser("faults", help="run the fault-injection suite and print a table of outcomes")
@@ -73,7 +91,9 @@ def add_commands(sub) -> None:
     p.add_argument("--only", action="append", default=[], metavar="FAULT",
                    help=f"run only this fault (repeatable): {', '.join(BY_NAME)}")
     p.add_argument("--runs-dir", default=None, help="where the fault runs go (default: a new temporary directory)")
-    p.add_argument("--jobs", type=int, default=2, help="faults run at the same time (real-time ones run alone)")
+    p.add_argument("--jobs", type=_job_count, default=default_jobs(),
+                   help=f"faults run at the same time (default {default_jobs()}: the cores and one more; "
+                        "real-time ones run alone)")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--outsider", action="store_true", help="inject: join the run's domain but not its partition")
     p.add_argument("--flood", default=None, help="inject: a flood of this kind (" + ", ".join(
