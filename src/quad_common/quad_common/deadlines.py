@@ -7,9 +7,9 @@ The plant knows when each tick should have happened in real time:
   runs the ticks that are due back to back after a late one (the vehicle's world does not pause), so one
   hiccup makes the ticks until it caught up late, not every tick after it. Without it the plant's timer
   skips the periods it missed (rcl's timers keep their phase), so a tick later than a whole period moves
-  the schedule on by the periods skipped (``skipped_periods``; the world paused that long): measured
-  against the unmoved schedule every later tick read as late (5000 misses of 5000 ticks in a 20 s run
-  with one early skip, measured);
+  the schedule on by the periods skipped (``skipped_periods``; the world paused that long). Measured
+  against the unmoved schedule every tick after a skip read as late: 5000 misses of 5000 ticks in a 20 s
+  real-time fault run; 13 of 3000 with 2 skipped periods in a 12 s run of the same fault since;
 * **lockstep**: nothing is due on the wall clock; a tick's lateness is how much longer its round trip
   (state out, command back, integration) took than one period, i.e. by how much it would have missed its
   deadline had the graph been paced. A lockstep run faster than real time on average can still miss.

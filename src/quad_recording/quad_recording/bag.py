@@ -276,8 +276,8 @@ def topic_counts(bag_dir: str | Path) -> dict[str, int]:
     """Messages per topic, as ``metadata.yaml`` of the bag states them.
 
     Read with libyaml, not by opening the bag with rosbags' Reader: that parses the file with a pure-Python
-    YAML library and reads the MCAP index too, 0.1-0.4 s of CPU a call, and every run's report and the fault
-    judge call this. Raises BagError for a bag without readable metadata or without the files it lists."""
+    YAML library and reads the MCAP index too, 0.1-0.4 s of CPU a call, and every run's report calls this.
+    Raises BagError for a bag without readable metadata or without the files it lists."""
     import yaml
 
     from quad_common.params import load_yaml
