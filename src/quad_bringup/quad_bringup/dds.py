@@ -265,6 +265,7 @@ def allocate_domain_id(lo: int = 1, hi: int = 100, *, skip_busy_ports: bool = Tr
             os.close(fd)
             busy += 1
             continue
+        clear_stale_shared_memory(domain_id)
         return DomainLease(domain_id, path, fd)
     why = [f"{held} held by other runs"] + ([f"{busy} in use by other DDS programs"] if busy else []) \
         + ([f"{len(unusable)} unusable ({unusable[0]})"] if unusable else [])
@@ -288,6 +289,7 @@ def lease_domain_id(domain_id: int, purpose: str = "") -> DomainLease:
         holder = lease_holder(domain_id)
         raise DomainUnavailable(f"DDS domain {domain_id} is leased by a running graph or tool"
                                 + (f" ({holder})" if holder else "") + "; choose another --domain-id")
+    clear_stale_shared_memory(domain_id)
     return DomainLease(domain_id, path, fd)
 
 
@@ -302,6 +304,60 @@ def fastdds_profile_path() -> Path:
 #: maps a segment per participant (0.5 MiB by default) and dies of SIGBUS when it cannot back one.
 SHM_NEEDED_BYTES = 64 << 20
 SHM_DIR = "/dev/shm"
+
+
+#: Fast DDS's shared-memory port files: the port's segment, its lock (a POSIX named semaphore) and its
+#: listener lock, named after the port number (which tells the domain: PB + DG * domain + offset).
+_SHM_PORT_FILE = re.compile(r"(?:sem\.)?fastrtps_port(\d+)(?:_mutex|_el)?")
+_MAPPED_PORT = re.compile(r"fastrtps_port(\d+)")
+
+
+def clear_stale_shared_memory(domain_id: int, shm_dir: str = SHM_DIR) -> list[str]:
+    """Remove ``domain_id``'s Fast DDS shared-memory ports that no live process has mapped; the names removed.
+
+    A port lives in ``fastrtps_port<P>`` with its lock ``sem.fastrtps_port<P>_mutex``. A process killed while
+    it held that lock (a SIGKILL in the middle of a push: the fault suite sends hundreds) leaves it locked
+    for good, and the next participant of the domain that opens the port waits on it forever: after a day of
+    fault suites here, domain 20's first participant's port was locked, and runs that leased domain 20 hung
+    at start (the recorder never ready: exit 5; a replay's subscriber silent for 60 s; measured). Called with
+    the domain's lease held, before anything of ours starts in it: no run or tool of ours uses the domain
+    then, and a port that some process maps (a participant outside our leases) is left alone, as is any
+    file this user may not remove."""
+    lo, hi = _PB + _DG * domain_id, _PB + _DG * (domain_id + 1)
+    try:
+        names = os.listdir(shm_dir)
+    except OSError:
+        return []
+    ports: dict[int, list[str]] = {}
+    for name in names:
+        found = _SHM_PORT_FILE.fullmatch(name)
+        if found and lo <= int(found.group(1)) < hi:
+            ports.setdefault(int(found.group(1)), []).append(name)
+    if not ports:
+        return []
+    mapped = _mapped_shm_ports()
+    removed = []
+    for port in sorted(set(ports) - mapped):
+        for name in ports[port]:
+            try:
+                os.unlink(os.path.join(shm_dir, name))
+            except OSError:
+                continue
+            removed.append(name)
+    return removed
+
+
+def _mapped_shm_ports() -> set[int]:
+    """The Fast DDS port numbers some process on this host has mapped (from every readable /proc/PID/maps)."""
+    mapped: set[int] = set()
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/maps") as maps:
+                    mapped.update(int(port) for port in _MAPPED_PORT.findall(maps.read()))
+            except OSError:
+                continue  # gone meanwhile, or another user's (whose files we may not remove anyway)
+    return mapped
 
 
 def shm_free_bytes(path: str = SHM_DIR) -> int | None:

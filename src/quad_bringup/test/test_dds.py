@@ -16,6 +16,7 @@ import quad_bringup
 import quad_common
 from quad_bringup.dds import (
     allocate_domain_id,
+    clear_stale_shared_memory,
     domain_ports_busy,
     fastdds_profile_path,
     graph_environment,
@@ -28,6 +29,27 @@ def lock_dir(tmp_path, monkeypatch) -> Path:
     # Private locks for the lease logic itself; graph tests use the real, shared directory.
     monkeypatch.setenv("QUAD_DDS_LOCK_DIR", str(tmp_path / "locks"))
     return tmp_path / "locks"
+
+
+def test_stale_shared_memory_ports_of_the_leased_domain_are_removed_and_live_ones_kept(tmp_path):
+    """A port's lock left held by a killed process hangs the next participant that opens the port: the ports of
+    the leased domain that no process maps go; a mapped one, and other domains' ports, stay."""
+    import mmap
+
+    shm = tmp_path / "shm"
+    shm.mkdir()
+    domain = 20  # ports 12400..12649
+    stale = ["fastrtps_port12411", "sem.fastrtps_port12411_mutex", "fastrtps_port12415_el"]
+    live = ["fastrtps_port12413", "sem.fastrtps_port12413_mutex"]
+    others = ["fastrtps_port12661", "sem.fastrtps_port12661_mutex", "fastrtps_0a1b2c", "unrelated"]
+    for name in stale + live + others:
+        (shm / name).write_bytes(b"\0" * 4096)
+    with open(shm / "fastrtps_port12413", "r+b") as f, mmap.mmap(f.fileno(), 4096):  # a live participant's
+        removed = clear_stale_shared_memory(domain, str(shm))
+    assert sorted(removed) == sorted(stale)
+    assert sorted(p.name for p in shm.iterdir()) == sorted(live + others)
+    assert sorted(clear_stale_shared_memory(domain, str(shm))) == sorted(live)  # unmapped now: stale in turn
+    assert clear_stale_shared_memory(7, str(tmp_path / "absent")) == []
 
 
 def test_leases_are_distinct_and_reusable(lock_dir):
