@@ -315,14 +315,15 @@ _MAPPED_PORT = re.compile(r"fastrtps_port(\d+)")
 def clear_stale_shared_memory(domain_id: int, shm_dir: str = SHM_DIR) -> list[str]:
     """Remove ``domain_id``'s Fast DDS shared-memory ports that no live process has mapped; the names removed.
 
-    A port lives in ``fastrtps_port<P>`` with its lock ``sem.fastrtps_port<P>_mutex``. A process killed while
-    it held that lock (a SIGKILL in the middle of a push: the fault suite sends hundreds) leaves it locked
-    for good, and the next participant of the domain that opens the port waits on it forever: after a day of
-    fault suites here, domain 20's first participant's port was locked, and runs that leased domain 20 hung
-    at start (the recorder never ready: exit 5; a replay's subscriber silent for 60 s; measured). Called with
-    the domain's lease held, before anything of ours starts in it: no run or tool of ours uses the domain
-    then, and a port that some process maps (a participant outside our leases) is left alone, as is any
-    file this user may not remove."""
+    A port lives in ``fastrtps_port<P>`` with its lock ``sem.fastrtps_port<P>_mutex``; a process killed while
+    it held that lock (a SIGKILL in the middle of a push: the fault suite sends hundreds) leaves it held.
+    After a day of fault suites here, domain 20's first participant's port lock was held so, among 639 ports
+    that dead processes had left behind; a lock made to look so delays the next participant that opens the
+    port by 2.1 s (0.5 s to a node's first publish without it, 2.6 s with it: measured), and ``make test``
+    failed that day with start-up hangs of 60 and 180 s that it may explain (not shown: the failing runs'
+    domains were not kept). Called with the domain's lease held, before anything of ours starts in it: no run
+    or tool of ours uses the domain then, and a port that some process maps (a participant outside our
+    leases) is left alone, as is any file this user may not remove."""
     lo, hi = _PB + _DG * domain_id, _PB + _DG * (domain_id + 1)
     try:
         names = os.listdir(shm_dir)
