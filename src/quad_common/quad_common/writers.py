@@ -72,7 +72,7 @@ class WriterWatch:
         self.seen: dict[str, ForeignWriter] = {}  # gid -> writer
         self._named: set[str] = set()  # gids seen under an allowed name: the graph's own writers
         self._unnamed_since: dict[str, float] = {}  # gid -> when it was first seen without a node name
-        self._unconfirmed: dict[str, set[str]] = {}  # topic -> gids seen nameless, not yet judged
+        self._unconfirmed: dict[str, None] = {}  # topics with a nameless writer not judged yet (in order seen)
 
     def check(self, topics=None) -> list[ForeignWriter]:
         """The foreign writers not reported before, of ``topics`` (default: all). One graph query per topic
@@ -98,7 +98,7 @@ class WriterWatch:
                     age = now - self._unnamed_since.setdefault(gid, now)
                     outside = unmatched >= len(nameless)  # none of the nameless ones can be matched
                     if age < (UNNAMED_CONFIRM_S if outside else UNNAMED_LAST_S):
-                        self._unconfirmed.setdefault(name, set()).add(gid)
+                        self._unconfirmed[name] = None
                         continue  # maybe a writer whose node name has not been discovered yet
                 writer = ForeignWriter(name, info.node_name, info.node_namespace, gid)
                 self.seen[gid] = writer

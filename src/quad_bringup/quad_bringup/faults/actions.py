@@ -76,7 +76,7 @@ def quiesce_then_kill_recorder(run: FaultRun) -> None:
     from quad_recording.recorder_node import DEFAULT_FLUSH_PERIOD_S  # fault runs keep the default
 
     os.kill(run.processes["plant"], signal.SIGSTOP)
-    mcap = run.run_dir / "bag" / "bag.mcap"
+    mcap = _bag_file(run)
     stopped = time.monotonic()
     size, changed = _size(mcap), stopped
     while time.monotonic() - stopped < 10.0:
@@ -91,6 +91,11 @@ def quiesce_then_kill_recorder(run: FaultRun) -> None:
     os.kill(run.processes["recorder"], signal.SIGKILL)
 
 
+def _bag_file(run: FaultRun):
+    """The MCAP file the run's recorder writes."""
+    return run.run_dir / "bag" / "bag.mcap"
+
+
 def _size(path) -> int:
     try:
         return path.stat().st_size
@@ -99,7 +104,7 @@ def _size(path) -> int:
 
 
 def cap_recorder_file_size(run: FaultRun) -> None:
-    mcap = run.run_dir / "bag" / "bag.mcap"
+    mcap = _bag_file(run)
     size = mcap.stat().st_size
     resource.prlimit(run.processes["recorder"], resource.RLIMIT_FSIZE, (size, size))
 
