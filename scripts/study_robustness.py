@@ -18,16 +18,19 @@ Prints markdown tables and writes them to docs/robustness.md (``--output``) and 
 docs/figures/ (``--figures``). Everything above the conclusions marker is rewritten by each run; the
 hand-written conclusions below it are kept (review them when the figures change).
 
-    .venv/bin/python scripts/study_robustness.py                 # regenerate docs/robustness.md (about 10 min)
+    .venv/bin/python scripts/study_robustness.py                 # regenerate docs/robustness.md (--jobs: cores)
     .venv/bin/python scripts/study_robustness.py --members 40 --no-write   # a quick look
 """
 
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import datetime
 import io
 import math
+import multiprocessing
+import os
 import sys
 import time
 from collections import Counter
@@ -83,12 +86,10 @@ def label(key) -> str:
     return f"{scheme}, allocation {SHORT[allocation]}"
 
 
-def monte_carlo(cfgs, members: int, seed: int, progress) -> dict:
-    results = {}
-    for key, cfg in cfgs.items():
-        results[key] = simulate_batch(cfg, MONTE_CARLO, size=members, seed=seed)
-        progress(f"Monte Carlo {label(key)}", results[key])
-    return results
+def monte_carlo_batch(cfg, members: int, seed: int):
+    """One (scheme, allocation)'s Monte Carlo batch and the lines that report it."""
+    r = simulate_batch(cfg, MONTE_CARLO, size=members, seed=seed)
+    return r, [("Monte Carlo", r)]
 
 
 def outcome_cell(result) -> str:
@@ -145,28 +146,46 @@ def worst(result, axes, m) -> float:
     return max(float(result.rmse[a][m]) for a in axes)
 
 
-def sweeps(cfgs, seed: int, progress) -> dict:
-    """factor -> (scheme, allocation) -> list over levels of (statuses, worst position RMSEs, worst attitude
-    RMSEs, lost axes, worst of the x and y RMSEs)."""
-    out = {}
+def key_sweeps(cfg, seed: int):
+    """One (scheme, allocation)'s sweeps: factor -> list over levels of (statuses, worst position RMSEs, worst
+    attitude RMSEs, lost axes, worst of the x and y RMSEs); and the lines that report them."""
+    out, reports = {}, []
     for factor, (_, levels) in SWEEPS.items():
-        out[factor] = {}
-        for key, cfg in cfgs.items():
-            if factor == "noise":
-                rows = []
-                for level in levels:
-                    r = simulate_batch(cfg, noise_spec(level), size=NOISE_MEMBERS, seed=seed)
-                    rows.append(([str(s) for s in r.status], [worst(r, POSITION_AXES, m) for m in range(r.size)],
-                                 [worst(r, ATTITUDE_AXES, m) for m in range(r.size)], list(r.lost_axis),
-                                 [worst(r, ("x", "y"), m) for m in range(r.size)]))
-                progress(f"sweep {factor} {label(key)}", r)
-            else:
-                r = simulate_batch(cfg, size=len(levels), seed=seed, draws=sweep_draws(cfg, factor, levels))
-                rows = [([str(r.status[m])], [worst(r, POSITION_AXES, m)], [worst(r, ATTITUDE_AXES, m)],
-                         [str(r.lost_axis[m])], [worst(r, ("x", "y"), m)]) for m in range(r.size)]
-                progress(f"sweep {factor} {label(key)}", r)
-            out[factor][key] = rows
-    return out
+        if factor == "noise":
+            rows = []
+            for level in levels:
+                r = simulate_batch(cfg, noise_spec(level), size=NOISE_MEMBERS, seed=seed)
+                rows.append(([str(s) for s in r.status], [worst(r, POSITION_AXES, m) for m in range(r.size)],
+                             [worst(r, ATTITUDE_AXES, m) for m in range(r.size)], list(r.lost_axis),
+                             [worst(r, ("x", "y"), m) for m in range(r.size)]))
+                reports.append((f"sweep {factor} x {level:g}", r))
+        else:
+            r = simulate_batch(cfg, size=len(levels), seed=seed, draws=sweep_draws(cfg, factor, levels))
+            rows = [([str(r.status[m])], [worst(r, POSITION_AXES, m)], [worst(r, ATTITUDE_AXES, m)],
+                     [str(r.lost_axis[m])], [worst(r, ("x", "y"), m)]) for m in range(r.size)]
+            reports.append((f"sweep {factor}", r))
+        out[factor] = rows
+    return out, reports
+
+
+def run_study(cfgs, members: int, seed: int, jobs: int, progress):
+    """Every (scheme, allocation)'s Monte Carlo batch and sweeps, as tasks on ``jobs`` worker processes (forked:
+    each batch is independent, so the results are those of one process). Returns ({key: BatchResult},
+    {factor: {key: rows}}, the Monte Carlo batches' summed wall time) in the order of ``cfgs``."""
+    tasks = [(key, "mc", monte_carlo_batch, (cfg, members, seed)) for key, cfg in cfgs.items()]
+    tasks += [(key, "sweeps", key_sweeps, (cfg, seed)) for key, cfg in cfgs.items()]
+    done = {}
+    context = multiprocessing.get_context("fork")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+        futures = {pool.submit(function, *arguments): (key, kind) for key, kind, function, arguments in tasks}
+        for future in concurrent.futures.as_completed(futures):
+            key, kind = futures[future]
+            done[key, kind], reports = future.result()
+            for name, r in reports:
+                progress(f"{name} {label(key)}", r)
+    mc = {key: done[key, "mc"] for key in cfgs}
+    sweep_data = {factor: {key: done[key, "sweeps"][factor] for key in cfgs} for factor in SWEEPS}
+    return mc, sweep_data, sum(r.wall_time_s for r in mc.values())
 
 
 def sweep_cell(statuses, position, attitude, lost) -> str:
@@ -303,11 +322,13 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="seed of every batch (default 0)")
     parser.add_argument("--duration", type=float, default=None,
                         help="override the 15 s scenario duration (smoke runs; do not commit such output)")
+    parser.add_argument("--jobs", type=int, default=len(os.sched_getaffinity(0)),
+                        help="worker processes, one batch each at a time (default: the cores this process may use)")
     parser.add_argument("--dpi", type=int, default=100, help="resolution of the figures")
     parser.add_argument("--no-write", action="store_true", help="print only (no markdown, no figures)")
     args = parser.parse_args(argv)
-    if args.members < 1 or args.seed < 0:
-        parser.error("--members must be >= 1 and --seed >= 0")
+    if args.members < 1 or args.seed < 0 or args.jobs < 1:
+        parser.error("--members and --jobs must be >= 1 and --seed >= 0")
 
     def progress(name, r):
         print(f"  {name}: {r.n_completed}/{r.size} completed and tracked, {r.n_flown} reached the end, "
@@ -317,9 +338,7 @@ def main(argv=None) -> int:
     host = machine()
     start = time.perf_counter()
     cfgs = configs(args.duration)
-    mc = monte_carlo(cfgs, args.members, args.seed, progress)
-    mc_time = time.perf_counter() - start
-    sweep_data = sweeps(cfgs, args.seed, progress)
+    mc, sweep_data, mc_time = run_study(cfgs, args.members, args.seed, args.jobs, progress)
     total = time.perf_counter() - start
     proposed = cfgs["proposed", "prioritized"].node("plant")
     duration = args.duration if args.duration else proposed["duration_s"]
@@ -331,8 +350,9 @@ def main(argv=None) -> int:
         "",
         f"Generated file: `{command}` regenerates everything above the conclusions marker "
         "(the conclusions are hand-written and kept), and the two figures in [figures/](figures/).",
-        f"Generated {started:%Y-%m-%d %H:%M} UTC on {host}; {total:.0f} s in all ({mc_time:.0f} s of them "
-        f"the Monte Carlo batches, {len(cfgs) * args.members / mc_time:.0f} runs/s).",
+        f"Generated {started:%Y-%m-%d %H:%M} UTC on {host}; {total:.0f} s in all on {args.jobs} worker "
+        f"process(es) (the Monte Carlo batches {mc_time:.0f} s of them, {len(cfgs) * args.members / mc_time:.0f} "
+        "runs/s per process).",
         "",
         f"Scenario: paper ({duration:g} s; steps on x_d and y_d, z_d = sin t, psi_d = sin 0.8t) on the batch "
         "simulator `quad_studies.batch.simulate_batch` (NumPy array backend; the same law objects as the "
