@@ -9,6 +9,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from quad_studies.results_doc import write_atomically
+
 CONCLUSIONS_MARKER = "<!-- conclusions: hand-written below this line; kept when the file is regenerated -->"
 
 
@@ -21,5 +23,5 @@ def write_keeping_conclusions(path: Path, body: str) -> None:
             heading = old.rfind("\n## Conclusions", 0, cut)
             conclusions = old[heading if heading >= 0 else cut:]
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(body + conclusions)
+    write_atomically(path, body + conclusions)  # a killed run leaves the old file whole
     print(f"wrote {path}", file=sys.stderr)

@@ -351,8 +351,8 @@ def main(argv=None) -> int:
         f"Generated file: `{command}` regenerates everything above the conclusions marker "
         "(the conclusions are hand-written and kept), and the two figures in [figures/](figures/).",
         f"Generated {started:%Y-%m-%d %H:%M} UTC on {host}; {total:.0f} s in all on {args.jobs} worker "
-        f"process(es) (the Monte Carlo batches {mc_time:.0f} s of them, {len(cfgs) * args.members / mc_time:.0f} "
-        "runs/s per process).",
+        f"process(es); the Monte Carlo batches took {mc_time:.0f} s of process time "
+        f"({len(cfgs) * args.members / mc_time:.0f} runs/s in one process).",
         "",
         f"Scenario: paper ({duration:g} s; steps on x_d and y_d, z_d = sin t, psi_d = sin 0.8t) on the batch "
         "simulator `quad_studies.batch.simulate_batch` (NumPy array backend; the same law objects as the "
