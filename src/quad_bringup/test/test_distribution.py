@@ -219,3 +219,16 @@ def test_the_table_maps_every_key_to_a_plant_parameter_or_says_why_not():
         assert len(row.axes) == len(row.elements)
         if row.reseed:
             assert row.reseed in NODE_BY_NAME[row.node].full_schema.names
+
+
+@pytest.mark.parametrize("name", ["train.yaml", "test.yaml", "test-rotorpy.yaml"])
+def test_every_shipped_distribution_loads_and_builds_its_members(name):
+    from quad_bringup.data_files import package_data_dir
+
+    shipped = sorted(p.name for p in package_data_dir("distributions").glob("*.yaml"))
+    assert name in shipped and len(shipped) == 3  # a new file belongs in this list
+    dist = load_distribution(package_data_dir("distributions") / name)
+    for member in range(4):  # each member is validated when it is built
+        plant = dist.member_config(member).node("plant")
+        assert plant["dynamics"] == ("rotorpy" if name == "test-rotorpy.yaml" else "paper")
+        assert 0.75 <= plant["uncertainty.mass_scale"] <= 1.25
