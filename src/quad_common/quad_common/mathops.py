@@ -69,6 +69,21 @@ def _clip_array(v, lo, hi):
     return np.minimum(np.maximum(v, lo), hi)
 
 
+def stack_rows(values, shape=None) -> np.ndarray:
+    """Batch values as one (len(values), *shape) array. ``np.array`` of arrays of one shape is the fast path (an
+    eighth of ``np.stack``'s cost on the batch's (B,) arrays, where this runs every tick); otherwise every value
+    is broadcast to ``shape`` (default: the values' common shape), so a number given for every member (a law's
+    constant output, a reference value) becomes a row."""
+    try:
+        rows = np.array(values)
+    except ValueError:  # values of unequal shapes
+        rows = None
+    if rows is None or (shape is not None and rows.shape[1:] != tuple(shape)):
+        shape = np.broadcast_shapes(*(np.shape(v) for v in values)) if shape is None else shape
+        rows = np.stack([np.broadcast_to(v, shape) for v in values])
+    return rows
+
+
 SCALAR = SimpleNamespace(
     name="scalar",
     sqrt=math.sqrt,

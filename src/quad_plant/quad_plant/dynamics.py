@@ -41,7 +41,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from quad_common.frames import rotation_matrix, world_to_body
-from quad_common.mathops import SCALAR
+from quad_common.mathops import SCALAR, stack_rows
 from quad_common.model import (
     ModelCoefficients,
     QuadrotorParams,
@@ -348,10 +348,9 @@ def check_limits(state, limits: PlantLimits, ops=SCALAR):
             return "speed_limit"
         return None
     with np.errstate(invalid="ignore", over="ignore"):
-        shapes = {np.shape(v) for v in state}
-        s = np.stack(state if len(shapes) == 1 else np.broadcast_arrays(*state))
+        s = stack_rows(state)
         a = np.abs(s)
-        causes = np.stack((
+        causes = stack_rows((
             ~np.isfinite(s).all(axis=0),
             np.cos(phi) * np.cos(theta) < limits._cos_tilt,
             a[POSITION].max(axis=0) > pos,

@@ -71,7 +71,7 @@ import numpy as np
 
 from quad_bringup.graph_config import RunConfig
 from quad_bringup.simulator import Cascade
-from quad_common.mathops import ARRAY
+from quad_common.mathops import ARRAY, stack_rows
 from quad_common.metrics import (
     COMPLETED,
     ROTOR_LIMIT_TOLERANCE,
@@ -350,19 +350,6 @@ _INPUT = tuple(_SIG[u] for u in INPUTS)
 _ROTOR = tuple(_SIG[w] for w in ROTOR_SIGNALS)
 
 
-def _rows(values, size: int) -> np.ndarray:
-    """The batch values as one (len(values), size) array. Each value is a (size,) array, or one number for
-    every member (a law's constant output, a reference value): those are broadcast. ``np.array`` of equal
-    (size,) arrays is the fast path, an eighth of ``np.stack``'s cost here, where it runs every tick."""
-    try:
-        rows = np.array(values)
-    except ValueError:  # a number among arrays: rows of unequal shapes
-        rows = None
-    if rows is None or rows.shape != (len(values), size):
-        rows = np.stack([np.broadcast_to(v, (size,)) for v in values])
-    return rows
-
-
 def _member_slice(draws: MemberDraws, start: int, stop: int) -> MemberDraws:
     """Members start .. stop - 1 of ``draws``."""
     return MemberDraws(**{f.name: getattr(draws, f.name)[..., start:stop] for f in dataclasses.fields(draws)})
@@ -516,23 +503,23 @@ def simulate_batch(config: RunConfig, spec: BatchSpec | None = None, size: int =
         for k in range(ticks):
             true = cascade.plant.state  # at t_k; the plant replaces (never mutates) this list when it steps
             signals = cascade.step()
-            u = _rows([signals[i] for i in _INPUT], size)  # (4, B)
+            u = stack_rows([signals[i] for i in _INPUT], (size,))  # (4, B)
             sums.input_sum_sq += u * u
             if previous_input is not None:
                 sums.input_variation += np.abs(u - previous_input)
             previous_input = u
-            w = _rows([signals[i] for i in _ROTOR], size)
+            w = stack_rows([signals[i] for i in _ROTOR], (size,))
             sums.saturated_ticks += ((w <= rotor_tol) | (w >= rotor_max - rotor_tol)).any(axis=0)
             if signals[0] >= settle_s:
-                e = _rows([true[i] - signals[j] for i, j in zip(_ACTUAL, _DESIRED)], size)  # (6, B)
+                e = stack_rows([true[i] - signals[j] for i, j in zip(_ACTUAL, _DESIRED)], (size,))  # (6, B)
                 e[5] = np.remainder(e[5] + math.pi, 2.0 * math.pi) - math.pi  # psi wrapped, as in metrics
                 sums.sum_sq += e * e
                 np.maximum(sums.max_abs, np.abs(e), out=sums.max_abs)
-                d = _rows([signals[i] - signals[j] for i, j in zip(_ESTIMATE, _TRUE_D)], size)
+                d = stack_rows([signals[i] - signals[j] for i, j in zip(_ESTIMATE, _TRUE_D)], (size,))
                 sums.obs_sum_sq += d * d
                 np.maximum(sums.obs_max, np.abs(d), out=sums.obs_max)
                 samples += 1
-                exceeded = _rows(tracking_exceeded(signals[0], e, bounds), size)  # (6, B)
+                exceeded = stack_rows(tracking_exceeded(signals[0], e, bounds), (size,))  # (6, B)
                 newly_lost = (lost_axis < 0) & exceeded.any(axis=0)
                 if newly_lost.any():
                     lost_axis[newly_lost] = np.argmax(exceeded[:, newly_lost], axis=0)

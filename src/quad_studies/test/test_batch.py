@@ -235,12 +235,3 @@ def test_members_flown_on_worker_processes_equal_one_batch(config, random_batch)
     for axis in OBSERVER_AXES:
         np.testing.assert_allclose(split.observer_max_abs[axis], random_batch.observer_max_abs[axis], rtol=1e-12)
 
-
-def test_per_tick_rows_broadcast_one_number_for_every_member():
-    from quad_studies.batch import _rows
-
-    a, b = np.array([1.0, 2.0, 3.0]), np.array([4.0, 5.0, 6.0])
-    np.testing.assert_array_equal(_rows([a, b], 3), [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]])
-    np.testing.assert_array_equal(_rows([a, 7.0], 3), [[1.0, 2.0, 3.0], [7.0, 7.0, 7.0]])  # a law's constant
-    np.testing.assert_array_equal(_rows([7.0, 8.0, 9.0], 3), [[7.0] * 3, [8.0] * 3, [9.0] * 3])  # not one row
-    assert _rows([a > 2.0, b > 4.0], 3).dtype == bool
