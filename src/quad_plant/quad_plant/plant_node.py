@@ -276,7 +276,10 @@ class PlantNode(QuadNode):
         if self.failsafe is not None or self.status is not None or not self.has_command:
             return
         since_ns = self._last_progress_ns if self.lockstep else self.last_command_ns
-        idle_s = (time.monotonic_ns() - since_ns) * 1e-9
+        # Judged at the instant this watchdog run judged the plant's own stall (its start), not at a fresh
+        # reading: a SIGSTOP that lands inside the run (the writer checks query the DDS graph) would otherwise
+        # count the plant's own stop against the attitude controller; the next run sees that stall as its own.
+        idle_s = (self._last_watch_ns - since_ns) * 1e-9
         if idle_s > self.command_deadline_s:
             self.start_failsafe("node_lost", None, idle_s=idle_s)
 
