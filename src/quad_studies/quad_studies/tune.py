@@ -69,7 +69,9 @@ from quad_studies.tune_space import SPACES, Dim, TuneError
 
 JOURNAL = "study.journal"
 STUDY_NAME = "quad-tune"
-DEFAULT_MEMBERS_PER_TRIAL = 10
+# Members per trial: 40, not fewer. With the same 2000-member budget, 250 trials x 8 members fit the 8
+# conditions and lost more held-out members than 50 trials x 40 (docs/tuning.md, 2026-12-18).
+DEFAULT_MEMBERS_PER_TRIAL = 40
 SAMPLERS = ("tpe", "cmaes")
 TPE_STARTUP_TRIALS = 8  # random trials before TPE models the history (the start point comes first)
 
