@@ -225,9 +225,10 @@ def test_the_table_maps_every_key_to_a_plant_parameter_or_says_why_not():
 def test_every_shipped_distribution_loads_and_builds_its_members(name):
     from quad_bringup.data_files import package_data_dir
 
-    shipped = sorted(p.name for p in package_data_dir("distributions").glob("*.yaml"))
+    directory = package_data_dir("distributions")
+    shipped = sorted(p.name for p in directory.glob("*.yaml"))
     assert name in shipped and len(shipped) == 3  # a new file belongs in this list
-    dist = load_distribution(package_data_dir("distributions") / name)
+    dist = load_distribution(directory / name)
     for member in range(4):  # each member is validated when it is built
         plant = dist.member_config(member).node("plant")
         assert plant["dynamics"] == ("rotorpy" if name == "test-rotorpy.yaml" else "paper")

@@ -234,4 +234,3 @@ def test_members_flown_on_worker_processes_equal_one_batch(config, random_batch)
         np.testing.assert_allclose(split.rmse[axis], random_batch.rmse[axis], rtol=1e-12, atol=0.0)
     for axis in OBSERVER_AXES:
         np.testing.assert_allclose(split.observer_max_abs[axis], random_batch.observer_max_abs[axis], rtol=1e-12)
-
